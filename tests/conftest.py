@@ -1,0 +1,43 @@
+"""Shared test helpers: paths and a CLI runner that reports exit status and both streams."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from rmms_cli.cli import main
+
+REPO = Path(__file__).resolve().parent.parent
+CONFIGS = REPO / "configs"
+CATALOG = REPO / "modules_db" / "rmms.yaml"
+DATA = Path(__file__).resolve().parent / "data"
+
+
+class CliResult:
+    def __init__(self, result):
+        self.exit_code = result.exit_code
+        self.stdout = result.stdout
+        self.stderr = result.stderr
+        self.exception = result.exception
+
+    def __repr__(self) -> str:
+        return f"CliResult(exit={self.exit_code}, stdout={self.stdout[-500:]!r}, stderr={self.stderr[-500:]!r})"
+
+
+def run_cli(*args: str, input: str | None = None) -> CliResult:
+    """Run ``rmms ARGS`` in-process; a Python exception escaping the command fails the test's assertions."""
+    runner = CliRunner()
+    result = runner.invoke(main, [str(a) for a in args], input=input, catch_exceptions=True)
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        import traceback
+
+        tb = "".join(traceback.format_exception(result.exception))
+        raise AssertionError(f"rmms {' '.join(map(str, args))} raised instead of exiting cleanly:\n{tb}")
+    return CliResult(result)
+
+
+@pytest.fixture
+def cli():
+    return run_cli
