@@ -257,3 +257,7 @@ def _fmt_q(arm: Arm, q: np.ndarray) -> str:
 
 
 __all__ = ["main", "dh_json", "pose_summary", "clean"]
+
+
+if __name__ == "__main__":
+    main()
