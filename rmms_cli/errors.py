@@ -35,4 +35,6 @@ class RmmsInputError(ValueError):
 
     def __str__(self) -> str:
         parts = [p for p in (self.source, self.key_path) if p]
-        return ": ".join(parts + [self.message])
+        text = ": ".join(parts + [self.message])
+        # Always one line: a key or value holding a line break is shown escaped.
+        return text.replace("\r", "\\r").replace("\n", "\\n")

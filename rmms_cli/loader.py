@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +40,12 @@ _JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "description"}
 
 
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate mapping keys."""
+    """SafeLoader that rejects duplicate mapping keys and reads ``1e-3`` as a number.
+
+    PyYAML follows YAML 1.1, where ``1e-3`` and ``1.0e3`` (no decimal point, or no
+    sign in the exponent) are strings; hand-written files use them as numbers, as
+    YAML 1.2 does, so they are resolved as floats here.
+    """
 
 
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -58,24 +64,56 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool
 
 
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^(?:[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+|[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?)$"),
+    list("-+0123456789."),
+)
 
 
-def _count_nodes(data: Any, limit: int) -> None:
-    """Walk the loaded tree (aliases counted at every use) and stop past ``limit`` nodes."""
-    stack = [data]
+def _check_nodes(root: yaml.Node | None, limit: int) -> None:
+    """Walk the composed node graph (an alias counted at every use) before anything is built.
+
+    Raises
+    ------
+    RmmsInputError
+        When the document expands to more than ``limit`` nodes (an alias bomb),
+        or when an alias refers to a node that contains it (a recursive alias).
+    """
+    if root is None:
+        return
     count = 0
+    on_path: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
     while stack:
-        item = stack.pop()
+        node, leaving = stack.pop()
+        if leaving:
+            on_path.discard(id(node))
+            continue
         count += 1
         if count > limit:
             raise RmmsInputError(
                 f"the YAML document expands to more than {limit} nodes (an alias bomb or a runaway file?)"
             )
-        if isinstance(item, dict):
-            stack.extend(item.keys())
-            stack.extend(item.values())
-        elif isinstance(item, list):
-            stack.extend(item)
+        if isinstance(node, yaml.CollectionNode):
+            if id(node) in on_path:
+                raise RmmsInputError(
+                    f"line {node.start_mark.line + 1}: recursive alias (a node that contains itself)"
+                )
+            on_path.add(id(node))
+            stack.append((node, True))
+            if isinstance(node, yaml.MappingNode):
+                children = [child for pair in node.value for child in pair]
+            else:
+                children = list(node.value)
+            stack.extend((child, False) for child in reversed(children))
+
+
+def _yaml_problem(exc: yaml.MarkedYAMLError) -> str:
+    problem = exc.problem or exc.context or "syntax error"
+    if "'\\t'" in problem:
+        problem += " (indent with spaces: YAML does not allow tabs for indentation)"
+    return problem
 
 
 def load_yaml(path: str | os.PathLike) -> Any:
@@ -85,8 +123,9 @@ def load_yaml(path: str | os.PathLike) -> Any:
     ------
     RmmsInputError
         For a missing or unreadable file, a file over :data:`MAX_FILE_BYTES`,
-        a syntax error (with line and column), a duplicate key, or a document
-        larger than :data:`MAX_YAML_NODES` nodes.
+        text that is not UTF-8, a syntax error (with line and column), a
+        duplicate key, a recursive alias, or a document larger than
+        :data:`MAX_YAML_NODES` nodes.
     """
     source = str(path)
     try:
@@ -94,28 +133,37 @@ def load_yaml(path: str | os.PathLike) -> Any:
         if size > MAX_FILE_BYTES:
             raise RmmsInputError(f"file is {size} bytes, more than the limit of {MAX_FILE_BYTES} bytes", source=source)
         with open(path, "rb") as fh:
-            raw = fh.read()
+            raw = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise RmmsInputError("file not found", source=source) from None
     except IsADirectoryError:
         raise RmmsInputError("is a directory, expected a YAML file", source=source) from None
     except OSError as exc:
         raise RmmsInputError(f"cannot read file: {exc.strerror}", source=source) from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise RmmsInputError(f"file is more than the limit of {MAX_FILE_BYTES} bytes", source=source)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise RmmsInputError(f"not UTF-8 text (byte {exc.start})", source=source) from None
+        line = raw[: exc.start].count(b"\n") + 1
+        raise RmmsInputError(f"line {line}: not UTF-8 text (byte {exc.start}); save the file as UTF-8", source=source) from None
+    loader = _StrictLoader(text)
     try:
-        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - _StrictLoader derives from SafeLoader
+        node = loader.get_single_node()
+        _check_nodes(node, MAX_YAML_NODES)
+        data = loader.construct_document(node) if node is not None else None
     except RmmsInputError as exc:
         raise exc.with_context(source=source) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        raise RmmsInputError(f"{where}invalid YAML: {exc.problem or exc.context}", source=source) from None
-    except (yaml.YAMLError, RecursionError, ValueError, TypeError) as exc:
+        raise RmmsInputError(f"{where}invalid YAML: {_yaml_problem(exc)}", source=source) from None
+    except RecursionError:
+        raise RmmsInputError("invalid YAML: the document is nested too deeply", source=source) from None
+    except (yaml.YAMLError, ValueError, TypeError, OverflowError) as exc:
         raise RmmsInputError(f"invalid YAML: {exc}", source=source) from None
-    _count_nodes(data, MAX_YAML_NODES)
+    finally:
+        loader.dispose()
     return data
 
 
@@ -153,9 +201,12 @@ class _Ctx:
     def number(self, value: Any, path: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(path, f"expected a number, got {_describe(value)}")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:
+            x = math.inf
         if not math.isfinite(x) or abs(x) > MAX_ABS_VALUE:
-            raise self.error(path, f"expected a finite number of magnitude at most {MAX_ABS_VALUE:g}, got {value!r}")
+            raise self.error(path, f"expected a finite number of magnitude at most {MAX_ABS_VALUE:g}, got {_describe(value)}")
         return x
 
     def transform(self, value: Any, path: str) -> np.ndarray:
@@ -190,9 +241,9 @@ def _units(ctx_source: str, value: Any) -> tuple[float, float]:
     units = ctx.mapping(value, "units", {"length", "angle"}, "length and angle units")
     length = units.get("length", "m")
     angle = units.get("angle", "deg")
-    if length not in LENGTH_UNITS:
+    if not isinstance(length, str) or length not in LENGTH_UNITS:
         raise ctx.error("units.length", f"unknown length unit {length!r}{_suggest(length, LENGTH_UNITS)}; expected one of {', '.join(LENGTH_UNITS)}")
-    if angle not in ANGLE_UNITS:
+    if not isinstance(angle, str) or angle not in ANGLE_UNITS:
         raise ctx.error("units.angle", f"unknown angle unit {angle!r}{_suggest(angle, ANGLE_UNITS)}; expected one of {', '.join(ANGLE_UNITS)}")
     return LENGTH_UNITS[length], ANGLE_UNITS[angle]
 
@@ -295,7 +346,9 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".") ->
             item = {"module": item}
         ctx.mapping(item, path, _STAGE_KEYS, "{module: NAME, sigma: ANGLE}")
         name = ctx.require(item, "module", path, "the name of a module in the catalog")
-        if not isinstance(name, str) or name not in modules:
+        if not isinstance(name, str):
+            raise ctx.error(f"{path}.module", f"expected the name of a module (a string), got {_describe(name)}")
+        if name not in modules:
             raise ctx.error(f"{path}.module", f"unknown module {name!r}{_suggest(name, modules)}")
         sigma = ctx.number(item["sigma"], f"{path}.sigma") * angle_scale if item.get("sigma") is not None else 0.0
         stages.append(Stage(module=modules[name], sigma=sigma))
@@ -319,6 +372,8 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".") ->
 def load_assembly(path: str | os.PathLike, **urdf_options: Any) -> Assembly:
     """Read an assembly file (YAML; a ``.urdf`` file is imported, see :mod:`rmms_cli.urdf`)."""
     if str(path).lower().endswith(".urdf"):
+        if not os.path.isfile(path):
+            raise RmmsInputError("file not found" if not os.path.exists(path) else "not a file", source=str(path))
         from .urdf import load_urdf_assembly
 
         return load_urdf_assembly(path, **urdf_options)

@@ -75,20 +75,32 @@ def parse_transform_string(text: str, length_scale: float = 1.0, angle_scale: fl
             pass
         else:
             snippet = text[pos : pos + 20]
+            shown = text if len(text) <= 60 else text[:57] + "..."
             raise RmmsInputError(
-                f"cannot parse transform {text!r} at {snippet!r}: expected Trans(x,y,z), Rot(x|y|z,angle) or I"
+                f"cannot parse transform {shown!r} at character {pos + 1} ({snippet!r}): "
+                "expected Trans(x,y,z), Rot(x|y|z,angle) or I"
             )
         pos = m.end()
 
 
+def _short(value: Any, limit: int = 60) -> str:
+    """repr of a value, cut to ``limit`` characters (error messages stay one short line)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _number_list(value: Any, length: int, what: str) -> list[float]:
     if not isinstance(value, (list, tuple)) or len(value) != length:
-        raise RmmsInputError(f"{what} must be a list of {length} numbers, got {value!r}")
+        raise RmmsInputError(f"{what} must be a list of {length} numbers, got {_short(value)}")
     out = []
-    for v in value:
+    for k, v in enumerate(value):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise RmmsInputError(f"{what} must hold numbers, got {v!r}")
-        out.append(_finite(float(v), what))
+            raise RmmsInputError(f"{what} value {k + 1} must be a number, got {_short(v)}")
+        try:
+            x = float(v)
+        except OverflowError:
+            x = math.inf
+        out.append(_finite(x, f"{what} value {k + 1}"))
     return out
 
 
@@ -107,8 +119,8 @@ def parse_transform(value: Any, length_scale: float = 1.0, angle_scale: float = 
         if keys == {"matrix"}:
             rows = value["matrix"]
             if not isinstance(rows, (list, tuple)) or len(rows) != 4:
-                raise RmmsInputError(f"matrix must be a list of 4 rows of 4 numbers, got {rows!r}")
-            M = np.array([_number_list(r, 4, "each matrix row") for r in rows])
+                raise RmmsInputError(f"matrix must be a list of 4 rows of 4 numbers, got {_short(rows)}")
+            M = np.array([_number_list(r, 4, f"matrix row {i + 1}") for i, r in enumerate(rows)])
             defect = se3.rigid_defect(M)
             if defect:
                 raise RmmsInputError(f"matrix is not a rigid transform: {defect}")
@@ -124,5 +136,5 @@ def parse_transform(value: Any, length_scale: float = 1.0, angle_scale: float = 
         )
     raise RmmsInputError(
         f"a transform must be a string like 'Trans(0,0,0.1) Rot(x,90)', or a mapping with 'matrix' or 'xyz'/'rpy'; "
-        f"got {type(value).__name__} {value!r}"
+        f"got {type(value).__name__} {_short(value)}"
     )
