@@ -186,6 +186,14 @@ def pose_summary(T: np.ndarray) -> dict:
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SI units).")
 @click.option("--q-file", type=click.Path(dir_okay=False), help="CSV or JSON Lines file of joint vectors: batch FK, one result per row.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="With --q-file: write results here (CSV if it ends in .csv, else JSON Lines).")
+@click.option(
+    "--on-error",
+    type=click.Choice(["fail", "skip"]),
+    default=None,
+    help="With --q-file: stop at the first bad row (fail, default) or skip bad rows and list them at the end.",
+)
+@click.option("--resume", is_flag=True, help="With --q-file -o FILE: continue an interrupted run from the rows already in FILE.")
+@click.option("--chunk-size", type=int, default=None, metavar="N", help="With --q-file: rows computed and written together (default 256).")
 @config_options
 @user_errors
 def fk_command(
@@ -196,22 +204,44 @@ def fk_command(
     as_json: bool,
     q_file: str | None,
     output: str | None,
+    on_error: str | None,
+    resume: bool,
+    chunk_size: int | None,
     urdf_base: str | None,
     urdf_tip: str | None,
 ) -> None:
-    """Pose of the tool of CONFIG at joint values --q, computed from the DH table."""
+    """Pose of the tool of CONFIG at joint values --q, computed from the DH table.
+
+    With --q-file, a batch: one result per row, streamed to stdout or -o FILE;
+    exit status 130 when interrupted (the output keeps every finished row).
+    """
     from .fk import dh_frames, fk
 
+    if q_file is None:
+        for name, given in (("-o/--output", output is not None), ("--on-error", on_error is not None),
+                            ("--resume", resume), ("--chunk-size", chunk_size is not None)):
+            if given:
+                raise click.UsageError(f"{name} goes with --q-file")
+    elif q_text is not None:
+        raise click.UsageError("give either --q or --q-file, not both")
+    elif frames or as_json:
+        raise click.UsageError("--frames and --json are for a single --q; --q-file always writes JSON Lines or CSV")
     arm = load_arm(config, urdf_base, urdf_tip)
     if q_file is not None:
-        from .cmd_batch import batch_fk
+        from .batch import DEFAULT_CHUNK_SIZE, batch_fk
 
-        if q_text is not None:
-            raise click.UsageError("give either --q or --q-file, not both")
-        batch_fk(arm, q_file, output, rad=rad)
+        code = batch_fk(
+            arm,
+            q_file,
+            output,
+            rad=rad,
+            on_error=on_error or "fail",
+            resume=resume,
+            chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
+        )
+        if code:
+            raise SystemExit(code)
         return
-    if output is not None:
-        raise click.UsageError("-o/--output goes with --q-file")
     if q_text is None:
         q = np.zeros(arm.n)
     else:
