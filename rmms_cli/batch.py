@@ -494,7 +494,7 @@ def _check_options(on_error: str, chunk_size: int, resume: bool, output: str | N
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or not 1 <= chunk_size <= MAX_CHUNK_SIZE:
         raise RmmsInputError(f"expected an integer from 1 to {MAX_CHUNK_SIZE}, got {chunk_size!r}", source="--chunk-size")
     if resume and output is None:
-        raise RmmsInputError("--resume needs -o/--output FILE (the file to continue)", source="--resume")
+        raise RmmsInputError("needs -o/--output FILE (the output file of the run to continue)", source="--resume")
     if output is not None:
         if os.path.isdir(output):
             raise RmmsInputError("is a directory, expected an output file name", source=output)

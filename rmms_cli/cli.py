@@ -15,6 +15,7 @@ import numpy as np
 from . import __version__
 from .cli_common import (
     Arm,
+    UserError,
     clean,
     config_options,
     console,
@@ -221,11 +222,11 @@ def fk_command(
         for name, given in (("-o/--output", output is not None), ("--on-error", on_error is not None),
                             ("--resume", resume), ("--chunk-size", chunk_size is not None)):
             if given:
-                raise click.UsageError(f"{name} goes with --q-file")
+                raise UserError(f"{name} goes with --q-file")
     elif q_text is not None:
-        raise click.UsageError("give either --q or --q-file, not both")
+        raise UserError("give either --q or --q-file, not both")
     elif frames or as_json:
-        raise click.UsageError("--frames and --json are for a single --q; --q-file always writes JSON Lines or CSV")
+        raise UserError("--frames and --json are for a single --q; --q-file always writes JSON Lines or CSV")
     arm = load_arm(config, urdf_base, urdf_tip)
     if q_file is not None:
         from .batch import DEFAULT_CHUNK_SIZE, batch_fk

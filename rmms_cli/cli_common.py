@@ -19,6 +19,7 @@ import numpy as np
 
 from .assembly import Assembly, ModularChain
 from .errors import RmmsInputError
+from .transform_spec import MAX_ABS_VALUE
 
 #: Exit status for "inverse kinematics did not reach the target".
 EXIT_NOT_CONVERGED = 3
@@ -88,7 +89,15 @@ _SPLIT = re.compile(r"[\s,;]+")
 
 
 def parse_numbers(text: str, option: str, count: int | None = None, what: str = "numbers") -> np.ndarray:
-    """Parse ``"1 2, 3"`` into floats; ``count`` is the required length. Raises RmmsInputError naming the option."""
+    """Parse ``"1 2, 3"`` into floats; ``count`` is the required length.
+
+    Raises
+    ------
+    RmmsInputError
+        Naming the option, for a value that is not a number, not finite or
+        larger than :data:`rmms_cli.transform_spec.MAX_ABS_VALUE` in magnitude,
+        or for the wrong number of values.
+    """
     items = [t for t in _SPLIT.split(text.strip()) if t]
     values = []
     for k, item in enumerate(items):
@@ -98,6 +107,8 @@ def parse_numbers(text: str, option: str, count: int | None = None, what: str = 
             raise RmmsInputError(f"value {k + 1} ({item!r}) is not a number", source=option) from None
         if not math.isfinite(x):
             raise RmmsInputError(f"value {k + 1} ({item!r}) is not finite", source=option) from None
+        if abs(x) > MAX_ABS_VALUE:
+            raise RmmsInputError(f"value {k + 1} ({item!r}) is larger than the limit of {MAX_ABS_VALUE:g} in magnitude", source=option)
         values.append(x)
     if count is not None and len(values) != count:
         raise RmmsInputError(f"expected {count} {what}, got {len(values)}", source=option)

@@ -262,7 +262,12 @@ def _parse_module(ctx: _Ctx, name: str, spec: Any, path: str) -> Module:
     joint = ctx.require(spec, "joint", path, "'revolute' or 'prismatic'")
     if joint not in ("revolute", "prismatic"):
         raise ctx.error(_join(path, "joint"), f"expected 'revolute' or 'prismatic', got {_describe(joint)}{_suggest(joint, ['revolute', 'prismatic'])}")
-    Jo = ctx.transform(ctx.require(spec, "Jo", path, "lower connector -> joint origin"), _join(path, "Jo"))
+    try:
+        Jo = ctx.transform(ctx.require(spec, "Jo", path, "lower connector -> joint origin"), _join(path, "Jo"))
+    except RmmsInputError as exc:
+        if "its z axis" in exc.message:
+            raise RmmsInputError(exc.message + " (the z axis of Jo is the joint axis)", source=exc.source, key_path=exc.key_path) from None
+        raise
     Ju = ctx.transform(ctx.require(spec, "Ju", path, "joint origin -> upper connector"), _join(path, "Ju"))
     limits = None
     lpath = _join(path, "limits")
@@ -316,6 +321,8 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".") ->
         Directory against which a relative ``catalog`` path is resolved.
     """
     ctx = _Ctx(source)
+    if data is None:
+        raise ctx.error("", "the file is empty: expected an assembly (a mapping with 'sequence')")
     ctx.mapping(data, "", _ASSEMBLY_KEYS, "an assembly with 'sequence'")
     length_scale, angle_scale = _units(source, data.get("units"))
     ctx = _Ctx(source, length_scale, angle_scale)

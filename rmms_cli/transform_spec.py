@@ -83,6 +83,16 @@ def parse_transform_string(text: str, length_scale: float = 1.0, angle_scale: fl
         pos = m.end()
 
 
+def _axis_detail(M: np.ndarray) -> str:
+    """Which axis (column of the rotation block) of a (4, 4) matrix is not a unit vector, if any."""
+    norms = np.linalg.norm(M[:3, :3], axis=0)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > se3.RIGID_TOL)
+    if bad.size == 0:
+        return ""
+    k = int(bad[-1]) if abs(norms[2] - 1.0) > se3.RIGID_TOL else int(bad[0])
+    return f"; its {'xyz'[k]} axis (column {k + 1}) has length {norms[k]:.3g}, expected a unit vector"
+
+
 def _short(value: Any, limit: int = 60) -> str:
     """repr of a value, cut to ``limit`` characters (error messages stay one short line)."""
     text = repr(value)
@@ -123,7 +133,7 @@ def parse_transform(value: Any, length_scale: float = 1.0, angle_scale: float = 
             M = np.array([_number_list(r, 4, f"matrix row {i + 1}") for i, r in enumerate(rows)])
             defect = se3.rigid_defect(M)
             if defect:
-                raise RmmsInputError(f"matrix is not a rigid transform: {defect}")
+                raise RmmsInputError(f"matrix is not a rigid transform: {defect}{_axis_detail(M)}")
             M = se3.orthonormalize(M)
             M[:3, 3] *= length_scale
             return M

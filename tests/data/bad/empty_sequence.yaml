@@ -1,0 +1,3 @@
+name: empty_sequence
+catalog: ../../../modules_db/rmms.yaml
+sequence: []

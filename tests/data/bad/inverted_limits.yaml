@@ -1,0 +1,4 @@
+name: inverted_limits
+modules:
+  j: {kind: joint, joint: revolute, Jo: "", Ju: "", limits: [90, -90]}
+sequence: [j]

@@ -1,0 +1,3 @@
+name: missing_catalog
+catalog: no_such_catalog.yaml
+sequence: [roll_base]

@@ -1,0 +1,2 @@
+name: missing_sequence
+catalog: ../../../modules_db/rmms.yaml

@@ -1,0 +1,5 @@
+name: a
+catalog: ../../../modules_db/rmms.yaml
+sequence: [roll_base]
+---
+name: b

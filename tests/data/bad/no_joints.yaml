@@ -1,0 +1,3 @@
+name: no_joints
+catalog: ../../../modules_db/rmms.yaml
+sequence: [link_100, link_200]

@@ -1,0 +1,2 @@
+- roll_base
+- pivot_a

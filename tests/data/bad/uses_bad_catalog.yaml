@@ -1,0 +1,3 @@
+name: uses_bad_catalog
+catalog: catalog_bad.yaml
+sequence: [good]
