@@ -366,12 +366,43 @@ def singular_nudge(n: int) -> FloatArray:
     return NUDGE_SIZE * signs
 
 
+_PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89, 97)
+
+
+def halton(count: int, dim: int) -> FloatArray:
+    """The first ``count`` points (count, dim) of the Halton sequence in [0, 1)^dim, skipping 0.
+
+    Dimensions beyond the 25th reuse the bases cyclically with a per-cycle digit shift.
+    """
+    out = np.empty((count, dim))
+    k = np.arange(1, count + 1)
+    for j in range(dim):
+        base = _PRIMES[j % len(_PRIMES)]
+        i = k + (j // len(_PRIMES)) * 7919
+        f = np.ones(count)
+        r = np.zeros(count)
+        while np.any(i > 0):
+            f = f / base
+            r = r + f * (i % base)
+            i = i // base
+        out[:, j] = r
+    return out
+
+
 def random_starts(limits: FloatArray, prismatic: NDArray[np.bool_], count: int, seed: int | None) -> FloatArray:
-    """``count`` uniform random joint vectors (count, N) inside the limits (unbounded revolute: [-π, π])."""
+    """``count`` seeded quasi-random joint vectors (count, N) inside the limits (unbounded revolute: [-π, π]).
+
+    The points are a Halton sequence with a seeded random shift (modulo 1,
+    a Cranley-Patterson rotation): like uniform random starts, but spread
+    more evenly, so that a few restarts visit the different branches
+    (elbow up/down, wrist flip, ...) of the inverse kinematics.
+    """
     rng = np.random.default_rng(seed)
+    n = limits.shape[0]
     lo = np.where(np.isfinite(limits[:, 0]), limits[:, 0], -np.pi)
     hi = np.where(np.isfinite(limits[:, 1]), limits[:, 1], np.pi)
-    return lo + (hi - lo) * rng.random((count, limits.shape[0]))
+    u = np.mod(halton(count, n) + rng.random(n), 1.0)
+    return lo + (hi - lo) * u
 
 
 def check_options(options: IKOptions) -> None:
@@ -524,7 +555,7 @@ def solve_batch(
     bound = np.full(B, max_step)
     active = np.ones(B, dtype=bool)
     converged = np.zeros(B, dtype=bool)
-    # Best attempt per target: the attempt's last iterate error (max |scaled error|).
+    # Best iterate per target (norm of the scaled task error; -1 once converged).
     best_err = np.full(B, np.inf)
     best_q = q.copy()
     best_it = np.zeros(B, dtype=np.int64)
@@ -574,16 +605,18 @@ def solve_batch(
                     }
                 )
 
+        # Best iterate so far of every target (over all its attempts), by the norm of the scaled error.
+        better = done | (err_norm < best_err[idx])
+        if np.any(better):
+            b_idx = idx[better]
+            best_err[b_idx] = np.where(done[better], -1.0, err_norm[better])
+            best_q[b_idx] = qa[better]
+            best_it[b_idx] = it[b_idx]
+            best_attempt[b_idx] = attempt[b_idx]
+
         # Attempts that end now: converged, or out of iterations.
         ended = done | exhausted
         if np.any(ended):
-            e_idx = idx[ended]
-            better = done[ended] | (err[ended] < best_err[e_idx])
-            b_idx = e_idx[better]
-            best_err[b_idx] = err[ended][better]
-            best_q[b_idx] = qa[ended][better]
-            best_it[b_idx] = it[b_idx]
-            best_attempt[b_idx] = attempt[b_idx]
             converged[idx[done]] = True
             active[idx[done]] = False
             fail_idx = idx[exhausted]
