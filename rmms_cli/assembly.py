@@ -106,11 +106,11 @@ class ModularChain:
         return frames
 
     def length_scale(self) -> float:
-        """Characteristic size of the arm in metres: the summed lengths of all segments after the first.
+        """Characteristic size of the arm in metres: the summed lengths of all segments (base to tool).
 
         Used to make tolerances scale-aware; 1.0 when the arm has no extent at all.
         """
-        total = float(np.sum(np.linalg.norm(self.segments[1:, :3, 3], axis=-1)))
+        total = float(np.sum(np.linalg.norm(self.segments[:, :3, 3], axis=-1)))
         return total if total > 0 else 1.0
 
 

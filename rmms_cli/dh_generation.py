@@ -25,9 +25,13 @@ paper's footnote 4: offsets along y, tool orientation) goes into the constant
 modular FK for every q.
 
 Classification tolerances are scale-aware: two lines closer than
-``rel_tol · (arm size)`` count as meeting, and directions within ``ang_tol``
-radians count as parallel; the result is rebuilt from the snapped parameters,
-so what is printed is exactly what is evaluated.
+``rel_tol · (arm size)`` count as meeting. Nearly parallel lines are the one
+ill-conditioned case of standard DH: an angle s apart and offset by r, their
+common normal lies about r/s away. They are treated as parallel (cost ≈ s·size)
+only when that is cheaper than the rounding at that distance (≈ 1e-15·r/s);
+the worst case, s ≈ 3e-8·sqrt(r/size), is about 3e-8 of the arm's size, and
+outside 1e-10 < s < 1e-5 rad everything is exact to ~1e-12. The table is rebuilt
+from the snapped parameters, so what is printed is exactly what is evaluated.
 """
 
 from __future__ import annotations
@@ -46,8 +50,10 @@ FloatArray = NDArray[np.float64]
 
 #: Default relative length tolerance (fraction of the arm's size) for "lines meet".
 REL_TOL = 1e-10
-#: Default angular tolerance in radians for "lines are parallel".
-ANG_TOL = 1e-9
+#: Directions closer than this (radians) are parallel whatever the geometry.
+ANG_TOL = 1e-12
+#: Relative rounding error of a length computed through a few products (a few machine epsilons).
+_ROUNDING = 1e-15
 _ANGLE_SNAP = 1e-13
 
 
@@ -80,10 +86,11 @@ def base_frame(point: FloatArray, direction: FloatArray) -> FloatArray:
     z = _unit(direction)
     origin = point - np.dot(point, z) * z
     for ref in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
-        x = ref - np.dot(ref, z) * z
-        if np.linalg.norm(x) > 1e-6:
+        y = np.cross(z, ref)
+        if np.linalg.norm(y) > 1e-6:
             break
-    x = _unit(x)
+    # (z × ref) × z is ref - (ref·z) z without the cancellation when ref is nearly along z
+    x = _unit(np.cross(y, z))
     F = np.eye(4)
     F[:3, 0] = x
     F[:3, 1] = np.cross(z, x)
@@ -92,8 +99,19 @@ def base_frame(point: FloatArray, direction: FloatArray) -> FloatArray:
     return F
 
 
+def _dh_parallel(p: FloatArray, u: FloatArray, tol_len: float, tiny: float) -> tuple[float, float, float, float, str]:
+    """Row for (nearly) parallel axes in frame i-1 coordinates: d = 0, a = distance, α = 0 or π."""
+    alpha = 0.0 if u[2] > 0 else math.pi
+    radial = (p - (p[2] / u[2]) * u)[:2]  # the new axis where it crosses the plane z = 0
+    dist = float(np.linalg.norm(radial))
+    if dist < tol_len:
+        return 0.0, 0.0, 0.0, alpha, "coincident"
+    theta = math.atan2(radial[1], radial[0])
+    return _snap_angle(theta), 0.0, _snap_length(dist, tiny), alpha, "parallel"
+
+
 def _dh_step(
-    F: FloatArray, point: FloatArray, direction: FloatArray, tol_len: float, ang_tol: float
+    F: FloatArray, point: FloatArray, direction: FloatArray, tol_len: float, ang_tol: float, scale: float
 ) -> tuple[float, float, float, float, str]:
     """DH row (θ, d, a, α, case) from frame i-1 (world_T_dh{i-1}) to the next joint's axis line."""
     R, O = F[:3, :3], F[:3, 3]
@@ -102,18 +120,18 @@ def _dh_step(
     s = math.hypot(u[0], u[1])
     tiny = 1e-3 * tol_len
     if s < ang_tol:
-        alpha = 0.0 if u[2] > 0 else math.pi
-        radial = (p - (p[2] / u[2]) * u)[:2]
-        dist = float(np.linalg.norm(radial))
-        if dist < tol_len:
-            return 0.0, 0.0, 0.0, alpha, "coincident"
-        theta = math.atan2(radial[1], radial[0])
-        return _snap_angle(theta), 0.0, _snap_length(dist, tiny), alpha, "parallel"
+        return _dh_parallel(p, u, tol_len, tiny)
     n = np.array([-u[1], u[0], 0.0]) / s  # e_z × u, normalized
     signed = float(np.dot(n, p))
     b = u[2]
-    s_line = (p[2] * b - np.dot(p, u)) / (s * s)
+    # Closest points: t along z_{i-1}, s_line along the new axis. p_z·b - p·u is written as
+    # -(p_x u_x + p_y u_y): the same number without cancellation when the axes are nearly parallel.
+    s_line = -(p[0] * u[0] + p[1] * u[1]) / (s * s)
     t = float(p[2] + s_line * b)
+    if s * scale < _ROUNDING * abs(t):
+        # Nearly parallel axes whose common normal lies very far away: rounding at that distance
+        # (about 1e-15·|t|) would cost more than treating them as parallel (about s·scale).
+        return _dh_parallel(p, u, tol_len, tiny)
     if abs(signed) < tol_len:
         case, a = "intersecting", 0.0
         if abs(n[0]) > 1e-12:
@@ -165,7 +183,9 @@ def generate_dh(
     rel_tol
         Two axes closer than ``rel_tol`` times the arm's size (metres) meet.
     ang_tol
-        Two axes whose directions differ by less than ``ang_tol`` radians are parallel.
+        Two axes whose directions differ by less than ``ang_tol`` radians are parallel. Axes
+        further apart are also treated as parallel when their common normal is so far away
+        (|t| > s·size / 1e-15) that rounding there would cost more than the snap.
 
     Returns
     -------
@@ -178,13 +198,14 @@ def generate_dh(
         raise RmmsInputError("the assembly has no joints: a DH table needs at least one joint module")
     W = chain.joint_frames_home()
     world_T_tool = W[-1] @ chain.segments[-1]
-    tol_len = rel_tol * chain.length_scale()
+    scale = chain.length_scale()
+    tol_len = rel_tol * scale
     F = base_frame(W[0, :3, 3], W[0, :3, 2])
     base = F.copy()
     rows = []
     cases = []
     for i in range(1, n):
-        theta, d, a, alpha, case = _dh_step(F, W[i, :3, 3], W[i, :3, 2], tol_len, ang_tol)
+        theta, d, a, alpha, case = _dh_step(F, W[i, :3, 3], W[i, :3, 2], tol_len, ang_tol, scale)
         rows.append((theta, d, a, alpha))
         cases.append(case)
         F = F @ dh_matrices(theta, d, a, alpha)
