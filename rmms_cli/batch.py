@@ -190,6 +190,16 @@ def _csv_header(path: str, lineno: int, text: str, choices: Sequence[Sequence[st
     """
     names = [c.strip().strip('"').strip().lower() for c in text.split(",")]
     where = f"line {lineno}"
+
+    def _numeric(word: str) -> bool:
+        try:
+            float(word)
+            return True
+        except ValueError:
+            return False
+
+    if all(_numeric(name) for name in names):
+        raise RmmsInputError(f"the first line must be a header naming the columns {what}, got numbers", source=path, key_path=where)
     for k, name in enumerate(names):
         if name in names[:k]:
             raise RmmsInputError(f"column {name!r} appears twice in the header", source=path, key_path=where)
@@ -201,7 +211,11 @@ def _csv_header(path: str, lineno: int, text: str, choices: Sequence[Sequence[st
     unknown = [n for n in names if n not in best]
     missing = [c for c in best if c not in names]
     if unknown:
-        detail = f"unknown column {unknown[0]!r}{_suggest(unknown[0], everything)}"
+        if len(unknown) == 1 and len(missing) == 1:
+            hint = f" (did you mean {missing[0]!r}?)"
+        else:
+            hint = _suggest(unknown[0], missing or everything)
+        detail = f"unknown column {unknown[0]!r}{hint}"
     else:
         detail = f"missing column {missing[0]!r}"
     raise RmmsInputError(f"header: {detail}; expected the columns {what}", source=path, key_path=where)
@@ -209,6 +223,13 @@ def _csv_header(path: str, lineno: int, text: str, choices: Sequence[Sequence[st
 
 def _csv_row(path: str, lineno: int, text: str, header: tuple[str, ...], index: list[int]) -> list[float]:
     fields = text.split(",")
+    if len(fields) == len(header):
+        try:  # fast path; any problem is located and explained by the slow path below
+            values = [float(fields[i]) for i in index]
+            if sum(map(abs, values)) <= MAX_ABS_VALUE:  # False for nan and inf; large values take the slow path
+                return values
+        except ValueError:
+            pass
     if len(fields) != len(header):
         raise RmmsInputError(
             f"expected {len(header)} comma-separated values ({','.join(header)}), got {len(fields)}",
@@ -302,6 +323,9 @@ def _csv_cell(v: Any) -> str:
     return text
 
 
+_JSON = json.JSONEncoder(allow_nan=False)
+
+
 @dataclass
 class _Layout:
     """How results become output lines, and how existing output lines are read back for --resume."""
@@ -338,7 +362,8 @@ class _Layout:
 
     def line(self, row: int, result: dict) -> str:
         if not self.csv:
-            return json.dumps({"row": row, **{k: result[k] for k in self.keys}}, allow_nan=False) + "\n"
+            # result holds exactly self.keys, in order: splice "row" in front of its JSON object.
+            return f'{{"row": {row:d}, {_JSON.encode(result)[1:]}\n'
         q = result["q"]
         if self.kind == "ik":
             qcells = [_csv_cell(v) for v in q] if q is not None else [""] * self.n
@@ -470,6 +495,8 @@ class _Progress:
 
         total = None
         try:
+            if not os.path.isfile(path):  # a pipe or FIFO cannot be read twice
+                raise OSError
             with open(path, "rb") as fh:
                 total = sum(block.count(b"\n") for block in iter(lambda: fh.read(1 << 20), b""))
         except OSError:
@@ -616,8 +643,8 @@ def _run(
                     raise RuntimeError(f"internal error: {len(results)} results for {len(rows)} rows")
                 try:
                     text = "".join(layout.line(r, res) for r, res in zip(rows, results))
-                except ValueError as exc:
-                    raise RuntimeError(f"internal error: a result in lines {rows[0]}-{rows[-1]} is not finite ({exc})") from None
+                except (ValueError, TypeError) as exc:
+                    raise RuntimeError(f"internal error: a result in lines {rows[0]}-{rows[-1]} is not finite or not JSON ({exc})") from None
                 with guard.protect():
                     out.write(text)
                     out.flush()
@@ -765,22 +792,33 @@ def run_ik_targets(
         )
 
 
+_PLAIN_TYPES = (bool, int, float, str, list, type(None))
+
+
+def _plain(v: Any) -> Any:
+    """numpy arrays and scalars -> JSON-ready Python values (-0.0 -> 0.0)."""
+    if isinstance(v, np.ndarray):
+        return (v.astype(float) + 0.0).tolist() if v.dtype != bool else v.tolist()
+    if isinstance(v, np.bool_):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.floating):
+        return float(v) + 0.0
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
 def _ik_result(result: dict) -> dict:
-    missing = [k for k in IK_KEYS if k not in result]
-    if missing:
-        raise RuntimeError(f"internal error: an IK result lacks the keys {missing}")
-    out = {}
-    for k in IK_KEYS:
-        v = result[k]
-        if isinstance(v, np.ndarray):
-            v = (v.astype(float) + 0.0).tolist()
-        elif isinstance(v, np.bool_):
-            v = bool(v)
-        elif isinstance(v, np.integer):
-            v = int(v)
-        elif isinstance(v, np.floating):
-            v = float(v) + 0.0
-        out[k] = v
+    """The contract keys of one solver result, in order, as plain Python values."""
+    try:
+        out = {k: result[k] for k in IK_KEYS}
+    except (KeyError, TypeError):
+        raise RuntimeError(f"internal error: an IK result must be a dict with the keys {IK_KEYS}, got {result!r:.200}") from None
+    for k, v in out.items():
+        if type(v) not in _PLAIN_TYPES:
+            out[k] = _plain(v)
     return out
 
 
