@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from rmms_cli import se3
@@ -150,10 +150,31 @@ _sigmas = st.one_of(
 )
 
 
-@settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def in_ill_conditioned_band(asm: Assembly) -> bool:
+    """True when two consecutive axes are between 1e-11 and 1e-5 rad from parallel.
+
+    There no standard DH table is exact to 1e-9 (see the dh_generation docstring; the bound that
+    holds there is tested separately below). Random compositions of tilts land there only rarely.
+    """
+    W = asm.chain().joint_frames_home()
+    s = np.linalg.norm(np.cross(W[:-1, :3, 2], W[1:, :3, 2]), axis=-1)
+    return bool(np.any((s > 1e-11) & (s < 1e-5)))
+
+
+@settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(asm=assemblies(), seed=st.integers(0, 2**32 - 1))
 def test_dh_fk_equals_modular_fk_for_random_chains(asm: Assembly, seed: int) -> None:
+    assume(not in_ill_conditioned_band(asm))
     assert_dh_matches_modular(asm, np.random.default_rng(seed), n_q=8)
+
+
+@pytest.mark.parametrize("tilt", np.logspace(-11, -5, 13))
+@pytest.mark.parametrize("offset", [1e-6, 0.05, 0.3])
+def test_nearly_parallel_band_meets_its_documented_bound(tilt, offset):
+    """Inside the band the error stays below 5e-8 of the arm's size (the docstring says ~3e-8)."""
+    a = revolute("a", "Trans(0,0,0.05) Rot(x,-90)", "Rot(x,90)")
+    b = revolute("b", f"Trans({offset},0,0.05) Rot(x,-90) Rot(y,{math.degrees(tilt)})", "Rot(x,90) Trans(0,0,0.1)")
+    assert_dh_matches_modular(arm(a, LINK, b), np.random.default_rng(14), tol=5e-8)
 
 
 # ---------------------------------------------------------------- one test per geometric case
