@@ -36,5 +36,7 @@ class RmmsInputError(ValueError):
     def __str__(self) -> str:
         parts = [p for p in (self.source, self.key_path) if p]
         text = ": ".join(parts + [self.message])
-        # Always one line: a key or value holding a line break is shown escaped.
-        return text.replace("\r", "\\r").replace("\n", "\\n")
+        # Always one printable line: line breaks and control characters in a key or value are shown escaped.
+        if text.isprintable():
+            return text
+        return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)

@@ -147,7 +147,15 @@ def load_yaml(path: str | os.PathLike) -> Any:
     except UnicodeDecodeError as exc:
         line = raw[: exc.start].count(b"\n") + 1
         raise RmmsInputError(f"line {line}: not UTF-8 text (byte {exc.start}); save the file as UTF-8", source=source) from None
-    loader = _StrictLoader(text)
+    try:
+        loader = _StrictLoader(text)
+    except yaml.reader.ReaderError as exc:
+        line = text[: exc.position].count("\n") + 1
+        code = exc.character if isinstance(exc.character, int) else ord(str(exc.character)[:1] or "\0")
+        raise RmmsInputError(
+            f"line {line}: invalid YAML: unacceptable character #x{code:04x} (control characters are not allowed)",
+            source=source,
+        ) from None
     try:
         node = loader.get_single_node()
         _check_nodes(node, MAX_YAML_NODES)

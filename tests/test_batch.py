@@ -523,7 +523,7 @@ def fk_job(tmp_path_factory):
     return d / "q.csv", ref.read_text().splitlines()
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_fk_q_file_interrupt_then_resume(tmp_path: Path, fk_job, sig) -> None:
     q_file, ref_lines = fk_job
     out = tmp_path / "out.jsonl"
@@ -628,7 +628,7 @@ def ik_job(tmp_path_factory):
     return d / "t.csv", T, _jsonl(ref)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_ik_targets_interrupt_then_resume(tmp_path: Path, ik_job, arm6, sig) -> None:
     targets, T, ref = ik_job
     out = tmp_path / "out.jsonl"
