@@ -65,19 +65,32 @@ def link_matrices(dh: DHTable, q: ArrayLike) -> FloatArray:
 _Columns = tuple[float, float, float, float, float, float, float, float, float, float, float, float]
 
 
-def _rows_py(dh: DHTable) -> list[tuple[bool, float, float, float, float, float]]:
-    """Per joint (prismatic, theta, d, a, cos α, sin α) as Python floats."""
-    alpha = dh.alpha.tolist()
-    return list(
-        zip(
-            dh.prismatic.tolist(),
-            dh.theta.tolist(),
-            dh.d.tolist(),
-            dh.a.tolist(),
-            [math.cos(x) for x in alpha],
-            [math.sin(x) for x in alpha],
-        )
-    )
+def _joint_trig(dh: DHTable, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """cos θ_i, sin θ_i and d_i at joint values q of shape (N, ...) (joints first): three (N, ...) arrays.
+
+    Both paths take their trigonometry from here, so that they see the same numbers.
+    """
+    shape = (-1,) + (1,) * (q.ndim - 1)
+    if not dh.prismatic.any():  # the same numbers as below, with fewer calls
+        theta = q + dh.theta.reshape(shape)
+        return np.cos(theta), np.sin(theta), np.broadcast_to(dh.d.reshape(shape), q.shape)
+    prismatic = dh.prismatic.reshape(shape)
+    theta = np.where(prismatic, 0.0, q) + dh.theta.reshape(shape)
+    d = np.where(prismatic, q, 0.0) + dh.d.reshape(shape)
+    return np.cos(theta), np.sin(theta), d
+
+
+def _joint_trig_py(dh: DHTable, q: FloatArray) -> tuple[list[float], list[float], list[float]]:
+    """:func:`_joint_trig` for one q (N,), as Python lists (same numbers, fewer calls)."""
+    if dh.prismatic.any():
+        return tuple(v.tolist() for v in _joint_trig(dh, q))  # type: ignore[return-value]
+    theta = q + dh.theta
+    return np.cos(theta).tolist(), np.sin(theta).tolist(), dh.d.tolist()
+
+
+def _alpha_trig(dh: DHTable) -> tuple[list[float], list[float]]:
+    """cos α_i and sin α_i as Python floats (the same values in both paths)."""
+    return np.cos(dh.alpha).tolist(), np.sin(dh.alpha).tolist()
 
 
 def _columns_py(T: FloatArray) -> _Columns:
@@ -87,19 +100,17 @@ def _columns_py(T: FloatArray) -> _Columns:
 
 
 def _chain_py(dh: DHTable, q: FloatArray, frames: list[_Columns] | None = None) -> _Columns:
-    """world_T_dhN at one q (N,), as 12 floats (see :func:`_columns_py`); appends every frame to ``frames``."""
+    """world_T_dhN at one q (N,), as 12 floats (see :func:`_columns_py`); appends every frame to ``frames``.
+
+    The same operations, in the same order, as :func:`_chain_block` on one pose.
+    """
     x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = _columns_py(dh.base)
     modified = dh.convention == "modified"
-    cos, sin = math.cos, math.sin
+    ct, st, dv = _joint_trig_py(dh, q)
+    cos_alpha, sin_alpha = _alpha_trig(dh)
     if frames is not None:
         frames.append((x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2))
-    for qi, (prismatic, theta, d, a, ca, sa) in zip(q.tolist(), _rows_py(dh)):
-        if prismatic:
-            d = d + qi
-        else:
-            theta = theta + qi
-        c = cos(theta)
-        s = sin(theta)
+    for c, s, d, a, ca, sa in zip(ct, st, dv, dh.a.tolist(), cos_alpha, sin_alpha):
         if modified:
             # Rx(α): y <- cα y + sα z, z <- cα z - sα y
             if not (ca == 1.0 and sa == 0.0):
@@ -273,20 +284,11 @@ def _store(cols: tuple[FloatArray, ...], plan: list[list[float] | None] | None, 
     out[:, 3, 3] = 1.0
 
 
-def _joint_trig(dh: DHTable, qT: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """cos θ, sin θ (N, B) and d (N, B) for the block's joint values qT (N, B)."""
-    revolute = ~dh.prismatic
-    theta = np.add(np.where(revolute[:, None], qT, 0.0), dh.theta[:, None])
-    d = np.add(np.where(dh.prismatic[:, None], qT, 0.0), dh.d[:, None])
-    return np.cos(theta), np.sin(theta), d
-
-
 def _chain_block(dh: DHTable, qT: FloatArray, blk: _Block, record=None) -> None:
     """Propagate T = base · A_1 ⋯ A_N over a block of joint vectors qT (N, B); ``record(i, cols)`` sees every frame."""
     modified = dh.convention == "modified"
     ct, st, dvar = _joint_trig(dh, qT)
-    cos_alpha = np.cos(dh.alpha).tolist()
-    sin_alpha = np.sin(dh.alpha).tolist()
+    cos_alpha, sin_alpha = _alpha_trig(dh)
     a_list = dh.a.tolist()
     d_list = dh.d.tolist()
     prismatic = dh.prismatic.tolist()
@@ -375,12 +377,12 @@ def dh_frames(dh: DHTable, q: ArrayLike) -> FloatArray:
         ``world_T_dh_i`` for i = 0..N (frame 0 is ``base``), then ``world_T_tool``.
     """
     q = check_q(dh, q)
-    if q.ndim == 2:
+    if q.ndim == 2 and q.shape[0] != 1:
         return _frames_batch(dh, q)
     cols: list[_Columns] = []
-    last = _chain_py(dh, q, cols)
+    last = _chain_py(dh, q.reshape(-1), cols)
     frames = np.array([_matrix_py(c) for c in cols] + [_times_tool_py(last, dh.tool)])
-    return frames
+    return frames if q.ndim == 1 else frames[None]
 
 
 def fk(dh: DHTable, q: ArrayLike) -> FloatArray:
@@ -402,6 +404,7 @@ def fk(dh: DHTable, q: ArrayLike) -> FloatArray:
         ``base · A_1 ⋯ A_N · tool`` of :func:`link_matrices`.
     """
     q = check_q(dh, q)
-    if q.ndim == 2:
+    if q.ndim == 2 and q.shape[0] != 1:
         return _fk_batch(dh, q)
-    return _times_tool_py(_chain_py(dh, q), dh.tool)
+    T = _times_tool_py(_chain_py(dh, q.reshape(-1)), dh.tool)
+    return T if q.ndim == 1 else T[None]

@@ -73,7 +73,9 @@ def test_batch_fk_equals_single_fk_and_the_definition(arm, convention, monkeypat
     batch = fk(dh, Q)
     single = np.array([fk(dh, q) for q in Q])
     assert batch.shape == (Q.shape[0], 4, 4)
-    assert np.abs(batch - single).max() <= TOL
+    # The two paths do the same IEEE operations in the same order: equal, not just close
+    # (rmms_cli.ik relies on it for "solve_batch gives each target what solve gives it").
+    np.testing.assert_array_equal(batch, single)
     ref = definition_frames(dh, Q)
     assert np.abs(batch - ref[:, -1]).max() <= TOL
     # and the DH FK is the arm's modular FK (the ground truth)
@@ -90,7 +92,7 @@ def test_batch_frames_equal_single_frames_and_the_definition(arm, convention, mo
     batch = dh_frames(dh, Q)
     single = np.array([dh_frames(dh, q) for q in Q])
     assert batch.shape == (Q.shape[0], dh.n_joints + 2, 4, 4)
-    assert np.abs(batch - single).max() <= TOL
+    np.testing.assert_array_equal(batch, single)
     assert np.abs(batch - definition_frames(dh, Q)).max() <= TOL
     assert np.abs(batch[:, -1] - fk(dh, Q)).max() <= TOL
 
@@ -125,7 +127,7 @@ def test_batch_equals_single_for_any_joint_values(rows):
     Q = np.array(rows)
     batch = fk(dh, Q)
     for k, q in enumerate(Q):
-        assert np.abs(batch[k] - fk(dh, q)).max() <= TOL
+        np.testing.assert_array_equal(batch[k], fk(dh, q))
     assert np.abs(batch - definition_frames(dh, Q)[:, -1]).max() <= TOL
 
 
