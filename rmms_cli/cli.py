@@ -60,7 +60,8 @@ def main() -> None:
     """Kinematics of reconfigurable modular manipulators (Kelmar & Khosla).
 
     CONFIG is an assembly YAML file (or a URDF file). Exit status: 0 success,
-    2 invalid input, 3 inverse kinematics did not reach the target.
+    2 invalid input, 3 inverse kinematics did not reach the target, 130 a
+    batch run (--targets, --q-file) was interrupted.
     """
 
 
