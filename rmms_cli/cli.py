@@ -21,11 +21,10 @@ from .cli_common import (
     console,
     echo_json,
     fmt_number,
-    joint_values_from_user,
+    joint_values_option,
     limit_violations,
     load_arm,
     matrix_table,
-    parse_numbers,
     user_errors,
     warn,
 )
@@ -244,10 +243,7 @@ def fk_command(
         if code:
             raise SystemExit(code)
         return
-    if q_text is None:
-        q = np.zeros(arm.n)
-    else:
-        q = joint_values_from_user(arm, parse_numbers(q_text, "--q", arm.n, "joint values"), rad)
+    q = joint_values_option(arm, q_text, "--q", rad)
     for line in limit_violations(arm, q):
         warn(line)
     T = fk(arm.dh, q)

@@ -122,6 +122,18 @@ def joint_values_from_user(arm: Arm, values: np.ndarray, radians: bool) -> np.nd
     return np.where(arm.chain.prismatic, values, np.radians(values))
 
 
+def joint_values_option(arm: Arm, text: str | None, option: str = "--q", radians: bool = False) -> np.ndarray:
+    """A ``--q``-style option -> SI joint values (N,); the home position (zeros) when ``text`` is None.
+
+    Revolute values are degrees unless ``radians``; prismatic values are metres. Raises
+    RmmsInputError naming the option when the count or a value is wrong.
+    """
+    if text is None:
+        return np.zeros(arm.n)
+    values = parse_numbers(text, option, arm.n, "joint values")
+    return joint_values_from_user(arm, values, radians)
+
+
 def joint_values_to_user(arm: Arm, q: np.ndarray) -> np.ndarray:
     """SI joint values -> degrees (revolute) and metres (prismatic)."""
     return np.where(arm.chain.prismatic, q, np.degrees(q))

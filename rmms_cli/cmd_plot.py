@@ -6,12 +6,11 @@ import os
 import re
 
 import click
-import numpy as np
 
 from .cli_common import (
     UserError,
     config_options,
-    joint_values_from_user,
+    joint_values_option,
     limit_violations,
     load_arm,
     parse_numbers,
@@ -81,10 +80,7 @@ def plot(
         elev, azim = parse_numbers(view_text, "--view", 2, "angles (elevation azimuth)")
         view = (float(elev), float(azim))
     arm = load_arm(config, urdf_base, urdf_tip)
-    if q_text is None:
-        q = np.zeros(arm.n)
-    else:
-        q = joint_values_from_user(arm, parse_numbers(q_text, "--q", arm.n, "joint values"), rad)
+    q = joint_values_option(arm, q_text, "--q", rad)
     for line in limit_violations(arm, q):
         warn(line)
     try:
