@@ -418,7 +418,8 @@ def table(results: dict[str, Any]) -> str:
         rtb_import = s.get('python -c "import roboticstoolbox"')
         for label, v in s.items():
             if label.startswith("rmms"):
-                lines.append(f"| – | start-up: `{label}` (s) | {v:.3f} | {_f(rtb_import, '.3f')} (import) | {_f(ratio(v, rtb_import), '.2f')} |")
+                rtb_cell = "–" if rtb_import is None else f"{rtb_import:.3f} (`import roboticstoolbox`)"
+                lines.append(f"| – | start-up: `{label}` (s) | {v:.3f} | {rtb_cell} | {_f(ratio(v, rtb_import), '.2f')} |")
         lines.append(f"| – | start-up: `python -c pass` (s) | {s['python -c pass']:.3f} | | |")
     return "\n".join(lines)
 
