@@ -28,8 +28,6 @@ they give the same numbers (up to the last-place difference between
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
