@@ -78,23 +78,11 @@ def singularity(config: str, plot_path: str | None, lambda0: float | None, as_js
 
 
 def _plot(results: dict, path: str, name: str) -> None:
-    import matplotlib
+    """ω along the path for every method (the paper's Figures 6-7 idea), as a PNG at ``path``."""
+    from .plot import render_series
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for m, r in results.items():
-        w = np.maximum(r["omega"], 1e-300)
-        ax.semilogy(np.arange(w.size), w, marker="o", ms=3, label=f"{m} (ω_f = {r['omega_end']:.2e})")
-    ax.set_xlabel("path point")
-    ax.set_ylabel("ω (scaled arm)")
-    ax.set_title(f"{name}: manipulability along the path")
-    ax.legend()
-    fig.tight_layout()
+    series = {f"{m} (ω_f = {r['omega_end']:.2e})": np.maximum(r["omega"], 1e-300) for m, r in results.items()}
     try:
-        fig.savefig(path)
+        render_series(series, path, title=f"{name}: manipulability along the path", ylabel="ω (scaled arm)", xlabel="path point")
     except (OSError, ValueError) as exc:
         raise UserError(f"--plot: cannot write {path}: {exc}") from None
-    finally:
-        plt.close(fig)
