@@ -83,6 +83,7 @@ orientation error (the rotation angle) at most ``√3 · 5e-7 < 1e-6`` rad.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -92,16 +93,18 @@ from . import se3
 from .dh_table import DHTable
 from .errors import RmmsInputError
 from .fk import dh_frames
-from .jacobian import jacobian_from_frames, scaled_jacobian, task_rows
+from .jacobian import jacobian_from_frames, manipulability_from_jacobian, scaled_jacobian, task_rows
 
 FloatArray = NDArray[np.float64]
 
 #: Default convergence tolerance on every element of the scaled pose error.
 DEFAULT_EPS = 5e-7
 #: Default iteration bound per attempt.
-DEFAULT_MAX_ITER = 100
+DEFAULT_MAX_ITER = 50
+#: Default number of restarts (extra attempts from random starts).
+DEFAULT_RESTARTS = 30
 #: Default largest element of one step (rad, or scaled length for prismatic joints).
-DEFAULT_MAX_STEP = 0.5
+DEFAULT_MAX_STEP = 1.0
 #: The paper's threshold on ω_{k+1}/ω_k.
 DEFAULT_MU = 1.0 / math.sqrt(10.0)
 #: Relative cut-off on singular values (times max σ); smaller ones count as zero.
@@ -113,6 +116,25 @@ SINGULAR_RCOND = 1e-9
 #: Size (rad, or scaled length) of the fixed nudge that moves an exactly singular iterate off the singularity.
 NUDGE_SIZE = 0.02
 METHODS = ("sr", "pinv")
+#: Targets farther than this from the origin (m) are rejected as input errors (no arm reaches them).
+MAX_TARGET_DISTANCE = 1e6
+#: Seed of the random restarts when ``IKOptions.seed`` is None (every run is reproducible).
+DEFAULT_SEED = 0
+#: The Cholesky path is used when every pivot² exceeds this times the largest diagonal element of J J^T.
+CHOL_RCOND = 1e-10
+#: Halvings of a step that does not decrease the error before the attempt counts as stalled.
+MAX_BACKTRACK = 4
+#: Stall test: an attempt ends when |e|² has not fallen below STALL_FACTOR times its value STALL_WINDOW steps before.
+STALL_WINDOW = 5
+STALL_FACTOR = 0.5
+_TWO_PI = 2.0 * math.pi
+_NONE = np.iinfo(np.int64).max
+#: Room for parallel restart attempts in the vector of :func:`solve_batch`: at least this many rows.
+PARALLEL_MIN = 16
+#: At most this many attempts of one target run at once.
+PARALLEL_MAX = 8
+#: Relative shift added to J J^T before the Cholesky factorisation (keeps it defined at singular J).
+CHOL_SHIFT = 1e-12
 
 
 @dataclass(frozen=True)
@@ -139,7 +161,7 @@ class IKOptions:
     restarts
         Extra attempts from seeded random starts when an attempt fails, ≥ 0.
     seed
-        Seed of the random starts; None -> fresh entropy.
+        Seed of the random restarts; None -> :data:`DEFAULT_SEED` (every run is reproducible).
     trace
         Record every iteration in :attr:`IKResult.trace`.
     max_step
@@ -153,7 +175,7 @@ class IKOptions:
     lambda0: float | None = None
     damping: float | None = None
     task: str = "full"
-    restarts: int = 10
+    restarts: int = DEFAULT_RESTARTS
     seed: int | None = None
     trace: bool = False
     max_step: float | None = DEFAULT_MAX_STEP
@@ -351,7 +373,9 @@ def apply_limits(q: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]
     w = np.where(outside, np.where(to_hi <= to_lo, hi_f, lo_f), w)
     revolute = np.where(bounded, w, wrapped_free)
     prism = np.clip(q, lo, hi)
-    return np.where(prismatic, prism, revolute)
+    out = np.where(prismatic, prism, revolute)
+    inside = np.where(bounded | prismatic, (q >= lo) & (q <= hi), (q >= -np.pi) & (q < np.pi))
+    return np.where(inside, q, out)  # values already inside are kept exactly
 
 
 def singular_nudge(n: int) -> FloatArray:
@@ -433,32 +457,423 @@ def check_options(options: IKOptions) -> None:
 
 
 def check_targets(world_T_targets: ArrayLike) -> FloatArray:
-    """Targets as a (B, 4, 4) float array; raises RmmsInputError for a non-rigid or non-finite pose."""
+    """Targets as a (B, 4, 4) float array.
+
+    Raises
+    ------
+    RmmsInputError
+        For a pose that is not a rigid transform (:func:`rmms_cli.se3.rigid_defect`:
+        non-finite, not orthonormal, a reflection, a bad last row) or whose
+        position is farther than :data:`MAX_TARGET_DISTANCE` m from the origin.
+    """
     T = np.asarray(world_T_targets, dtype=float)
     if T.ndim == 2:
         T = T[None]
     if T.ndim != 3 or T.shape[-2:] != (4, 4):
         raise RmmsInputError(f"expected target poses of shape (B, 4, 4), got {T.shape}", source="target")
-    for b in range(T.shape[0]):
+    # Vectorized screen (the same tests as se3.rigid_defect); the message comes from rigid_defect.
+    with np.errstate(invalid="ignore", over="ignore"):
+        R = T[:, :3, :3]
+        ortho = np.max(np.abs(np.einsum("bji,bjk->bik", R, R) - np.eye(3)), axis=(1, 2)) if T.shape[0] else np.zeros(0)
+        det = np.linalg.det(R) if T.shape[0] else np.zeros(0)
+        last = np.max(np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) if T.shape[0] else np.zeros(0)
+        dist = np.linalg.norm(T[:, :3, 3], axis=-1)
+    suspect = ~np.all(np.isfinite(T), axis=(1, 2)) | ~(ortho <= se3.RIGID_TOL) | ~(np.abs(det - 1.0) <= se3.RIGID_TOL) | ~(last <= se3.RIGID_TOL)
+    for b in np.flatnonzero(suspect | ~(dist <= MAX_TARGET_DISTANCE)):
+        where = "target" if T.shape[0] == 1 else f"target {b + 1}"
         defect = se3.rigid_defect(T[b])
         if defect is not None:
-            where = "target" if T.shape[0] == 1 else f"target {b + 1}"
             raise RmmsInputError(f"not a rigid transform: {defect}", source=where)
+        if not dist[b] <= MAX_TARGET_DISTANCE:
+            raise RmmsInputError(
+                f"target position is {dist[b]:.3g} m from the origin; expected at most {MAX_TARGET_DISTANCE:g} m", source=where
+            )
     return T
 
 
+# --------------------------------------------------------------------------- single target: Python floats
+
+
+class _Arm:
+    """Constants of one DH table for the lean single-target path, as Python floats and lists.
+
+    Attributes hold the DH parameters (``theta``, ``d``, ``a``, ``cos α``, ``sin α``),
+    the base columns, the tool rotation/translation, the scale s (m), the
+    limits and the task rows, so that one iteration makes no numpy call in the
+    well-conditioned case.
+    """
+
+    def __init__(self, dh: DHTable, rows: NDArray[np.intp]):
+        self.n = dh.n_joints
+        self.modified = dh.convention == "modified"
+        self.prismatic = [bool(v) for v in dh.prismatic]
+        self.theta = dh.theta.tolist()
+        self.d = dh.d.tolist()
+        self.a = dh.a.tolist()
+        self.ca = np.cos(dh.alpha).tolist()
+        self.sa = np.sin(dh.alpha).tolist()
+        b = dh.base.tolist()
+        self.base = (b[0][0], b[1][0], b[2][0], b[0][1], b[1][1], b[2][1], b[0][2], b[1][2], b[2][2], b[0][3], b[1][3], b[2][3])
+        t = dh.tool.tolist()
+        self.tool_R = [t[0][:3], t[1][:3], t[2][:3]]
+        self.tool_p = [t[0][3], t[1][3], t[2][3]]
+        self.scale = float(dh.length_scale())
+        self.inv_s = 1.0 / self.scale
+        lo = dh.limits[:, 0]
+        hi = dh.limits[:, 1]
+        self.lo = lo.tolist()
+        self.hi = hi.tolist()
+        self.bounded = (np.isfinite(lo) & np.isfinite(hi)).tolist()
+        self.col_scale = np.where(dh.prismatic, self.scale, 1.0).tolist()
+        self.rows = [int(r) for r in rows]
+        self.m = len(self.rows)
+        self.full = self.rows == [0, 1, 2, 3, 4, 5]
+
+    def limit(self, q: list[float]) -> list[float]:
+        """:func:`apply_limits` on one joint vector (list, rad / m)."""
+        return [self.limit_one(j, v) for j, v in enumerate(q)]
+
+    def limit_one(self, j: int, v: float) -> float:
+        lo, hi = self.lo[j], self.hi[j]
+        if self.prismatic[j]:
+            return hi if v > hi else (lo if v < lo else v)
+        if not self.bounded[j]:
+            if -math.pi <= v < math.pi:
+                return v
+            return math.fmod(math.fmod(v + math.pi, _TWO_PI) + _TWO_PI, _TWO_PI) - math.pi
+        if lo <= v <= hi:
+            return v
+        w = lo + math.fmod(math.fmod(v - lo, _TWO_PI) + _TWO_PI, _TWO_PI)
+        if w > hi:
+            w = hi if (w - hi) <= (lo + _TWO_PI - w) else lo
+        return w
+
+    def kinematics(self, q: list[float]) -> tuple[list[float], list[float], list[list[float]]]:
+        """Tool position p (3, m), rotation R (9, row-major) and the scaled Jacobian columns (N x 6) at q."""
+        x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = self.base
+        axes = []
+        modified = self.modified
+        for i in range(self.n):
+            if self.prismatic[i]:
+                th = self.theta[i]
+                d = self.d[i] + q[i]
+            else:
+                th = self.theta[i] + q[i]
+                d = self.d[i]
+            c = math.cos(th)
+            s = math.sin(th)
+            a = self.a[i]
+            ca = self.ca[i]
+            sa = self.sa[i]
+            if modified:
+                if not (ca == 1.0 and sa == 0.0):
+                    y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
+                    y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
+                    y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
+                if a != 0.0:
+                    p0 += a * x0
+                    p1 += a * x1
+                    p2 += a * x2
+                axes.append((z0, z1, z2, p0, p1, p2))
+                x0, y0 = c * x0 + s * y0, c * y0 - s * x0
+                x1, y1 = c * x1 + s * y1, c * y1 - s * x1
+                x2, y2 = c * x2 + s * y2, c * y2 - s * x2
+                if d != 0.0:
+                    p0 += d * z0
+                    p1 += d * z1
+                    p2 += d * z2
+            else:
+                axes.append((z0, z1, z2, p0, p1, p2))
+                x0, y0 = c * x0 + s * y0, c * y0 - s * x0
+                x1, y1 = c * x1 + s * y1, c * y1 - s * x1
+                x2, y2 = c * x2 + s * y2, c * y2 - s * x2
+                if d != 0.0:
+                    p0 += d * z0
+                    p1 += d * z1
+                    p2 += d * z2
+                if a != 0.0:
+                    p0 += a * x0
+                    p1 += a * x1
+                    p2 += a * x2
+                if not (ca == 1.0 and sa == 0.0):
+                    y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
+                    y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
+                    y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
+        (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = self.tool_R
+        tp0, tp1, tp2 = self.tool_p
+        P0 = p0 + x0 * tp0 + y0 * tp1 + z0 * tp2
+        P1 = p1 + x1 * tp0 + y1 * tp1 + z1 * tp2
+        P2 = p2 + x2 * tp0 + y2 * tp1 + z2 * tp2
+        R = [
+            x0 * t00 + y0 * t10 + z0 * t20, x0 * t01 + y0 * t11 + z0 * t21, x0 * t02 + y0 * t12 + z0 * t22,
+            x1 * t00 + y1 * t10 + z1 * t20, x1 * t01 + y1 * t11 + z1 * t21, x1 * t02 + y1 * t12 + z1 * t22,
+            x2 * t00 + y2 * t10 + z2 * t20, x2 * t01 + y2 * t11 + z2 * t21, x2 * t02 + y2 * t12 + z2 * t22,
+        ]
+        inv_s = self.inv_s
+        cols = []
+        for (a0, a1, a2, o0, o1, o2), prism in zip(axes, self.prismatic):
+            if prism:
+                cols.append([a0, a1, a2, 0.0, 0.0, 0.0])
+            else:
+                r0 = P0 - o0
+                r1 = P1 - o1
+                r2 = P2 - o2
+                cols.append([(a1 * r2 - a2 * r1) * inv_s, (a2 * r0 - a0 * r2) * inv_s, (a0 * r1 - a1 * r0) * inv_s, a0, a1, a2])
+        return [P0, P1, P2], R, cols
+
+
+def _rotation_log_py(r: list[float]) -> tuple[float, float, float]:
+    """:func:`rotation_log` of one rotation given row-major as 9 floats -> 3 floats (rad)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    w0 = 0.5 * (r21 - r12)
+    w1 = 0.5 * (r02 - r20)
+    w2 = 0.5 * (r10 - r01)
+    sin = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    cos = 0.5 * (r00 + r11 + r22 - 1.0)
+    theta = math.atan2(sin, cos)
+    if cos >= 0.0:
+        f = theta / sin if sin > 1e-12 else 1.0
+        return f * w0, f * w1, f * w2
+    k = 1.0 / (1.0 - cos)
+    B = (
+        ((r00 - cos) * k, 0.5 * (r01 + r10) * k, 0.5 * (r02 + r20) * k),
+        (0.5 * (r01 + r10) * k, (r11 - cos) * k, 0.5 * (r12 + r21) * k),
+        (0.5 * (r02 + r20) * k, 0.5 * (r12 + r21) * k, (r22 - cos) * k),
+    )
+    j = 0 if (B[0][0] >= B[1][1] and B[0][0] >= B[2][2]) else (1 if B[1][1] >= B[2][2] else 2)
+    n = math.sqrt(max(B[j][j], 1e-300))
+    a0, a1, a2 = B[0][j] / n, B[1][j] / n, B[2][j] / n
+    if a0 * w0 + a1 * w1 + a2 * w2 < 0.0:
+        theta = -theta
+    return theta * a0, theta * a1, theta * a2
+
+
+def _cholesky_py(A: list[list[float]]) -> list[list[float]] | None:
+    """Lower Cholesky factor of a small symmetric matrix (lists), or None when a pivot is not
+    clearly positive (below :data:`CHOL_RCOND` times the largest diagonal element)."""
+    n = len(A)
+    tiny = CHOL_RCOND * max(A[i][i] for i in range(n))
+    L = [[0.0] * n for _ in range(n)]
+    for j in range(n):
+        Lj = L[j]
+        s = A[j][j] - sum(v * v for v in Lj[:j])
+        if not s > tiny:
+            return None
+        piv = math.sqrt(s)
+        Lj[j] = piv
+        inv = 1.0 / piv
+        for i in range(j + 1, n):
+            Li = L[i]
+            Li[j] = (A[i][j] - sum(Li[k] * Lj[k] for k in range(j))) * inv
+    return L
+
+
+def _cho_solve_py(L: list[list[float]], b: list[float]) -> list[float]:
+    """Solve L L^T x = b (lists)."""
+    n = len(b)
+    y = [0.0] * n
+    for i in range(n):
+        Li = L[i]
+        y[i] = (b[i] - sum(Li[k] * y[k] for k in range(i))) / Li[i]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        x[i] = (y[i] - sum(L[k][i] * x[k] for k in range(i + 1, n))) / L[i][i]
+    return x
+
+
+def _sr_lambda_py(omega: float, omega_prev: float, lambda0: float, mu: float) -> float:
+    """:func:`sr_lambda` for Python floats (omega_prev NaN: no previous iterate)."""
+    if omega <= OMEGA_FLOOR:
+        return lambda0
+    ratio = omega / omega_prev if (omega_prev > 0.0 and math.isfinite(omega_prev)) else 1.0
+    return lambda0 * (1.0 - ratio) if ratio < mu else 0.0
+
+
+def _direction(Jr: FloatArray, e: FloatArray, lam_of: "Callable[[float], float]") -> tuple[FloatArray, float, float, bool]:
+    """The Newton direction ``J^T (J J^T + λI)^-1 e`` (or the least-squares form for M > N) of one problem.
+
+    Parameters
+    ----------
+    Jr
+        (M, N) scaled Jacobian, task rows.
+    e
+        (M,) scaled task error.
+    lam_of
+        λ as a function of ω (the method: 0, a fixed value or equation (10)).
+
+    Returns
+    -------
+    dq, omega, lam, singular
+        (N,) step in scaled joint units; ω; the λ used; True when J is exactly
+        singular (σ_min ≤ :data:`SINGULAR_RCOND` σ_max, the nudge applies).
+
+    Notes
+    -----
+    Well-conditioned J (every Cholesky pivot of the M x M (or N x N) normal
+    matrix above :data:`CHOL_RCOND` times its largest diagonal element): a
+    Cholesky factorisation gives ω and np.linalg.solve the step. Otherwise the
+    SVD of :func:`svd_step` (rank cut-off, exact ω).
+    """
+    M, N = Jr.shape
+    A = _normal_matrix(Jr[None])[0]
+    diag = A.diagonal()
+    dmax = float(diag.max())
+    A = A + (CHOL_SHIFT * dmax) * np.eye(A.shape[0])
+    L = np.linalg.cholesky(A)
+    piv = L.diagonal()
+    if float(piv.min()) ** 2 > CHOL_RCOND * dmax:
+        omega = float(np.prod(piv))
+        lam = lam_of(omega)
+        if lam > 0.0:
+            A = A + lam * np.eye(A.shape[0])
+        if M <= N:
+            return np.sum(Jr * np.linalg.solve(A, e)[:, None], axis=0), omega, lam, False
+        return np.linalg.solve(A, np.sum(Jr * e[:, None], axis=0)), omega, lam, False
+    U, S, Vt = np.linalg.svd(Jr, full_matrices=False)
+    omega = float(np.prod(S))
+    lam = lam_of(omega)
+    return svd_step(U, S, Vt, e, lam), omega, lam, bool(S[-1] <= SINGULAR_RCOND * S[0])
+
+
+def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOptions) -> IKResult:
+    """The single-target solver (Python floats; numpy only for the small linear algebra)."""
+    rows = task_rows(options.task)
+    arm = _Arm(dh, rows)
+    rows_l = arm.rows
+    s = arm.scale
+    eps = options.tolerance
+    lambda0 = options.lambda_0
+    mu = options.mu
+    col_scale = arm.col_scale
+    nudge = (singular_nudge(arm.n) * np.asarray(col_scale)).tolist()
+    max_step = options.max_step
+    Td = np.asarray(target, dtype=float).tolist()
+    pd = (Td[0][3], Td[1][3], Td[2][3])
+    Rd = (Td[0][:3], Td[1][:3], Td[2][:3])
+    pos_task = any(r < 3 for r in rows_l)
+    rot_task = any(r >= 3 for r in rows_l)
+    trace: list[dict] | None = [] if options.trace else None
+    if options.method == "pinv":
+        def lam_of(omega: float) -> float:
+            return 0.0
+    elif options.damping is not None:
+        fixed = float(options.damping)
+
+        def lam_of(omega: float) -> float:
+            return fixed
+    else:
+        def lam_of(omega: float) -> float:
+            return _sr_lambda_py(omega, omega_prev, lambda0, mu)
+
+    def evaluate(q: list[float]):
+        p, R, cols = arm.kinematics(q)
+        e6 = [(pd[0] - p[0]) / s, (pd[1] - p[1]) / s, (pd[2] - p[2]) / s, 0.0, 0.0, 0.0]
+        if rot_task:
+            # R_d R^T, row-major
+            r = [Rd[i][0] * R[3 * j] + Rd[i][1] * R[3 * j + 1] + Rd[i][2] * R[3 * j + 2] for i in range(3) for j in range(3)]
+            e6[3], e6[4], e6[5] = _rotation_log_py(r)
+        e = [e6[k] for k in rows_l]
+        f = math.fsum(v * v for v in e)
+        return e, f, max(abs(v) for v in e), cols
+
+    best_f = math.inf
+    best = None
+    restarts = int(options.restarts)
+    starts = None
+    for attempt in range(restarts + 1):
+        if attempt == 0:
+            q = arm.limit([float(v) for v in start])
+        else:
+            if starts is None:
+                starts = random_starts(dh.limits, dh.prismatic, restarts, _seed(options.seed))
+            q = arm.limit(starts[attempt - 1].tolist())
+        e, f, err, cols = evaluate(q)
+        omega_prev = math.nan
+        hist = [f]
+        it = 0
+        converged = False
+        while True:
+            if err <= eps:
+                converged = True
+                if trace is not None:
+                    trace.append({"attempt": attempt, "iteration": it, "max_error": err, "lambda": 0.0, "step": 0.0,
+                                  "manipulability": float(manipulability_from_jacobian(_task_jacobian(cols, arm)))})
+                break
+            if it >= options.max_iter:
+                break
+            Jr = _task_jacobian(cols, arm)
+            dq, omega, lam, singular = _direction(Jr, np.array(e), lam_of)
+            dq = dq.tolist()
+            if max_step is not None:
+                big = max(abs(v) for v in dq)
+                if big > max_step:
+                    k = max_step / big
+                    dq = [v * k for v in dq]
+            if singular:
+                dq_si = [v * c + nv for v, c, nv in zip(dq, col_scale, nudge)]
+            else:
+                dq_si = [v * c for v, c in zip(dq, col_scale)]
+            if trace is not None:
+                trace.append({"attempt": attempt, "iteration": it, "max_error": err, "manipulability": omega, "lambda": lam,
+                              "step": max(abs(v) for v in dq_si)})
+            if singular:
+                f = math.inf  # the nudged step off an exact singularity is taken as it is
+            alpha = 1.0
+            accepted = False
+            for _ in range(MAX_BACKTRACK + 1):
+                q_t = arm.limit([a + alpha * b for a, b in zip(q, dq_si)])
+                e_t, f_t, err_t, cols_t = evaluate(q_t)
+                if f_t < f:
+                    accepted = True
+                    break
+                alpha *= 0.5
+            it += 1
+            omega_prev = omega
+            if not accepted:
+                break
+            q, e, f, err, cols = q_t, e_t, f_t, err_t, cols_t
+            hist.append(f)
+            if err > eps and it >= STALL_WINDOW and f > STALL_FACTOR * hist[it - STALL_WINDOW]:
+                break
+        if converged:
+            best = (q, it, attempt, True)
+            break
+        if f < best_f:
+            best_f = f
+            best = (q, it, attempt, False)
+    q, it, attempt_used, converged = best
+    p, R, cols = arm.kinematics(q)
+    dp = [pd[i] - p[i] for i in range(3)]
+    r = [Rd[i][0] * R[3 * j] + Rd[i][1] * R[3 * j + 1] + Rd[i][2] * R[3 * j + 2] for i in range(3) for j in range(3)]
+    err6 = dp + list(_rotation_log_py(r))
+    pos_err = math.sqrt(sum(err6[k] ** 2 for k in rows_l if k < 3))
+    rot_err = math.sqrt(sum(err6[k] ** 2 for k in rows_l if k >= 3))
+    omega = float(manipulability_from_jacobian(_task_jacobian(cols, arm)))
+    restarts_used = attempt_used if converged else restarts
+    message = "" if converged else _failure_message(options, restarts_used, pos_err, rot_err)
+    return IKResult(converged=converged, q=np.array(q), iterations=it, restarts_used=restarts_used, position_error=pos_err,
+                    orientation_error=rot_err, manipulability=omega, method=options.method, trace=trace, message=message)
+
+
+def _task_jacobian(cols: list[list[float]], arm: _Arm) -> FloatArray:
+    """(M, N) scaled Jacobian (task rows) from the columns of :meth:`_Arm.kinematics`."""
+    J = np.array(cols).T
+    return J if arm.full else J[arm.rows]
+
+
+def _failure_message(options: IKOptions, restarts_used: int, pos_err: float, rot_err: float) -> str:
+    return (
+        f"did not converge to eps = {options.tolerance:g} within {options.max_iter} iterations "
+        f"per attempt and {restarts_used} restart(s); best attempt: position error "
+        f"{pos_err:.3g} m, orientation error {rot_err:.3g} rad"
+    )
+
+
+def _seed(seed: int | None) -> int:
+    """The seed of the random restarts: ``seed``, or :data:`DEFAULT_SEED` when None."""
+    return DEFAULT_SEED if seed is None else seed
+
 # --------------------------------------------------------------------------- solver
-
-
-@dataclass
-class _Best:
-    """Per-target bookkeeping of the best attempt so far (arrays over the batch)."""
-
-    err: FloatArray
-    q: FloatArray
-    iterations: NDArray[np.int64]
-    attempt: NDArray[np.int64]
-    traces: list[list[dict]] | None = field(default=None)
 
 
 def solve(
@@ -490,7 +905,18 @@ def solve(
     RmmsInputError
         For invalid options, a non-rigid target or a q0 of the wrong length.
     """
-    return solve_batch(dh, np.asarray(world_T_target, dtype=float)[None], q0, options)[0]
+    check_options(options)
+    target = check_targets(world_T_target)
+    N = dh.n_joints
+    if q0 is None:
+        start = np.zeros(N)
+    else:
+        start = np.asarray(q0, dtype=float)
+        if start.shape != (N,):
+            raise RmmsInputError(f"expected {N} joint values per start, got shape {start.shape}", source="--q0")
+        if not np.all(np.isfinite(start)):
+            raise RmmsInputError("start joint values must be finite", source="--q0")
+    return _solve_one(dh, target[0], start, options)
 
 
 def solve_batch(
@@ -536,111 +962,310 @@ def solve_batch(
         if not np.all(np.isfinite(q0)):
             raise RmmsInputError("start joint values must be finite", source="--q0")
         start = np.broadcast_to(q0, (B, N)).astype(float)
+    if B == 0:
+        return []
+    return _solve_many(dh, targets, start, options)
+
+
+# --------------------------------------------------------------------------- many targets: numpy over attempts
+
+
+def _normal_matrix(Jr: FloatArray) -> FloatArray:
+    """(S, M, N) -> the (S, K, K) normal matrices J J^T (M ≤ N) or J^T J (M > N), K = min(M, N).
+
+    Written as an elementwise product and a sum over the last axis so that every
+    problem's numbers do not depend on how many problems are in the stack.
+    """
+    M, N = Jr.shape[-2:]
+    if M <= N:
+        return np.sum(Jr[:, :, None, :] * Jr[:, None, :, :], axis=-1)
+    Jt = np.swapaxes(Jr, -1, -2)
+    return np.sum(Jt[:, :, None, :] * Jt[:, None, :, :], axis=-1)
+
+
+def _directions(
+    Jr: FloatArray, e: FloatArray, method: str, damping: float | None, omega_prev: FloatArray, lambda0: float, mu: float
+) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """:func:`_direction` for a stack of problems.
+
+    Parameters
+    ----------
+    Jr
+        (S, M, N) scaled Jacobians (task rows).
+    e
+        (S, M) scaled task errors.
+    method, damping, lambda0, mu
+        As in :class:`IKOptions`.
+    omega_prev
+        (S,) ω at the previous iterate of each attempt (NaN: none).
+
+    Returns
+    -------
+    dq, omega, lam, singular
+        (S, N) steps (scaled joint units), (S,) ω, (S,) λ, (S,) exactly singular.
+    """
+    S, M, N = Jr.shape
+    A = _normal_matrix(Jr)
+    K = A.shape[-1]
+    diag = np.diagonal(A, axis1=-2, axis2=-1)
+    dmax = diag.max(axis=-1)
+    eye = np.eye(K)
+    A = A + (CHOL_SHIFT * dmax)[:, None, None] * eye
+    L = np.linalg.cholesky(A)
+    piv = np.diagonal(L, axis1=-2, axis2=-1)
+    ok = piv.min(axis=-1) ** 2 > CHOL_RCOND * dmax
+    omega = np.prod(piv, axis=-1)
+    dq = np.zeros((S, N))
+    singular = np.zeros(S, dtype=bool)
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        U, Sv, Vt = np.linalg.svd(Jr[bad], full_matrices=False)
+        omega[bad] = np.prod(Sv, axis=-1)
+        singular[bad] = Sv[:, -1] <= SINGULAR_RCOND * Sv[:, 0]
+    if method == "pinv":
+        lam = np.zeros(S)
+    elif damping is not None:
+        lam = np.full(S, float(damping))
+    else:
+        lam = sr_lambda(omega, omega_prev, lambda0, mu)
+    if bad.size:
+        dq[bad] = svd_step(U, Sv, Vt, e[bad], lam[bad])
+    good = np.flatnonzero(ok)
+    if good.size:
+        Ag = A[good] + lam[good, None, None] * eye
+        Jg = Jr[good]
+        if M <= N:
+            y = _solve_stack(Ag, e[good])
+            dq[good] = np.sum(Jg * y[:, :, None], axis=1)
+        else:
+            dq[good] = _solve_stack(Ag, np.sum(Jg * e[good][:, :, None], axis=1))
+    return dq, omega, lam, singular
+
+
+def _solve_stack(A: FloatArray, b: FloatArray) -> FloatArray:
+    """x with A x = b for stacks (S, K, K), (S, K); a matrix LAPACK finds singular gets its least-squares solution."""
+    try:
+        return np.linalg.solve(A, b[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        out = np.empty_like(b)
+        for k in range(A.shape[0]):
+            try:
+                out[k] = np.linalg.solve(A[k], b[k])
+            except np.linalg.LinAlgError:
+                out[k] = np.linalg.lstsq(A[k], b[k], rcond=None)[0]
+        return out
+
+
+class _Slots:
+    """The attempts running in the vector: one row per (target, attempt)."""
+
+    def __init__(self, N: int, M: int):
+        self.tgt = np.zeros(0, dtype=np.int64)
+        self.att = np.zeros(0, dtype=np.int64)
+        self.q = np.zeros((0, N))
+        self.q_t = np.zeros((0, N))
+        self.dq = np.zeros((0, N))
+        self.e = np.zeros((0, M))
+        self.J = np.zeros((0, M, N))
+        self.f = np.zeros(0)
+        self.err = np.zeros(0)
+        self.alpha = np.zeros(0)
+        self.nbt = np.zeros(0, dtype=np.int64)
+        self.it = np.zeros(0, dtype=np.int64)
+        self.omega_prev = np.zeros(0)
+        self.hist = np.zeros((0, STALL_WINDOW + 1))
+        self.fresh = np.zeros(0, dtype=bool)
+        self.need_dir = np.zeros(0, dtype=bool)
+
+    FIELDS = ("tgt", "att", "q", "q_t", "dq", "e", "J", "f", "err", "alpha", "nbt", "it", "omega_prev", "hist", "fresh", "need_dir")
+
+    def __len__(self) -> int:
+        return self.tgt.shape[0]
+
+    def keep(self, mask: NDArray[np.bool_]) -> None:
+        for name in self.FIELDS:
+            setattr(self, name, getattr(self, name)[mask])
+
+    def add(self, tgt: NDArray[np.int64], att: NDArray[np.int64], q: FloatArray) -> None:
+        k = tgt.shape[0]
+        N, M = self.q.shape[1], self.e.shape[1]
+        new = {
+            "tgt": tgt, "att": att, "q": q, "q_t": q, "dq": np.zeros((k, N)), "e": np.zeros((k, M)),
+            "J": np.zeros((k, M, N)), "f": np.full(k, np.inf), "err": np.full(k, np.inf), "alpha": np.ones(k),
+            "nbt": np.zeros(k, dtype=np.int64), "it": np.zeros(k, dtype=np.int64), "omega_prev": np.full(k, np.nan),
+            "hist": np.full((k, STALL_WINDOW + 1), np.inf), "fresh": np.ones(k, dtype=bool), "need_dir": np.zeros(k, dtype=bool),
+        }
+        for name in self.FIELDS:
+            setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
+
+
+def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IKOptions) -> list[IKResult]:
+    """The vectorized solver (see :func:`solve_batch`)."""
+    B, N = start.shape
     prismatic = dh.prismatic
     limits = dh.limits
     scale = dh.length_scale()
     rows = task_rows(options.task)
+    M = rows.size
     eps = options.tolerance
-    lambda0 = options.lambda_0
-    col_scale = np.where(prismatic, scale, 1.0)  # scaled step -> SI step
+    restarts = int(options.restarts)
+    col_scale = np.where(prismatic, scale, 1.0)
     nudge = singular_nudge(N) * col_scale
-    starts = random_starts(limits, prismatic, int(options.restarts), options.seed)
+    max_step = options.max_step
+    starts = apply_limits(random_starts(limits, prismatic, restarts, _seed(options.seed)), limits, prismatic) if restarts else None
+    capacity = max(B, PARALLEL_MIN)
 
-    q = apply_limits(start, limits, prismatic)
-    it = np.zeros(B, dtype=np.int64)
-    attempt = np.zeros(B, dtype=np.int64)
-    omega_prev = np.full(B, np.nan)
-    err_prev = np.full(B, np.inf)
-    max_step = np.inf if options.max_step is None else float(options.max_step)
-    bound = np.full(B, max_step)
-    active = np.ones(B, dtype=bool)
-    converged = np.zeros(B, dtype=bool)
-    # Best iterate per target (norm of the scaled task error; -1 once converged).
-    best_err = np.full(B, np.inf)
-    best_q = q.copy()
-    best_it = np.zeros(B, dtype=np.int64)
-    best_attempt = np.zeros(B, dtype=np.int64)
-    traces: list[list[dict]] | None = [[] for _ in range(B)] if options.trace else None
+    # Per target.
+    next_att = np.ones(B, dtype=np.int64)  # attempt 0 starts now
+    running = [set([0]) for _ in range(B)]
+    conv_att = np.full(B, _NONE)
+    resolved = np.zeros(B, dtype=bool)
+    res_q = apply_limits(start, limits, prismatic)
+    res_it = np.zeros(B, dtype=np.int64)
+    res_att = np.zeros(B, dtype=np.int64)
+    best_f = np.full(B, np.inf)
+    traces: list[dict[int, list[dict]]] | None = [dict() for _ in range(B)] if options.trace else None
 
-    while np.any(active):
-        idx = np.flatnonzero(active)
-        qa = q[idx]
-        frames = dh_frames(dh, qa)
-        dx = pose_error(frames[:, -1], targets[idx], scale)[:, rows]
-        J = scaled_jacobian(jacobian_from_frames(frames, prismatic, dh.convention), prismatic, scale)[:, rows, :]
-        U, S, Vt = np.linalg.svd(J, full_matrices=False)
-        omega = np.prod(S, axis=-1)
-        err = np.max(np.abs(dx), axis=-1)
-        err_norm = np.linalg.norm(dx, axis=-1)
-        if options.max_step is not None:
-            # Adaptive step bound: halve it after a step that made the error worse, else let it grow back.
-            worse = err_norm > err_prev[idx]
-            bound[idx] = np.where(worse, 0.5 * bound[idx], np.minimum(2.0 * bound[idx], max_step))
-        done = err <= eps
-        exhausted = ~done & (it[idx] >= options.max_iter)
+    slots = _Slots(N, M)
+    slots.add(np.arange(B), np.zeros(B, dtype=np.int64), res_q.copy())
 
-        if options.method == "pinv":
-            lam = np.zeros(idx.size)
-        elif options.damping is not None:
-            lam = np.full(idx.size, float(options.damping))
-        else:
-            lam = sr_lambda(omega, omega_prev[idx], lambda0, options.mu)
-        stepping = ~(done | exhausted)
-        dq = np.zeros_like(qa)
-        if np.any(stepping):
-            s_idx = np.flatnonzero(stepping)
-            dq_s = svd_step(U[s_idx], S[s_idx], Vt[s_idx], dx[s_idx], lam[s_idx])
-            dq[s_idx] = clamp_step(dq_s, None if options.max_step is None else bound[idx[s_idx]])
-
+    while len(slots):
+        # 1. Trial points: fresh starts, full steps, or halved steps.
+        frames = dh_frames(dh, slots.q_t)
+        e_t = pose_error(frames[:, -1], targets[slots.tgt], scale)[:, rows]
+        f_t = np.sum(e_t * e_t, axis=-1)
+        accepted = f_t < slots.f
+        acc = np.flatnonzero(accepted)
+        if acc.size:
+            J_t = scaled_jacobian(jacobian_from_frames(frames[acc], prismatic, dh.convention), prismatic, scale)[:, rows, :]
+            slots.q[acc] = slots.q_t[acc]
+            slots.e[acc] = e_t[acc]
+            slots.f[acc] = f_t[acc]
+            slots.err[acc] = np.max(np.abs(e_t[acc]), axis=-1)
+            slots.J[acc] = J_t
+            hist = slots.hist[acc]
+            hist = np.where(slots.fresh[acc][:, None], f_t[acc][:, None], np.concatenate([hist[:, 1:], f_t[acc][:, None]], axis=1))
+            slots.hist[acc] = hist
+            slots.need_dir[acc] = True
+        rej = ~accepted
+        slots.alpha[rej] *= 0.5
+        slots.nbt[rej] += 1
+        # 2. End of attempts: converged, stalled (slow decrease or a failed line search), out of iterations.
+        done = slots.need_dir & (slots.err <= eps)
+        stalled = (slots.need_dir & ~slots.fresh & (slots.it >= STALL_WINDOW)
+                   & (slots.hist[:, -1] > STALL_FACTOR * slots.hist[:, 0]))
+        failed = rej & (slots.nbt > MAX_BACKTRACK)
+        failed |= stalled & ~done
+        failed |= slots.need_dir & ~done & (slots.it >= options.max_iter)
+        slots.fresh[acc] = False
+        ended = done | failed
         if traces is not None:
-            for k, b in enumerate(idx):
-                traces[b].append(
-                    {
-                        "attempt": int(attempt[b]),
-                        "iteration": int(it[b]),
-                        "max_error": float(err[k]),
-                        "manipulability": float(omega[k]),
-                        "lambda": float(lam[k]) if stepping[k] else 0.0,
-                        "step": float(np.max(np.abs(dq[k] * col_scale), initial=0.0)),
-                    }
-                )
-
-        # Best iterate so far of every target (over all its attempts), by the norm of the scaled error.
-        better = done | (err_norm < best_err[idx])
-        if np.any(better):
-            b_idx = idx[better]
-            best_err[b_idx] = np.where(done[better], -1.0, err_norm[better])
-            best_q[b_idx] = qa[better]
-            best_it[b_idx] = it[b_idx]
-            best_attempt[b_idx] = attempt[b_idx]
-
-        # Attempts that end now: converged, or out of iterations.
-        ended = done | exhausted
+            for k in np.flatnonzero(done):
+                traces[slots.tgt[k]].setdefault(int(slots.att[k]), []).append(
+                    {"attempt": int(slots.att[k]), "iteration": int(slots.it[k]), "max_error": float(slots.err[k]),
+                     "manipulability": float(manipulability_from_jacobian(slots.J[k])), "lambda": 0.0, "step": 0.0})
+        kill = np.zeros(len(slots), dtype=bool)
         if np.any(ended):
-            converged[idx[done]] = True
-            active[idx[done]] = False
-            fail_idx = idx[exhausted]
-            retry = fail_idx[attempt[fail_idx] < options.restarts]
-            active[fail_idx[attempt[fail_idx] >= options.restarts]] = False
-            if retry.size:
-                q[retry] = apply_limits(starts[attempt[retry]], limits, prismatic)
-                attempt[retry] += 1
-                it[retry] = 0
-                omega_prev[retry] = np.nan
-                err_prev[retry] = np.inf
-                bound[retry] = max_step
+            touched = set()
+            for k in np.flatnonzero(ended):
+                b = int(slots.tgt[k])
+                a = int(slots.att[k])
+                running[b].discard(a)
+                touched.add(b)
+                if resolved[b]:
+                    continue
+                if done[k]:
+                    if a < conv_att[b]:
+                        conv_att[b] = a
+                        res_q[b] = slots.q[k]
+                        res_it[b] = slots.it[k]
+                        res_att[b] = a
+                elif conv_att[b] == _NONE and slots.f[k] < best_f[b]:
+                    best_f[b] = slots.f[k]
+                    res_q[b] = slots.q[k]
+                    res_it[b] = slots.it[k]
+                    res_att[b] = a
+            for b in touched:
+                if resolved[b]:
+                    continue
+                lower_running = any(a < conv_att[b] for a in running[b])
+                if conv_att[b] != _NONE and not lower_running:
+                    resolved[b] = True
+                elif conv_att[b] == _NONE and not running[b] and next_att[b] > restarts:
+                    resolved[b] = True
+            kill = ended | resolved[slots.tgt]
+            if np.any(kill & ~ended):
+                for k in np.flatnonzero(kill & ~ended):
+                    running[int(slots.tgt[k])].discard(int(slots.att[k]))
+        # 3. New directions for the attempts that go on.
+        go = slots.need_dir & ~kill
+        gi = np.flatnonzero(go)
+        if gi.size:
+            dq, omega, lam, singular = _directions(
+                slots.J[gi], slots.e[gi], options.method, options.damping, slots.omega_prev[gi], options.lambda_0, options.mu
+            )
+            if max_step is not None:
+                big = np.max(np.abs(dq), axis=-1)
+                dq = dq * np.minimum(1.0, max_step / np.maximum(big, 1e-300))[:, None]
+            dq_si = dq * col_scale + np.where(singular[:, None], nudge, 0.0)
+            if traces is not None:
+                for j, k in enumerate(gi):
+                    traces[slots.tgt[k]].setdefault(int(slots.att[k]), []).append(
+                        {"attempt": int(slots.att[k]), "iteration": int(slots.it[k]), "max_error": float(slots.err[k]),
+                         "manipulability": float(omega[j]), "lambda": float(lam[j]), "step": float(np.max(np.abs(dq_si[j])))})
+            slots.f[gi[singular]] = np.inf  # the nudged step off an exact singularity is taken as it is
+            slots.dq[gi] = dq_si
+            slots.alpha[gi] = 1.0
+            slots.nbt[gi] = 0
+            slots.it[gi] += 1
+            slots.omega_prev[gi] = omega
+            slots.need_dir[gi] = False
+        slots.keep(~kill)
+        # 4. Restart attempts: every unresolved target keeps one running; spare room in the vector goes to
+        #    the targets whose first attempt failed, several attempts each.
+        n_running = np.bincount(slots.tgt, minlength=B)
+        open_ = ~resolved & (next_att <= restarts)
+        need = np.flatnonzero(open_ & (n_running == 0)).tolist()
+        lagging = np.flatnonzero(open_ & (next_att > 1) & (conv_att == _NONE)).tolist()
+        new_t: list[int] = []
+        new_a: list[int] = []
+        for b in need:
+            new_t.append(b)
+            new_a.append(int(next_att[b]))
+            running[b].add(int(next_att[b]))
+            next_att[b] += 1
+        room = capacity - len(slots) - len(new_t)
+        if room > 0 and lagging:
+            per = max(1, min(PARALLEL_MAX, room // len(lagging)))
+            for b in lagging:
+                extra = min(per - len(running[b]), restarts + 1 - int(next_att[b]), room)
+                for _ in range(max(0, extra)):
+                    new_t.append(b)
+                    new_a.append(int(next_att[b]))
+                    running[b].add(int(next_att[b]))
+                    next_att[b] += 1
+                    room -= 1
+                if room <= 0:
+                    break
+        if new_t:
+            t_arr = np.array(new_t, dtype=np.int64)
+            a_arr = np.array(new_a, dtype=np.int64)
+            slots.add(t_arr, a_arr, starts[a_arr - 1])
+        # Trial points of the attempts that go on.
+        step_rows = ~slots.fresh
+        if np.any(step_rows):
+            qt = slots.q[step_rows] + slots.alpha[step_rows, None] * slots.dq[step_rows]
+            slots.q_t[step_rows] = apply_limits(qt, limits, prismatic)
 
-        if np.any(stepping):
-            s_glob = idx[stepping]
-            # Exactly singular iterate: no step reaches the lost directions; add the fixed nudge.
-            singular = (S[stepping, -1] <= SINGULAR_RCOND * S[stepping, 0])[:, None]
-            q_new = qa[stepping] + dq[stepping] * col_scale + np.where(singular, nudge, 0.0)
-            q[s_glob] = apply_limits(q_new, limits, prismatic)
-            omega_prev[s_glob] = omega[stepping]
-            err_prev[s_glob] = err_norm[stepping]
-            it[s_glob] += 1
-
-    return _results(dh, targets, best_q, best_it, best_attempt, converged, rows, options, traces, attempt)
+    converged = conv_att != _NONE
+    attempts_made = np.where(converged, res_att, restarts)
+    tr = None
+    if traces is not None:
+        tr = []
+        for b in range(B):
+            last = int(res_att[b]) if converged[b] else restarts
+            tr.append([t for a in sorted(traces[b]) if a <= last for t in traces[b][a]])
+    return _results(dh, targets, res_q, res_it, res_att, converged, rows, options, tr, attempts_made)
 
 
 def _results(
@@ -672,11 +1297,7 @@ def _results(
             restarts_used = int(attempt[b])
         else:
             restarts_used = int(attempts_made[b])
-            message = (
-                f"did not converge to eps = {options.tolerance:g} within {options.max_iter} iterations "
-                f"per attempt and {restarts_used} restart(s); best attempt: position error "
-                f"{pos_err[b]:.3g} m, orientation error {rot_err[b]:.3g} rad"
-            )
+            message = _failure_message(options, restarts_used, float(pos_err[b]), float(rot_err[b]))
         out.append(
             IKResult(
                 converged=bool(converged[b]),
