@@ -128,7 +128,7 @@ def _print_trace(trace: list[dict]) -> None:
 @click.option("--lambda0", type=float, default=None, help="λ0 of eq. 10. Default 0.1·eps.")
 @click.option("--damping", type=float, default=None, help="Fixed λ instead of eq. 10 (sr only).")
 @click.option("--task", default="full", show_default=True, help="Rows to meet: full, position, planar (x y yaw), or a mask like xyz+yaw.")
-@click.option("--restarts", type=int, default=None, help="Random restarts after a failed attempt. Default 30; 0 = one attempt.")
+@click.option("--restarts", type=int, default=None, help="Random restarts after a failed attempt. Default 50; 0 = one attempt.")
 @click.option("--seed", type=int, default=None, help="Seed of the random restarts. Default 0: every run, and every row of --targets, gets the same restarts.")
 @click.option("--trace", is_flag=True, help="Show every iteration's error, ω and λ.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SI units).")

@@ -102,9 +102,9 @@ DEFAULT_EPS = 5e-7
 #: Default iteration bound per attempt.
 DEFAULT_MAX_ITER = 50
 #: Default number of restarts (extra attempts from random starts).
-DEFAULT_RESTARTS = 30
+DEFAULT_RESTARTS = 50
 #: Default largest element of one step (rad, or scaled length for prismatic joints).
-DEFAULT_MAX_STEP = 1.0
+DEFAULT_MAX_STEP: float | None = None
 #: The paper's threshold on ω_{k+1}/ω_k.
 DEFAULT_MU = 1.0 / math.sqrt(10.0)
 #: Relative cut-off on singular values (times max σ); smaller ones count as zero.
@@ -128,6 +128,11 @@ MAX_BACKTRACK = 4
 STALL_WINDOW = 5
 STALL_FACTOR = 0.5
 _TWO_PI = 2.0 * math.pi
+USE_ACTIVE_SET = True
+#: After a rejected step, the next trial moves no joint by more than this (rad / m).
+BACKTRACK_STEP = 1.0
+#: A joint is at a limit, or cut by it, within this (rad / m).
+LIMIT_TOL = 1e-9
 _NONE = np.iinfo(np.int64).max
 #: Room for parallel restart attempts in the vector of :func:`solve_batch`: at least this many rows.
 PARALLEL_MIN = 16
@@ -378,6 +383,21 @@ def apply_limits(q: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]
     return np.where(inside, q, out)  # values already inside are kept exactly
 
 
+def blocked_joints(q: FloatArray, dq: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Joints (..., N) that sit at a limit (within :data:`LIMIT_TOL`) and that the step dq (rad / m) pushes through it.
+
+    "Through" means that :func:`apply_limits` would move ``q + dq`` by more
+    than :data:`LIMIT_TOL` (modulo 2π for revolute joints, whose wrapped angle
+    may lie inside the window).
+    """
+    lo, hi = limits[:, 0], limits[:, 1]
+    at_limit = ((q - lo) <= LIMIT_TOL) | ((hi - q) <= LIMIT_TOL)
+    w = q + dq
+    diff = apply_limits(w, limits, prismatic) - w
+    diff = np.where(prismatic, diff, diff - 2.0 * np.pi * np.round(diff / (2.0 * np.pi)))
+    return at_limit & (np.abs(diff) > LIMIT_TOL)
+
+
 def singular_nudge(n: int) -> FloatArray:
     """The fixed, reproducible nudge (n,) added at an exactly singular iterate (rad / scaled length).
 
@@ -532,6 +552,22 @@ class _Arm:
     def limit(self, q: list[float]) -> list[float]:
         """:func:`apply_limits` on one joint vector (list, rad / m)."""
         return [self.limit_one(j, v) for j, v in enumerate(q)]
+
+    def blocked(self, q: list[float], dq: list[float]) -> list[int]:
+        """Joints that sit at a limit and that the step dq (scaled units) pushes through it (see :func:`blocked_joints`)."""
+        out = []
+        for j, (v, d, c) in enumerate(zip(q, dq, self.col_scale)):
+            if not (self.bounded[j] or self.prismatic[j]):
+                continue
+            if v - self.lo[j] > LIMIT_TOL and self.hi[j] - v > LIMIT_TOL:
+                continue
+            w = v + d * c
+            diff = self.limit_one(j, w) - w
+            if not self.prismatic[j]:
+                diff -= _TWO_PI * round(diff / _TWO_PI)
+            if abs(diff) > LIMIT_TOL:
+                out.append(j)
+        return out
 
     def limit_one(self, j: int, v: float) -> float:
         lo, hi = self.lo[j], self.hi[j]
@@ -802,8 +838,15 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
             if it >= options.max_iter:
                 break
             Jr = _task_jacobian(cols, arm)
-            dq, omega, lam, singular = _direction(Jr, np.array(e), lam_of)
+            e_arr = np.array(e)
+            dq, omega, lam, singular = _direction(Jr, e_arr, lam_of)
             dq = dq.tolist()
+            if USE_ACTIVE_SET:
+                blocked = arm.blocked(q, dq)
+                if blocked:
+                    Jr = Jr.copy()
+                    Jr[:, blocked] = 0.0
+                    dq = _direction(Jr, e_arr, lambda _omega: lam)[0].tolist()
             if max_step is not None:
                 big = max(abs(v) for v in dq)
                 if big > max_step:
@@ -816,6 +859,7 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
             if trace is not None:
                 trace.append({"attempt": attempt, "iteration": it, "max_error": err, "manipulability": omega, "lambda": lam,
                               "step": max(abs(v) for v in dq_si)})
+            big_si = max(max(abs(v) for v in dq_si), 1e-300)
             if singular:
                 f = math.inf  # the nudged step off an exact singularity is taken as it is
             alpha = 1.0
@@ -826,7 +870,7 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
                 if f_t < f:
                     accepted = True
                     break
-                alpha *= 0.5
+                alpha = min(0.5 * alpha, BACKTRACK_STEP / big_si)
             it += 1
             omega_prev = omega
             if not accepted:
@@ -1024,6 +1068,8 @@ def _directions(
         singular[bad] = Sv[:, -1] <= SINGULAR_RCOND * Sv[:, 0]
     if method == "pinv":
         lam = np.zeros(S)
+    elif method == "given":  # λ given per problem (the re-solve without the joints held at a limit)
+        lam = np.asarray(damping, dtype=float)
     elif damping is not None:
         lam = np.full(S, float(damping))
     else:
@@ -1070,6 +1116,7 @@ class _Slots:
         self.f = np.zeros(0)
         self.err = np.zeros(0)
         self.alpha = np.zeros(0)
+        self.big = np.zeros(0)
         self.nbt = np.zeros(0, dtype=np.int64)
         self.it = np.zeros(0, dtype=np.int64)
         self.omega_prev = np.zeros(0)
@@ -1077,7 +1124,7 @@ class _Slots:
         self.fresh = np.zeros(0, dtype=bool)
         self.need_dir = np.zeros(0, dtype=bool)
 
-    FIELDS = ("tgt", "att", "q", "q_t", "dq", "e", "J", "f", "err", "alpha", "nbt", "it", "omega_prev", "hist", "fresh", "need_dir")
+    FIELDS = ("tgt", "att", "q", "q_t", "dq", "e", "J", "f", "err", "alpha", "big", "nbt", "it", "omega_prev", "hist", "fresh", "need_dir")
 
     def __len__(self) -> int:
         return self.tgt.shape[0]
@@ -1091,7 +1138,7 @@ class _Slots:
         N, M = self.q.shape[1], self.e.shape[1]
         new = {
             "tgt": tgt, "att": att, "q": q, "q_t": q, "dq": np.zeros((k, N)), "e": np.zeros((k, M)),
-            "J": np.zeros((k, M, N)), "f": np.full(k, np.inf), "err": np.full(k, np.inf), "alpha": np.ones(k),
+            "J": np.zeros((k, M, N)), "f": np.full(k, np.inf), "err": np.full(k, np.inf), "alpha": np.ones(k), "big": np.ones(k),
             "nbt": np.zeros(k, dtype=np.int64), "it": np.zeros(k, dtype=np.int64), "omega_prev": np.full(k, np.nan),
             "hist": np.full((k, STALL_WINDOW + 1), np.inf), "fresh": np.ones(k, dtype=bool), "need_dir": np.zeros(k, dtype=bool),
         }
@@ -1148,7 +1195,7 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
             slots.hist[acc] = hist
             slots.need_dir[acc] = True
         rej = ~accepted
-        slots.alpha[rej] *= 0.5
+        slots.alpha[rej] = np.minimum(0.5 * slots.alpha[rej], BACKTRACK_STEP / slots.big[rej])
         slots.nbt[rej] += 1
         # 2. End of attempts: converged, stalled (slow decrease or a failed line search), out of iterations.
         done = slots.need_dir & (slots.err <= eps)
@@ -1204,6 +1251,12 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
             dq, omega, lam, singular = _directions(
                 slots.J[gi], slots.e[gi], options.method, options.damping, slots.omega_prev[gi], options.lambda_0, options.mu
             )
+            if USE_ACTIVE_SET:
+                blocked = blocked_joints(slots.q[gi], dq * col_scale, limits, prismatic)
+                bl = np.flatnonzero(np.any(blocked, axis=-1))
+                if bl.size:
+                    Jb = np.where(blocked[bl][:, None, :], 0.0, slots.J[gi[bl]])
+                    dq[bl] = _directions(Jb, slots.e[gi[bl]], "given", lam[bl], slots.omega_prev[gi[bl]], options.lambda_0, options.mu)[0]
             if max_step is not None:
                 big = np.max(np.abs(dq), axis=-1)
                 dq = dq * np.minimum(1.0, max_step / np.maximum(big, 1e-300))[:, None]
@@ -1215,6 +1268,7 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
                          "manipulability": float(omega[j]), "lambda": float(lam[j]), "step": float(np.max(np.abs(dq_si[j])))})
             slots.f[gi[singular]] = np.inf  # the nudged step off an exact singularity is taken as it is
             slots.dq[gi] = dq_si
+            slots.big[gi] = np.maximum(np.max(np.abs(dq_si), axis=-1), 1e-300)
             slots.alpha[gi] = 1.0
             slots.nbt[gi] = 0
             slots.it[gi] += 1
