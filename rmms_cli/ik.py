@@ -365,6 +365,10 @@ def apply_limits(q: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]
     """Bring joint values (..., N) inside the limits (N, 2) (see the module docstring)."""
     lo, hi = limits[:, 0], limits[:, 1]
     bounded = np.isfinite(lo) & np.isfinite(hi)
+    free = ~bounded & ~prismatic
+    inside = (q >= np.where(free, -np.pi, lo)) & (q <= np.where(free, np.pi, hi)) & ~(free & (q == np.pi))
+    if inside.all():
+        return q.copy()
     two_pi = 2.0 * np.pi
     # Unbounded revolute: wrap into [-pi, pi).
     wrapped_free = np.mod(q + np.pi, two_pi) - np.pi
@@ -379,7 +383,6 @@ def apply_limits(q: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]
     revolute = np.where(bounded, w, wrapped_free)
     prism = np.clip(q, lo, hi)
     out = np.where(prismatic, prism, revolute)
-    inside = np.where(bounded | prismatic, (q >= lo) & (q <= hi), (q >= -np.pi) & (q < np.pi))
     return np.where(inside, q, out)  # values already inside are kept exactly
 
 
@@ -717,6 +720,17 @@ def _cho_solve_py(L: list[list[float]], b: list[float]) -> list[float]:
     return x
 
 
+_EYE = [np.eye(k) for k in range(7)]  # K = min(M, N) ≤ 6
+try:  # the gufuncs behind np.linalg.cholesky / np.linalg.solve, without their per-call checks (~3 µs each)
+    from numpy.linalg import _umath_linalg
+
+    _cholesky = _umath_linalg.cholesky_lo
+    _solve1 = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _cholesky = np.linalg.cholesky
+    _solve1 = np.linalg.solve
+
+
 def _sr_lambda_py(omega: float, omega_prev: float, lambda0: float, mu: float) -> float:
     """:func:`sr_lambda` for Python floats (omega_prev NaN: no previous iterate)."""
     if omega <= OMEGA_FLOOR:
@@ -751,20 +765,22 @@ def _direction(Jr: FloatArray, e: FloatArray, lam_of: "Callable[[float], float]"
     SVD of :func:`svd_step` (rank cut-off, exact ω).
     """
     M, N = Jr.shape
-    A = _normal_matrix(Jr[None])[0]
-    diag = A.diagonal()
-    dmax = float(diag.max())
-    A = A + (CHOL_SHIFT * dmax) * np.eye(A.shape[0])
-    L = np.linalg.cholesky(A)
-    piv = L.diagonal()
-    if float(piv.min()) ** 2 > CHOL_RCOND * dmax:
-        omega = float(np.prod(piv))
+    if M <= N:
+        A = Jr @ Jr.T
+    else:
+        A = Jr.T @ Jr
+    K = A.shape[0]
+    dmax = max(A.diagonal().tolist())
+    A += (CHOL_SHIFT * dmax) * _EYE[K]
+    piv = _cholesky(A).diagonal().tolist()
+    if min(piv) ** 2 > CHOL_RCOND * dmax:  # False for NaN
+        omega = math.prod(piv)
         lam = lam_of(omega)
         if lam > 0.0:
-            A = A + lam * np.eye(A.shape[0])
+            A += lam * _EYE[K]
         if M <= N:
-            return np.sum(Jr * np.linalg.solve(A, e)[:, None], axis=0), omega, lam, False
-        return np.linalg.solve(A, np.sum(Jr * e[:, None], axis=0)), omega, lam, False
+            return _solve1(A, e) @ Jr, omega, lam, False
+        return _solve1(A, e @ Jr), omega, lam, False
     U, S, Vt = np.linalg.svd(Jr, full_matrices=False)
     omega = float(np.prod(S))
     lam = lam_of(omega)
@@ -1015,16 +1031,10 @@ def solve_batch(
 
 
 def _normal_matrix(Jr: FloatArray) -> FloatArray:
-    """(S, M, N) -> the (S, K, K) normal matrices J J^T (M ≤ N) or J^T J (M > N), K = min(M, N).
-
-    Written as an elementwise product and a sum over the last axis so that every
-    problem's numbers do not depend on how many problems are in the stack.
-    """
+    """(S, M, N) -> the (S, K, K) normal matrices J J^T (M ≤ N) or J^T J (M > N), K = min(M, N)."""
     M, N = Jr.shape[-2:]
-    if M <= N:
-        return np.sum(Jr[:, :, None, :] * Jr[:, None, :, :], axis=-1)
     Jt = np.swapaxes(Jr, -1, -2)
-    return np.sum(Jt[:, :, None, :] * Jt[:, None, :, :], axis=-1)
+    return Jr @ Jt if M <= N else Jt @ Jr
 
 
 def _directions(
@@ -1055,7 +1065,8 @@ def _directions(
     dmax = diag.max(axis=-1)
     eye = np.eye(K)
     A = A + (CHOL_SHIFT * dmax)[:, None, None] * eye
-    L = np.linalg.cholesky(A)
+    with np.errstate(invalid="ignore"):
+        L = _cholesky(A)  # NaN rows (never expected: A is shifted to be positive definite) take the SVD path
     piv = np.diagonal(L, axis1=-2, axis2=-1)
     ok = piv.min(axis=-1) ** 2 > CHOL_RCOND * dmax
     omega = np.prod(piv, axis=-1)
