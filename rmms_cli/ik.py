@@ -551,10 +551,23 @@ class _Arm:
         self.rows = [int(r) for r in rows]
         self.m = len(self.rows)
         self.full = self.rows == [0, 1, 2, 3, 4, 5]
+        # Per joint: prismatic, θ offset (prismatic: (cos θ, sin θ)), d offset, a, cos α, sin α, Rx(α) not identity.
+        self.joints = [
+            (pr, (math.cos(th), math.sin(th)) if pr else th, d, a, ca, sa, not (ca == 1.0 and sa == 0.0))
+            for pr, th, d, a, ca, sa in zip(self.prismatic, self.theta, self.d, self.a, self.ca, self.sa)
+        ]
+        self.tool_identity = bool(np.array_equal(dh.tool, np.eye(4)))
+        # Windows in which a joint value is kept as it is (free revolute joints: [-π, π)).
+        free = ~np.isfinite(lo) | ~np.isfinite(hi)
+        self.win_lo = np.where(free & ~dh.prismatic, -math.pi, lo).tolist()
+        self.win_hi = np.where(free & ~dh.prismatic, math.nextafter(math.pi, 0.0), hi).tolist()
 
     def limit(self, q: list[float]) -> list[float]:
         """:func:`apply_limits` on one joint vector (list, rad / m)."""
-        return [self.limit_one(j, v) for j, v in enumerate(q)]
+        for v, lo, hi in zip(q, self.win_lo, self.win_hi):
+            if not lo <= v <= hi:
+                return [self.limit_one(j, v) for j, v in enumerate(q)]
+        return q
 
     def blocked(self, q: list[float], dq: list[float]) -> list[int]:
         """Joints that sit at a limit and that the step dq (scaled units) pushes through it (see :func:`blocked_joints`)."""
@@ -587,25 +600,24 @@ class _Arm:
             w = hi if (w - hi) <= (lo + _TWO_PI - w) else lo
         return w
 
-    def kinematics(self, q: list[float]) -> tuple[list[float], list[float], list[list[float]]]:
-        """Tool position p (3, m), rotation R (9, row-major) and the scaled Jacobian columns (N x 6) at q."""
+    def kinematics(self, q: list[float]) -> tuple[tuple[float, float, float], list[float], list[tuple[float, ...]]]:
+        """Tool position p (3, m), rotation R (9, row-major) and the joint axes at q.
+
+        The axes are ``(z0, z1, z2, o0, o1, o2)`` per joint (unit axis and a point
+        on it, world frame); :meth:`jacobian` turns them into the scaled Jacobian.
+        The same products as :func:`rmms_cli.fk.dh_frames` (column form).
+        """
         x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = self.base
         axes = []
+        append = axes.append
         modified = self.modified
-        for i in range(self.n):
-            if self.prismatic[i]:
-                th = self.theta[i]
-                d = self.d[i] + q[i]
+        for v, (prism, th0, d0, a, ca, sa, rot_alpha) in zip(q, self.joints):
+            if prism:
+                c, s, d = th0[0], th0[1], d0 + v
             else:
-                th = self.theta[i] + q[i]
-                d = self.d[i]
-            c = math.cos(th)
-            s = math.sin(th)
-            a = self.a[i]
-            ca = self.ca[i]
-            sa = self.sa[i]
+                c, s, d = math.cos(th0 + v), math.sin(th0 + v), d0
             if modified:
-                if not (ca == 1.0 and sa == 0.0):
+                if rot_alpha:
                     y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
                     y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
                     y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
@@ -613,7 +625,7 @@ class _Arm:
                     p0 += a * x0
                     p1 += a * x1
                     p2 += a * x2
-                axes.append((z0, z1, z2, p0, p1, p2))
+                append((z0, z1, z2, p0, p1, p2))
                 x0, y0 = c * x0 + s * y0, c * y0 - s * x0
                 x1, y1 = c * x1 + s * y1, c * y1 - s * x1
                 x2, y2 = c * x2 + s * y2, c * y2 - s * x2
@@ -622,7 +634,7 @@ class _Arm:
                     p1 += d * z1
                     p2 += d * z2
             else:
-                axes.append((z0, z1, z2, p0, p1, p2))
+                append((z0, z1, z2, p0, p1, p2))
                 x0, y0 = c * x0 + s * y0, c * y0 - s * x0
                 x1, y1 = c * x1 + s * y1, c * y1 - s * x1
                 x2, y2 = c * x2 + s * y2, c * y2 - s * x2
@@ -634,31 +646,37 @@ class _Arm:
                     p0 += a * x0
                     p1 += a * x1
                     p2 += a * x2
-                if not (ca == 1.0 and sa == 0.0):
+                if rot_alpha:
                     y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
                     y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
                     y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
+        if self.tool_identity:
+            return (p0, p1, p2), [x0, y0, z0, x1, y1, z1, x2, y2, z2], axes
         (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = self.tool_R
         tp0, tp1, tp2 = self.tool_p
-        P0 = p0 + x0 * tp0 + y0 * tp1 + z0 * tp2
-        P1 = p1 + x1 * tp0 + y1 * tp1 + z1 * tp2
-        P2 = p2 + x2 * tp0 + y2 * tp1 + z2 * tp2
+        P = (p0 + x0 * tp0 + y0 * tp1 + z0 * tp2, p1 + x1 * tp0 + y1 * tp1 + z1 * tp2, p2 + x2 * tp0 + y2 * tp1 + z2 * tp2)
         R = [
             x0 * t00 + y0 * t10 + z0 * t20, x0 * t01 + y0 * t11 + z0 * t21, x0 * t02 + y0 * t12 + z0 * t22,
             x1 * t00 + y1 * t10 + z1 * t20, x1 * t01 + y1 * t11 + z1 * t21, x1 * t02 + y1 * t12 + z1 * t22,
             x2 * t00 + y2 * t10 + z2 * t20, x2 * t01 + y2 * t11 + z2 * t21, x2 * t02 + y2 * t12 + z2 * t22,
         ]
+        return P, R, axes
+
+    def jacobian(self, P: tuple[float, float, float], axes: list[tuple[float, ...]]) -> FloatArray:
+        """(M, N) scaled Jacobian (task rows) from the tool position and the axes of :meth:`kinematics`."""
+        P0, P1, P2 = P
         inv_s = self.inv_s
         cols = []
         for (a0, a1, a2, o0, o1, o2), prism in zip(axes, self.prismatic):
             if prism:
-                cols.append([a0, a1, a2, 0.0, 0.0, 0.0])
+                cols.append((a0, a1, a2, 0.0, 0.0, 0.0))
             else:
                 r0 = P0 - o0
                 r1 = P1 - o1
                 r2 = P2 - o2
-                cols.append([(a1 * r2 - a2 * r1) * inv_s, (a2 * r0 - a0 * r2) * inv_s, (a0 * r1 - a1 * r0) * inv_s, a0, a1, a2])
-        return [P0, P1, P2], R, cols
+                cols.append(((a1 * r2 - a2 * r1) * inv_s, (a2 * r0 - a0 * r2) * inv_s, (a0 * r1 - a1 * r0) * inv_s, a0, a1, a2))
+        J = np.array(cols).T
+        return J if self.full else J[self.rows]
 
 
 def _rotation_log_py(r: list[float]) -> tuple[float, float, float]:
@@ -802,7 +820,6 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
     Td = np.asarray(target, dtype=float).tolist()
     pd = (Td[0][3], Td[1][3], Td[2][3])
     Rd = (Td[0][:3], Td[1][:3], Td[2][:3])
-    pos_task = any(r < 3 for r in rows_l)
     rot_task = any(r >= 3 for r in rows_l)
     trace: list[dict] | None = [] if options.trace else None
     if options.method == "pinv":
@@ -817,16 +834,32 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
         def lam_of(omega: float) -> float:
             return _sr_lambda_py(omega, omega_prev, lambda0, mu)
 
+    full = arm.full
+    (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = Rd
+    inv_s = 1.0 / s
+
     def evaluate(q: list[float]):
-        p, R, cols = arm.kinematics(q)
-        e6 = [(pd[0] - p[0]) / s, (pd[1] - p[1]) / s, (pd[2] - p[2]) / s, 0.0, 0.0, 0.0]
+        """Scaled task error e, |e|², max |e_i| and the (P, axes) state at q."""
+        P, R, axes = arm.kinematics(q)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+        e6 = [(pd[0] - P[0]) * inv_s, (pd[1] - P[1]) * inv_s, (pd[2] - P[2]) * inv_s]
         if rot_task:
             # R_d R^T, row-major
-            r = [Rd[i][0] * R[3 * j] + Rd[i][1] * R[3 * j + 1] + Rd[i][2] * R[3 * j + 2] for i in range(3) for j in range(3)]
-            e6[3], e6[4], e6[5] = _rotation_log_py(r)
-        e = [e6[k] for k in rows_l]
-        f = math.fsum(v * v for v in e)
-        return e, f, max(abs(v) for v in e), cols
+            e6.extend(_rotation_log_py((
+                d00 * r00 + d01 * r01 + d02 * r02, d00 * r10 + d01 * r11 + d02 * r12, d00 * r20 + d01 * r21 + d02 * r22,
+                d10 * r00 + d11 * r01 + d12 * r02, d10 * r10 + d11 * r11 + d12 * r12, d10 * r20 + d11 * r21 + d12 * r22,
+                d20 * r00 + d21 * r01 + d22 * r02, d20 * r10 + d21 * r11 + d22 * r12, d20 * r20 + d21 * r21 + d22 * r22,
+            )))
+        else:
+            e6.extend((0.0, 0.0, 0.0))
+        e = e6 if full else [e6[k] for k in rows_l]
+        f = 0.0
+        err = 0.0
+        for v in e:
+            f += v * v
+            if abs(v) > err:
+                err = abs(v)
+        return e, f, err, (P, axes)
 
     best_f = math.inf
     best = None
@@ -849,11 +882,11 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
                 converged = True
                 if trace is not None:
                     trace.append({"attempt": attempt, "iteration": it, "max_error": err, "lambda": 0.0, "step": 0.0,
-                                  "manipulability": float(manipulability_from_jacobian(_task_jacobian(cols, arm)))})
+                                  "manipulability": float(manipulability_from_jacobian(arm.jacobian(*cols)))})
                 break
             if it >= options.max_iter:
                 break
-            Jr = _task_jacobian(cols, arm)
+            Jr = arm.jacobian(*cols)
             e_arr = np.array(e)
             dq, omega, lam, singular = _direction(Jr, e_arr, lam_of)
             dq = dq.tolist()
@@ -902,23 +935,17 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
             best_f = f
             best = (q, it, attempt, False)
     q, it, attempt_used, converged = best
-    p, R, cols = arm.kinematics(q)
-    dp = [pd[i] - p[i] for i in range(3)]
+    P, R, axes = arm.kinematics(q)
+    dp = [pd[i] - P[i] for i in range(3)]
     r = [Rd[i][0] * R[3 * j] + Rd[i][1] * R[3 * j + 1] + Rd[i][2] * R[3 * j + 2] for i in range(3) for j in range(3)]
     err6 = dp + list(_rotation_log_py(r))
     pos_err = math.sqrt(sum(err6[k] ** 2 for k in rows_l if k < 3))
     rot_err = math.sqrt(sum(err6[k] ** 2 for k in rows_l if k >= 3))
-    omega = float(manipulability_from_jacobian(_task_jacobian(cols, arm)))
+    omega = float(manipulability_from_jacobian(arm.jacobian(P, axes)))
     restarts_used = attempt_used if converged else restarts
     message = "" if converged else _failure_message(options, restarts_used, pos_err, rot_err)
     return IKResult(converged=converged, q=np.array(q), iterations=it, restarts_used=restarts_used, position_error=pos_err,
                     orientation_error=rot_err, manipulability=omega, method=options.method, trace=trace, message=message)
-
-
-def _task_jacobian(cols: list[list[float]], arm: _Arm) -> FloatArray:
-    """(M, N) scaled Jacobian (task rows) from the columns of :meth:`_Arm.kinematics`."""
-    J = np.array(cols).T
-    return J if arm.full else J[arm.rows]
 
 
 def _failure_message(options: IKOptions, restarts_used: int, pos_err: float, rot_err: float) -> str:

@@ -299,3 +299,52 @@ def test_result_to_json_contract(arms):
     json.dumps(obj, allow_nan=False)
     far = result_to_json(solve(arm.dh, se3.trans(4, 0, 0), None, IKOptions(seed=0, restarts=1, max_iter=20)))
     assert set(far) == CONTRACT_KEYS | {"message"} and far["converged"] is False
+
+
+@pytest.mark.parametrize("far", [1e7, 1e300])
+def test_absurdly_far_target_is_an_input_error(arms, far):
+    """A target farther than MAX_TARGET_DISTANCE is rejected up front (it used to give inf errors and a ValueError)."""
+    dh = arms["rmms_6dof"].dh
+    with pytest.raises(RmmsInputError, match=r"target: target position is .* m from the origin; expected at most 1e\+06 m"):
+        solve(dh, se3.trans(far, 0.0, 0.0))
+    targets = np.stack([np.eye(4), se3.trans(0.0, -far, 0.0)])
+    with pytest.raises(RmmsInputError, match=r"target 2: target position is"):
+        solve_batch(dh, targets)
+    nan = np.eye(4)
+    nan[0, 3] = np.nan
+    with pytest.raises(RmmsInputError, match="not a rigid transform: matrix has non-finite entries"):
+        solve(dh, nan)
+    # a far but finite target (1 km) is still solved, not converged, with finite JSON
+    obj = result_to_json(solve(dh, se3.trans(1e3, 0.0, 0.0), None, IKOptions(restarts=1, max_iter=10)))
+    assert obj["converged"] is False and math.isfinite(obj["position_error"])
+
+
+def test_batch_results_do_not_depend_on_the_batch_size(arms):
+    """solve_batch gives target b the same numbers alone, in a chunk or in the whole batch:
+    restart starts depend on the seed only and the parallel restarts do not change which attempt is reported."""
+    arm = arms["rmms_6dof"]
+    rng = np.random.default_rng(3)
+    T = modular_fk(arm.chain, _random_q(arm, 12, rng))
+    T[4] = se3.trans(3.0, 0.0, 0.0)  # unreachable
+    opts = IKOptions(restarts=4)
+    whole = solve_batch(arm.dh, T, None, opts)
+    for size in (1, 5):
+        parts = [r for i in range(0, len(T), size) for r in solve_batch(arm.dh, T[i : i + size], None, opts)]
+        for a, b in zip(whole, parts):
+            assert (a.converged, a.iterations, a.restarts_used) == (b.converged, b.iterations, b.restarts_used)
+            np.testing.assert_array_equal(a.q, b.q)
+    assert not whole[4].converged and whole[4].restarts_used == 4
+    assert sum(r.converged for r in whole) >= 10
+
+
+def test_parallel_restarts_report_the_first_converged_attempt(arms):
+    """Attempt by attempt, solve_batch reports what a one-after-the-other run reports: solve with
+    restarts=k converges at attempt j ≤ k exactly when solve_batch does."""
+    arm = arms["rmms_7dof"]
+    rng = np.random.default_rng(9)
+    T = modular_fk(arm.chain, _random_q(arm, 40, rng))
+    q0 = _random_q(arm, 40, rng)
+    batch = solve_batch(arm.dh, T, q0, IKOptions(seed=3))
+    single = [solve(arm.dh, T[b], q0[b], IKOptions(seed=3)) for b in range(len(T))]
+    assert all(r.converged for r in batch) and all(r.converged for r in single)
+    assert sum(a.restarts_used == b.restarts_used for a, b in zip(batch, single)) >= 38

@@ -132,3 +132,33 @@ def test_targets_file_jsonl_in_order(tmp_path):
         Tq = modular_fk(arm.chain, np.array(obj["q"]))
         assert np.linalg.norm(Tq[:3, 3] - t[:3, 3]) < 1e-6
     assert objs[5]["converged"] is False
+
+
+def test_targets_file_answers_do_not_depend_on_chunks_or_resume(tmp_path):
+    """Each row's restarts depend on the seed (default 0) only: a chunked run and a resumed run
+    write exactly the lines of one uninterrupted run."""
+    arm = load_arm(str(SIX))
+    rng = np.random.default_rng(5)
+    lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
+    T = modular_fk(arm.chain, lo + (hi - lo) * rng.random((9, arm.n)))
+    lines = ["x,y,z,roll,pitch,yaw"] + [",".join(f"{v:.12g}" for v in [*t[:3, 3], *np.degrees(se3.matrix_to_rpy(t[:3, :3]))]) for t in T]
+    lines.insert(4, "2.5,0,0.5,0,0,0")  # unreachable: runs every restart
+    path = tmp_path / "poses.csv"
+    path.write_text("\n".join(lines) + "\n")
+    common = ("--restarts", "6", "--max-iter", "30")
+    ref = tmp_path / "ref.jsonl"
+    res = run_cli("ik", SIX, "--targets", path, "-o", ref, *common)
+    assert res.exit_code == 3, res
+    ref_lines = ref.read_text().splitlines()
+    assert len(ref_lines) == 10
+    chunked = tmp_path / "chunked.jsonl"
+    res = run_cli("ik", SIX, "--targets", path, "-o", chunked, "--chunk-size", "2", *common)
+    assert res.exit_code == 3, res
+    assert chunked.read_text().splitlines() == ref_lines
+    resumed = tmp_path / "resumed.jsonl"
+    resumed.write_text("\n".join(ref_lines[:5]) + "\n")  # as if interrupted after 5 rows
+    res = run_cli("ik", SIX, "--targets", path, "-o", resumed, "--resume", "--chunk-size", "3", *common)
+    assert res.exit_code == 3, res
+    assert resumed.read_text().splitlines() == ref_lines
+    objs = [json.loads(line) for line in ref_lines]
+    assert objs[3]["converged"] is False and sum(o["converged"] for o in objs) >= 7
