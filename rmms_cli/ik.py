@@ -1114,30 +1114,69 @@ def _directions(
         lam = sr_lambda(omega, omega_prev, lambda0, mu)
     if bad.size:
         dq[bad] = svd_step(U, Sv, Vt, e[bad], lam[bad])
-    good = np.flatnonzero(ok)
-    if good.size:
-        Ag = A[good] + lam[good, None, None] * eye
-        Jg = Jr[good]
+    if ok.all():  # the usual case: no copies
+        good = slice(None)
+        Lg, Ag, Jg, eg, lg = L, A, Jr, e, lam
+    else:
+        good = np.flatnonzero(ok)
+        Lg, Ag, Jg, eg, lg = L[good], A[good], Jr[good], e[good], lam[good]
+    if Lg.shape[0]:
+        damped = np.flatnonzero(lg > 0.0)
+        if damped.size:  # J J^T + λI: factorise again (rare: eq. (10) damps only on a sudden drop of ω)
+            Lg = Lg.copy()
+            with np.errstate(invalid="ignore"):
+                Lg[damped] = _cholesky(Ag[damped] + lg[damped, None, None] * eye)
         if M <= N:
-            y = _solve_stack(Ag, e[good])
-            dq[good] = np.sum(Jg * y[:, :, None], axis=1)
+            y = _cho_solve_stack(Lg, eg)
+            dq[good] = (y[:, None, :] @ Jg)[:, 0]
         else:
-            dq[good] = _solve_stack(Ag, np.sum(Jg * e[good][:, :, None], axis=1))
+            dq[good] = _cho_solve_stack(Lg, (eg[:, None, :] @ Jg)[:, 0])
     return dq, omega, lam, singular
 
 
-def _solve_stack(A: FloatArray, b: FloatArray) -> FloatArray:
-    """x with A x = b for stacks (S, K, K), (S, K); a matrix LAPACK finds singular gets its least-squares solution."""
-    try:
-        return np.linalg.solve(A, b[:, :, None])[:, :, 0]
-    except np.linalg.LinAlgError:
-        out = np.empty_like(b)
-        for k in range(A.shape[0]):
-            try:
-                out[k] = np.linalg.solve(A[k], b[k])
-            except np.linalg.LinAlgError:
-                out[k] = np.linalg.lstsq(A[k], b[k], rcond=None)[0]
-        return out
+def _cho_solve_stack(L: FloatArray, b: FloatArray) -> FloatArray:
+    """x with L L^T x = b for a stack of lower Cholesky factors L (S, K, K) and b (S, K): K forward and K back steps."""
+    K = L.shape[-1]
+    y = np.empty_like(b)
+    for i in range(K):
+        acc = b[:, i] - np.sum(L[:, i, :i] * y[:, :i], axis=1) if i else b[:, 0]
+        y[:, i] = acc / L[:, i, i]
+    x = np.empty_like(b)
+    for i in range(K - 1, -1, -1):
+        acc = y[:, i] - np.sum(L[:, i + 1 :, i] * x[:, i + 1 :], axis=1) if i < K - 1 else y[:, i]
+        x[:, i] = acc / L[:, i, i]
+    return x
+
+
+def _task_jacobians(frames: FloatArray, prismatic: NDArray[np.bool_], modified: bool, scale: float, rows: NDArray[np.intp]) -> FloatArray:
+    """Scaled Jacobians (S, M, N), task rows, from DH frames (S, N + 2, 4, 4).
+
+    The same columns as :func:`rmms_cli.jacobian.scaled_jacobian` of
+    :func:`rmms_cli.jacobian.jacobian_from_frames`, written out per component.
+    """
+    n = prismatic.shape[0]
+    ax = frames[:, 1 : n + 1] if modified else frames[:, 0:n]
+    z0, z1, z2 = ax[:, :, 0, 2], ax[:, :, 1, 2], ax[:, :, 2, 2]  # (S, N) each
+    inv = 1.0 / scale
+    r0 = (frames[:, -1, 0, 3, None] - ax[:, :, 0, 3]) * inv
+    r1 = (frames[:, -1, 1, 3, None] - ax[:, :, 1, 3]) * inv
+    r2 = (frames[:, -1, 2, 3, None] - ax[:, :, 2, 3]) * inv
+    J = np.empty((frames.shape[0], 6, n))
+    J[:, 0] = z1 * r2 - z2 * r1
+    J[:, 1] = z2 * r0 - z0 * r2
+    J[:, 2] = z0 * r1 - z1 * r0
+    J[:, 3] = z0
+    J[:, 4] = z1
+    J[:, 5] = z2
+    if prismatic.any():
+        J[:, 0, prismatic] = z0[:, prismatic]
+        J[:, 1, prismatic] = z1[:, prismatic]
+        J[:, 2, prismatic] = z2[:, prismatic]
+        J[:, 3:, prismatic] = 0.0
+    return J if rows.size == 6 and np.array_equal(rows, _ALL_ROWS) else J[:, rows]
+
+
+_ALL_ROWS = np.arange(6)
 
 
 class _Slots:
@@ -1222,7 +1261,7 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
         accepted = f_t < slots.f
         acc = np.flatnonzero(accepted)
         if acc.size:
-            J_t = scaled_jacobian(jacobian_from_frames(frames[acc], prismatic, dh.convention), prismatic, scale)[:, rows, :]
+            J_t = _task_jacobians(frames[acc], prismatic, dh.convention == "modified", scale, rows)
             slots.q[acc] = slots.q_t[acc]
             slots.e[acc] = e_t[acc]
             slots.f[acc] = f_t[acc]
