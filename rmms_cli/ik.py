@@ -369,6 +369,16 @@ def apply_limits(q: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]
     inside = (q >= np.where(free, -np.pi, lo)) & (q <= np.where(free, np.pi, hi)) & ~(free & (q == np.pi))
     if inside.all():
         return q.copy()
+    if q.ndim == 2 and q.shape[0] > 8:  # only the rows with a value outside
+        out = q.copy()
+        rows = np.flatnonzero(~inside.all(axis=-1))
+        out[rows] = np.where(inside[rows], q[rows], _wrap_and_clamp(q[rows], lo, hi, bounded, prismatic))
+        return out
+    return np.where(inside, q, _wrap_and_clamp(q, lo, hi, bounded, prismatic))  # values already inside are kept exactly
+
+
+def _wrap_and_clamp(q: FloatArray, lo: FloatArray, hi: FloatArray, bounded: NDArray[np.bool_], prismatic: NDArray[np.bool_]) -> FloatArray:
+    """The wrapping and clamping of :func:`apply_limits` for every value of q (..., N)."""
     two_pi = 2.0 * np.pi
     # Unbounded revolute: wrap into [-pi, pi).
     wrapped_free = np.mod(q + np.pi, two_pi) - np.pi
@@ -382,8 +392,7 @@ def apply_limits(q: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]
     w = np.where(outside, np.where(to_hi <= to_lo, hi_f, lo_f), w)
     revolute = np.where(bounded, w, wrapped_free)
     prism = np.clip(q, lo, hi)
-    out = np.where(prismatic, prism, revolute)
-    return np.where(inside, q, out)  # values already inside are kept exactly
+    return np.where(prismatic, prism, revolute)
 
 
 def blocked_joints(q: FloatArray, dq: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -1223,6 +1232,55 @@ class _Slots:
             setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
 
 
+def _record_ends(
+    slots: "_Slots",
+    ended: NDArray[np.bool_],
+    done: NDArray[np.bool_],
+    failed: NDArray[np.bool_],
+    resolved: NDArray[np.bool_],
+    conv_att: NDArray[np.int64],
+    best_f: FloatArray,
+    res_q: FloatArray,
+    res_it: NDArray[np.int64],
+    res_att: NDArray[np.int64],
+) -> None:
+    """Book the attempts that end now into the per-target result arrays (in place).
+
+    A converged attempt replaces the result when its number is lower than the
+    target's lowest converged attempt so far; a failed one, while nothing has
+    converged, when its |e|² is the target's smallest so far. So the result is
+    what running the attempts one after the other would report, whatever the
+    order in which the parallel attempts end.
+    """
+    k = np.flatnonzero(ended & ~resolved[slots.tgt])
+    fk = k[failed[k] & (conv_att[slots.tgt[k]] == _NONE)]
+    if fk.size:
+        order = np.lexsort((slots.att[fk], slots.f[fk], slots.tgt[fk]))  # per target: smallest f, then lowest attempt
+        tb = slots.tgt[fk][order]
+        first = np.flatnonzero(np.r_[True, tb[1:] != tb[:-1]])
+        sel = fk[order[first]]
+        b = tb[first]
+        better = slots.f[sel] < best_f[b]
+        sel, b = sel[better], b[better]
+        best_f[b] = slots.f[sel]
+        res_q[b] = slots.q[sel]
+        res_it[b] = slots.it[sel]
+        res_att[b] = slots.att[sel]
+    dk = k[done[k]]
+    if dk.size:
+        order = np.lexsort((slots.att[dk], slots.tgt[dk]))  # per target: lowest attempt
+        tb = slots.tgt[dk][order]
+        first = np.flatnonzero(np.r_[True, tb[1:] != tb[:-1]])
+        sel = dk[order[first]]
+        b = tb[first]
+        better = slots.att[sel] < conv_att[b]
+        sel, b = sel[better], b[better]
+        conv_att[b] = slots.att[sel]
+        res_q[b] = slots.q[sel]
+        res_it[b] = slots.it[sel]
+        res_att[b] = slots.att[sel]
+
+
 def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IKOptions) -> list[IKResult]:
     """The vectorized solver (see :func:`solve_batch`)."""
     B, N = start.shape
@@ -1241,7 +1299,6 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
 
     # Per target.
     next_att = np.ones(B, dtype=np.int64)  # attempt 0 starts now
-    running = [set([0]) for _ in range(B)]
     conv_att = np.full(B, _NONE)
     resolved = np.zeros(B, dtype=bool)
     res_q = apply_limits(start, limits, prismatic)
@@ -1288,39 +1345,20 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
                 traces[slots.tgt[k]].setdefault(int(slots.att[k]), []).append(
                     {"attempt": int(slots.att[k]), "iteration": int(slots.it[k]), "max_error": float(slots.err[k]),
                      "manipulability": float(manipulability_from_jacobian(slots.J[k])), "lambda": 0.0, "step": 0.0})
-        kill = np.zeros(len(slots), dtype=bool)
+        kill = ended
         if np.any(ended):
-            touched = set()
-            for k in np.flatnonzero(ended):
-                b = int(slots.tgt[k])
-                a = int(slots.att[k])
-                running[b].discard(a)
-                touched.add(b)
-                if resolved[b]:
-                    continue
-                if done[k]:
-                    if a < conv_att[b]:
-                        conv_att[b] = a
-                        res_q[b] = slots.q[k]
-                        res_it[b] = slots.it[k]
-                        res_att[b] = a
-                elif conv_att[b] == _NONE and slots.f[k] < best_f[b]:
-                    best_f[b] = slots.f[k]
-                    res_q[b] = slots.q[k]
-                    res_it[b] = slots.it[k]
-                    res_att[b] = a
-            for b in touched:
-                if resolved[b]:
-                    continue
-                lower_running = any(a < conv_att[b] for a in running[b])
-                if conv_att[b] != _NONE and not lower_running:
-                    resolved[b] = True
-                elif conv_att[b] == _NONE and not running[b] and next_att[b] > restarts:
-                    resolved[b] = True
+            _record_ends(slots, ended, done, failed, resolved, conv_att, best_f, res_q, res_it, res_att)
+            # A target is resolved when its lowest converged attempt has no lower attempt still running,
+            # or when none converged and every attempt has ended.
+            alive = ~ended
+            min_run = np.full(B, _NONE)
+            np.minimum.at(min_run, slots.tgt[alive], slots.att[alive])
+            touched = np.unique(slots.tgt[ended])
+            conv_t = conv_att[touched]
+            r1 = (conv_t != _NONE) & (min_run[touched] > conv_t)
+            r2 = (conv_t == _NONE) & (min_run[touched] == _NONE) & (next_att[touched] > restarts)
+            resolved[touched[r1 | r2]] = True
             kill = ended | resolved[slots.tgt]
-            if np.any(kill & ~ended):
-                for k in np.flatnonzero(kill & ~ended):
-                    running[int(slots.tgt[k])].discard(int(slots.att[k]))
         # 3. New directions for the attempts that go on.
         go = slots.need_dir & ~kill
         gi = np.flatnonzero(go)
@@ -1355,32 +1393,27 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
         # 4. Restart attempts: every unresolved target keeps one running; spare room in the vector goes to
         #    the targets whose first attempt failed, several attempts each.
         n_running = np.bincount(slots.tgt, minlength=B)
-        open_ = ~resolved & (next_att <= restarts)
-        need = np.flatnonzero(open_ & (n_running == 0)).tolist()
-        lagging = np.flatnonzero(open_ & (next_att > 1) & (conv_att == _NONE)).tolist()
-        new_t: list[int] = []
-        new_a: list[int] = []
-        for b in need:
-            new_t.append(b)
-            new_a.append(int(next_att[b]))
-            running[b].add(int(next_att[b]))
-            next_att[b] += 1
-        room = capacity - len(slots) - len(new_t)
-        if room > 0 and lagging:
-            per = max(1, min(PARALLEL_MAX, room // len(lagging)))
-            for b in lagging:
-                extra = min(per - len(running[b]), restarts + 1 - int(next_att[b]), room)
-                for _ in range(max(0, extra)):
-                    new_t.append(b)
-                    new_a.append(int(next_att[b]))
-                    running[b].add(int(next_att[b]))
-                    next_att[b] += 1
-                    room -= 1
-                if room <= 0:
-                    break
-        if new_t:
-            t_arr = np.array(new_t, dtype=np.int64)
-            a_arr = np.array(new_a, dtype=np.int64)
+        need = np.flatnonzero(~resolved & (next_att <= restarts) & (n_running == 0))
+        new_t = [need]
+        new_a = [next_att[need].copy()]
+        next_att[need] += 1
+        n_running[need] += 1
+        room = capacity - len(slots) - need.size
+        if room > 0:
+            lag = np.flatnonzero(~resolved & (next_att <= restarts) & (next_att > 1) & (conv_att == _NONE))
+            if lag.size:
+                per = max(1, min(PARALLEL_MAX, room // lag.size))
+                extra = np.clip(per - n_running[lag], 0, restarts + 1 - next_att[lag])
+                before = np.cumsum(extra) - extra
+                extra = np.clip(np.minimum(extra, room - before), 0, None)
+                total = int(extra.sum())
+                if total:
+                    new_t.append(np.repeat(lag, extra))
+                    new_a.append(np.repeat(next_att[lag], extra) + np.arange(total) - np.repeat(np.cumsum(extra) - extra, extra))
+                    next_att[lag] += extra
+        t_arr = np.concatenate(new_t)
+        if t_arr.size:
+            a_arr = np.concatenate(new_a)
             slots.add(t_arr, a_arr, starts[a_arr - 1])
         # Trial points of the attempts that go on.
         step_rows = ~slots.fresh
