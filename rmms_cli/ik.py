@@ -82,7 +82,9 @@ orientation error (the rotation angle) at most ``√3 · 5e-7 < 1e-6`` rad.
 
 from __future__ import annotations
 
+import functools
 import math
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -418,6 +420,11 @@ def singular_nudge(n: int) -> FloatArray:
     usual singularities (stretched elbow, aligned wrist axes, wrist centre on
     the first axis) are left at once.
     """
+    return _nudge(int(n)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _nudge(n: int) -> FloatArray:
     signs = np.where(np.random.default_rng(20240531).random(n) < 0.5, -1.0, 1.0)
     return NUDGE_SIZE * signs
 
@@ -430,6 +437,11 @@ def halton(count: int, dim: int) -> FloatArray:
 
     Dimensions beyond the 25th reuse the bases cyclically with a per-cycle digit shift.
     """
+    return _halton(int(count), int(dim)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _halton(count: int, dim: int) -> FloatArray:
     out = np.empty((count, dim))
     k = np.arange(1, count + 1)
     for j in range(dim):
@@ -503,6 +515,8 @@ def check_targets(world_T_targets: ArrayLike) -> FloatArray:
         T = T[None]
     if T.ndim != 3 or T.shape[-2:] != (4, 4):
         raise RmmsInputError(f"expected target poses of shape (B, 4, 4), got {T.shape}", source="target")
+    if T.shape[0] == 1 and _plainly_fine(T[0].tolist()):
+        return T
     # Vectorized screen (the same tests as se3.rigid_defect); the message comes from rigid_defect.
     with np.errstate(invalid="ignore", over="ignore"):
         R = T[:, :3, :3]
@@ -521,6 +535,24 @@ def check_targets(world_T_targets: ArrayLike) -> FloatArray:
                 f"target position is {dist[b]:.3g} m from the origin; expected at most {MAX_TARGET_DISTANCE:g} m", source=where
             )
     return T
+
+
+def _plainly_fine(T: list[list[float]]) -> bool:
+    """True when one pose (nested lists) passes every test of :func:`check_targets` (Python floats, no message)."""
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), last = T
+    tol = se3.RIGID_TOL
+    if not all(math.isfinite(v) for v in (a, b, c, x, d, e, f, y, g, h, i, z)):
+        return False
+    if max(abs(last[0]), abs(last[1]), abs(last[2]), abs(last[3] - 1.0)) > tol:
+        return False
+    gram = (
+        a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, c * c + f * f + i * i - 1.0,
+        a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i,
+    )
+    if max(abs(v) for v in gram) > tol:
+        return False
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return abs(det - 1.0) <= tol and math.sqrt(x * x + y * y + z * z) <= MAX_TARGET_DISTANCE
 
 
 # --------------------------------------------------------------------------- single target: Python floats
@@ -688,6 +720,33 @@ class _Arm:
         return J if self.full else J[self.rows]
 
 
+@functools.lru_cache(maxsize=64)
+def _task_rows(task: str | tuple[int, ...]) -> NDArray[np.intp]:
+    """:func:`rmms_cli.jacobian.task_rows`, memoised (read-only result)."""
+    rows = task_rows(task)
+    rows.setflags(write=False)
+    return rows
+
+
+_ARM_CACHE: dict[tuple[int, tuple[int, ...]], tuple["weakref.ref[DHTable]", _Arm]] = {}
+
+
+def _arm_for(dh: DHTable, rows: NDArray[np.intp]) -> _Arm:
+    """:class:`_Arm` of a table and task rows, built once per table object (DHTable is frozen)."""
+    key = (id(dh), tuple(int(r) for r in rows))
+    hit = _ARM_CACHE.get(key)
+    if hit is not None and hit[0]() is dh:
+        return hit[1]
+    arm = _Arm(dh, rows)
+    if len(_ARM_CACHE) > 64:
+        _ARM_CACHE.clear()
+    try:
+        _ARM_CACHE[key] = (weakref.ref(dh), arm)
+    except TypeError:  # pragma: no cover - a table type without weak references: no cache
+        pass
+    return arm
+
+
 def _rotation_log_py(r: list[float]) -> tuple[float, float, float]:
     """:func:`rotation_log` of one rotation given row-major as 9 floats -> 3 floats (rad)."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
@@ -816,8 +875,8 @@ def _direction(Jr: FloatArray, e: FloatArray, lam_of: "Callable[[float], float]"
 
 def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOptions) -> IKResult:
     """The single-target solver (Python floats; numpy only for the small linear algebra)."""
-    rows = task_rows(options.task)
-    arm = _Arm(dh, rows)
+    rows = _task_rows(options.task)
+    arm = _arm_for(dh, rows)
     rows_l = arm.rows
     s = arm.scale
     eps = options.tolerance
@@ -938,18 +997,14 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
             if err > eps and it >= STALL_WINDOW and f > STALL_FACTOR * hist[it - STALL_WINDOW]:
                 break
         if converged:
-            best = (q, it, attempt, True)
+            best = (q, it, attempt, True, e, cols)
             break
         if f < best_f:
             best_f = f
-            best = (q, it, attempt, False)
-    q, it, attempt_used, converged = best
-    P, R, axes = arm.kinematics(q)
-    dp = [pd[i] - P[i] for i in range(3)]
-    r = [Rd[i][0] * R[3 * j] + Rd[i][1] * R[3 * j + 1] + Rd[i][2] * R[3 * j + 2] for i in range(3) for j in range(3)]
-    err6 = dp + list(_rotation_log_py(r))
-    pos_err = math.sqrt(sum(err6[k] ** 2 for k in rows_l if k < 3))
-    rot_err = math.sqrt(sum(err6[k] ** 2 for k in rows_l if k >= 3))
+            best = (q, it, attempt, False, e, cols)
+    q, it, attempt_used, converged, e, (P, axes) = best
+    pos_err = s * math.sqrt(sum(v * v for v, k in zip(e, rows_l) if k < 3))
+    rot_err = math.sqrt(sum(v * v for v, k in zip(e, rows_l) if k >= 3))
     omega = float(manipulability_from_jacobian(arm.jacobian(P, axes)))
     restarts_used = attempt_used if converged else restarts
     message = "" if converged else _failure_message(options, restarts_used, pos_err, rot_err)
