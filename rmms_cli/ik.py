@@ -36,42 +36,104 @@ and comparable with the orientation error in radians. One iteration at q_k is
      ω = sqrt(det(J J^T)) on the scaled arm, μ = 1/√10 and λ0 = 0.1 ε.
      ``damping`` replaces the automatic λ by a fixed value.
 
-   Both are evaluated from one SVD ``J = U Σ V^T``: ``dq = V g(Σ) U^T dx`` with
-   ``g(σ) = σ / (σ² + λ)`` (λ = 0 for pinv), which is algebraically the same
-   as the formulas above; singular values below ``RCOND · max(σ)`` are treated
-   as exactly zero (their direction gets no step) for both methods.
-4. ``q_{k+1} = q_k + dq_k`` (prismatic steps times s), then the joint limits
-   are applied (:func:`apply_limits`).
+   Both are the step ``dq = J^T (J J^T + λI)^-1 dx`` (λ = 0 for pinv; for
+   N < M the least-squares ``(J^T J + λI)^-1 J^T dx``), i.e. ``V g(Σ) U^T dx``
+   with ``g(σ) = σ / (σ² + λ)`` in terms of the SVD ``J = U Σ V^T``; see
+   *Numerics* below for how it is computed.
+4. ``q_{k+1} = q_k + α dq_k`` (prismatic steps times s), then the joint limits
+   are applied (:func:`apply_limits`). The step length α ∈ (0, 1] comes from
+   the line search below; the direction is always that of the chosen method.
 
-An attempt ends when it converges or after ``max_iter`` steps. A failed
-attempt is retried from ``restarts`` seeded random starts inside the limits
-(:func:`random_starts`); the first attempt starts at ``q0`` if given, else at
-home (all zeros). The result is the first converged attempt, or the attempt
-with the smallest error, marked not converged.
+Attempts, restarts and the result
+---------------------------------
+An attempt ends when it converges, when it *stalls* (see below) or after
+``max_iter`` (default :data:`DEFAULT_MAX_ITER`) steps. A failed attempt is
+followed by the next of ``restarts`` (default :data:`DEFAULT_RESTARTS`)
+seeded random starts inside the limits (:func:`random_starts`); the first
+attempt starts at ``q0`` if given, else at home (all zeros). The result is
+the first (lowest-numbered) converged attempt, or, when none converges, the
+attempt that ended with the smallest ``|dx|``, marked not converged.
+
+The restart starts depend on the seed only (``seed=None`` means
+:data:`DEFAULT_SEED`): they are the same sequence for every target, so a
+target's answer does not depend on the other targets of a batch, on the
+chunks of ``rmms ik --targets`` or on where an interrupted run was resumed.
+
+``solve`` and ``solve_batch`` run the same algorithm: ``solve`` with Python
+floats (a lean path for one target: no batch dimension, numpy only for the
+small linear algebra), ``solve_batch`` with numpy over every running attempt
+of every target. ``solve_batch`` runs restart attempts of targets whose first
+attempt failed *in parallel* (several starts of one target at once, when the
+vector has room) so that the tail of slow targets does not run one attempt
+after the other; a parallel attempt is only reported if every lower-numbered
+attempt of the target has failed, so the answer is the one of the attempts
+run one after the other. The two paths round differently (they are not
+bit-identical) but agree in meaning: the same convergence flag, and both
+answers pass the independent FK check (tested). ``solve_batch`` gives a
+target bit-identical answers whatever the size of the batch it is in.
 
 Where we differ from the paper (additions it does not have)
 ------------------------------------------------------------
-* **SVD with a rank cut-off** (above) for both methods, so that an exactly
-  singular J (e.g. the 6-DOF arm fully stretched at home) never gives NaN or
-  inf with ``pinv``.
-* **Damping floor at an exact singularity** for ``sr``: equation (10) needs
-  ω_k > 0; at the first iteration of an attempt, or when ω is (numerically)
-  zero (ω ≤ :data:`OMEGA_FLOOR`), we use λ = λ0, the paper's "magnitude of the
-  scale factor at singular points"; otherwise exactly equation (10).
-* **Step clamping** (``max_step``, default :data:`DEFAULT_MAX_STEP` rad, or
-  scaled length for prismatic joints): a step whose largest element exceeds it
-  is shortened (direction kept). Far from the target a full Newton step of a
-  nonlinear map overshoots; clamping makes the far-from-target convergence
-  reliable and does not change the last, quadratically converging steps.
-  ``max_step=None`` turns it off (the experiment does, to show the raw steps).
+The paper's iteration is plain Newton-Raphson from one start. The
+*globalisation* below (how far to go along the method's direction, when to
+give up an attempt, what to do at joint limits) is ours; the direction of
+every step is that of ``--method``.
+
+* **Backtracking line search** on the scaled error ``|dx|²``: the full step
+  (α = 1) is tried first; a step that does not decrease ``|dx|²`` is
+  rejected and the next trial moves no joint by more than
+  :data:`BACKTRACK_STEP` (1 rad, or scaled length) and at most half as far as
+  the rejected one. After :data:`MAX_BACKTRACK` rejected trials the attempt
+  has *stalled*. (A fixed bound on every step, ``max_step``, is still
+  available, default :data:`DEFAULT_MAX_STEP`, i.e. none: measured on 1000
+  random targets per arm, a 0.5-1 rad bound needed more restarts, because a
+  step dominated by a near-singular direction is shrunk as a whole.)
+* **Stall detection**: an attempt also ends when ``|dx|²`` has not fallen
+  below :data:`STALL_FACTOR` times its value :data:`STALL_WINDOW` steps
+  earlier. An attempt heading for a local minimum of the error (typically
+  with a joint at a limit, or near a singular configuration) is given up
+  after a few steps instead of running ``max_iter`` steps; restarts are
+  therefore cheap, and the default number of restarts is 50 (RTB's ``ik_LM``
+  makes up to 100 searches of 30 iterations). Measured: 100 % of 1000 random
+  reachable targets on panda, ur5, puma560, rmms_6dof and rmms_7dof.
 * **Joint limits**: revolute joints without limits are wrapped into [-π, π);
   revolute joints with limits are first wrapped by a multiple of 2π into the
   window starting at the lower limit, and clamped to the nearer limit if the
   angle still lies outside; prismatic joints are clamped. A solution outside
-  the limits can therefore never be reported as converged.
-* **Restarts** from random starts (seeded) when an attempt fails.
+  the limits can therefore never be reported as converged. In addition, an
+  **active set**: a joint that sits at a limit and that the step would push
+  through it is taken out of J for that step (its column is zeroed and the
+  step recomputed with the same λ), so the other joints do the work instead
+  of the clamped step going nowhere (:func:`blocked_joints`). Measured on 1000
+  random targets it cut the mean number of restarts per target from 1.5 to
+  1.05 on the Panda (tight limits) and from 0.33 to 0.07 on rmms_7dof.
+* **Exact singularities**: with the SVD path (below) singular values below
+  ``RCOND · max(σ)`` are treated as zero (no step along them), so ``pinv``
+  never gives NaN or inf. At an exactly singular iterate (σ_min ≤
+  :data:`SINGULAR_RCOND` σ_max) no step reaches the lost directions, so a
+  fixed, reproducible nudge of :data:`NUDGE_SIZE` per joint is added, and
+  that step is taken without the line search.
+* **Damping floor at an exact singularity** for ``sr``: equation (10) needs
+  ω_k > 0 and a previous iterate; at the first iteration of an attempt the
+  ratio counts as 1 (λ = 0), and when ω is (numerically) zero
+  (ω ≤ :data:`OMEGA_FLOOR`) we use λ = λ0, the paper's "magnitude of the
+  scale factor at singular points"; otherwise exactly equation (10).
 * **Tasks with more rows than joints** (a full pose asked of a 3-DOF arm):
   least-squares step and ω = product of the singular values (sqrt(det(J^T J))).
+
+Numerics
+--------
+The K x K normal matrix ``A = J J^T`` (K = M ≤ N; ``J^T J`` for N < M) is
+shifted by :data:`CHOL_SHIFT` times its largest diagonal element (so that it
+is positive definite in floating point even at a singular J; in effect a
+λ of 1e-12 relative) and factorised by Cholesky, which also gives
+``ω = Π L_ii``. When every pivot² exceeds :data:`CHOL_RCOND` times the
+largest diagonal element (J well-conditioned, σ_min/σ_max ≳ 1e-5) the step
+is solved from the factor (refactorised with ``+ λI`` when λ > 0);
+otherwise J goes to the SVD path of :func:`svd_step`, with exact ω, the
+rank cut-off and the singular nudge. ``svd_step``, ``step``, ``sr_lambda``
+and ``apply_limits`` are the raw pieces, used as they are by
+``rmms experiment singularity``.
 
 Default tolerance
 -----------------
@@ -130,7 +192,6 @@ MAX_BACKTRACK = 4
 STALL_WINDOW = 5
 STALL_FACTOR = 0.5
 _TWO_PI = 2.0 * math.pi
-USE_ACTIVE_SET = True
 #: After a rejected step, the next trial moves no joint by more than this (rad / m).
 BACKTRACK_STEP = 1.0
 #: A joint is at a limit, or cut by it, within this (rad / m).
@@ -156,7 +217,7 @@ class IKOptions:
         Convergence tolerance on every element of the scaled pose error
         (dimensionless: scaled length or rad); None -> :data:`DEFAULT_EPS`.
     max_iter
-        Newton steps per attempt, ≥ 1.
+        Newton steps per attempt, ≥ 1 (an attempt also ends early when it stalls).
     mu
         Threshold μ on ω_{k+1}/ω_k in equation (10), in (0, 1].
     lambda0
@@ -172,7 +233,8 @@ class IKOptions:
     trace
         Record every iteration in :attr:`IKResult.trace`.
     max_step
-        Largest element of one step (rad / scaled length); None -> no clamping.
+        Largest element of one step (rad / scaled length); None (default) -> no fixed
+        bound (the line search still shortens steps that do not decrease the error).
     """
 
     method: str = "sr"
@@ -958,12 +1020,11 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
             e_arr = np.array(e)
             dq, omega, lam, singular = _direction(Jr, e_arr, lam_of)
             dq = dq.tolist()
-            if USE_ACTIVE_SET:
-                blocked = arm.blocked(q, dq)
-                if blocked:
-                    Jr = Jr.copy()
-                    Jr[:, blocked] = 0.0
-                    dq = _direction(Jr, e_arr, lambda _omega: lam)[0].tolist()
+            blocked = arm.blocked(q, dq)
+            if blocked:  # active set: joints held at a limit leave J for this step
+                Jr = Jr.copy()
+                Jr[:, blocked] = 0.0
+                dq = _direction(Jr, e_arr, lambda _omega: lam)[0].tolist()
             if max_step is not None:
                 big = max(abs(v) for v in dq)
                 if big > max_step:
@@ -1049,14 +1110,19 @@ def solve(
     Returns
     -------
     IKResult
-        Identical to ``solve_batch(dh, world_T_target[None], q0, options)[0]``.
+        The same algorithm as :func:`solve_batch` on a lean single-target path
+        (Python floats): the same convergence flag as
+        ``solve_batch(dh, world_T_target[None], q0, options)[0]``, not
+        necessarily bit-identical numbers.
 
     Raises
     ------
     RmmsInputError
-        For invalid options, a non-rigid target or a q0 of the wrong length.
+        For invalid options, a non-rigid or absurdly far target, or a q0 of the wrong length.
     """
     check_options(options)
+    if np.shape(world_T_target) != (4, 4):
+        raise RmmsInputError(f"expected a target pose of shape (4, 4), got {np.shape(world_T_target)}", source="target")
     target = check_targets(world_T_target)
     N = dh.n_joints
     if q0 is None:
@@ -1078,12 +1144,15 @@ def solve_batch(
 ) -> list[IKResult]:
     """Solve many targets at once, vectorized across targets.
 
-    Each iteration is one numpy pass (FK, Jacobian, SVD, step) over all
-    targets still running; every target keeps its own λ, ω history,
-    iteration count, attempt number and convergence flag, and drops out when
-    it converges or runs out of restarts. The random restart starts are drawn
-    once from ``options.seed`` and are the same sequence for every target, so
-    target b of a batch gets exactly the result ``solve`` gives it alone.
+    Each round is one numpy pass (FK, error, Jacobian, step) over every
+    running attempt: one row per (target, attempt), each with its own λ, ω
+    history, step length, iteration count and stall history. Restart attempts
+    of a target whose first attempt failed run several at a time when the
+    vector has room; the reported attempt is the lowest-numbered one that
+    converges, as if they had run one after the other (see the module
+    docstring). The restart starts depend on ``options.seed`` only, so a
+    target's answer is bit-identical whatever batch it is in, and agrees in
+    meaning with ``solve`` (same convergence flag, both verified by FK).
 
     Parameters
     ----------
@@ -1421,12 +1490,11 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
             dq, omega, lam, singular = _directions(
                 slots.J[gi], slots.e[gi], options.method, options.damping, slots.omega_prev[gi], options.lambda_0, options.mu
             )
-            if USE_ACTIVE_SET:
-                blocked = blocked_joints(slots.q[gi], dq * col_scale, limits, prismatic)
-                bl = np.flatnonzero(np.any(blocked, axis=-1))
-                if bl.size:
-                    Jb = np.where(blocked[bl][:, None, :], 0.0, slots.J[gi[bl]])
-                    dq[bl] = _directions(Jb, slots.e[gi[bl]], "given", lam[bl], slots.omega_prev[gi[bl]], options.lambda_0, options.mu)[0]
+            blocked = blocked_joints(slots.q[gi], dq * col_scale, limits, prismatic)
+            bl = np.flatnonzero(np.any(blocked, axis=-1))
+            if bl.size:  # active set: joints held at a limit leave J for this step
+                Jb = np.where(blocked[bl][:, None, :], 0.0, slots.J[gi[bl]])
+                dq[bl] = _directions(Jb, slots.e[gi[bl]], "given", lam[bl], slots.omega_prev[gi[bl]], options.lambda_0, options.mu)[0]
             if max_step is not None:
                 big = np.max(np.abs(dq), axis=-1)
                 dq = dq * np.minimum(1.0, max_step / np.maximum(big, 1e-300))[:, None]
