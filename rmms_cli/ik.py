@@ -426,19 +426,33 @@ def clamp_step(dq: FloatArray, max_step: ArrayLike | None) -> FloatArray:
 
 
 def apply_limits(q: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]) -> FloatArray:
-    """Bring joint values (..., N) inside the limits (N, 2) (see the module docstring)."""
+    """Bring joint values (..., N) inside the limits (N, 2) (see the module docstring).
+
+    Every value goes through the wrapping arithmetic (a value already inside
+    may change in the last place); the solver uses :func:`_limits`, which
+    keeps values that are inside exactly, and this function is kept as it is
+    for the raw loop of ``rmms experiment singularity``.
+    """
+    lo, hi = limits[:, 0], limits[:, 1]
+    bounded = np.isfinite(lo) & np.isfinite(hi)
+    return _wrap_and_clamp(q, lo, hi, bounded, prismatic)
+
+
+def _limits(q: FloatArray, limits: FloatArray, prismatic: NDArray[np.bool_]) -> FloatArray:
+    """:func:`apply_limits`, but values already inside (free revolute joints: in [-π, π)) are kept exactly,
+    and only the rows (..., N) with a value outside are computed. Returns a new array."""
     lo, hi = limits[:, 0], limits[:, 1]
     bounded = np.isfinite(lo) & np.isfinite(hi)
     free = ~bounded & ~prismatic
     inside = (q >= np.where(free, -np.pi, lo)) & (q <= np.where(free, np.pi, hi)) & ~(free & (q == np.pi))
     if inside.all():
         return q.copy()
-    if q.ndim == 2 and q.shape[0] > 8:  # only the rows with a value outside
+    if q.ndim == 2:
         out = q.copy()
         rows = np.flatnonzero(~inside.all(axis=-1))
         out[rows] = np.where(inside[rows], q[rows], _wrap_and_clamp(q[rows], lo, hi, bounded, prismatic))
         return out
-    return np.where(inside, q, _wrap_and_clamp(q, lo, hi, bounded, prismatic))  # values already inside are kept exactly
+    return np.where(inside, q, _wrap_and_clamp(q, lo, hi, bounded, prismatic))
 
 
 def _wrap_and_clamp(q: FloatArray, lo: FloatArray, hi: FloatArray, bounded: NDArray[np.bool_], prismatic: NDArray[np.bool_]) -> FloatArray:
@@ -469,7 +483,7 @@ def blocked_joints(q: FloatArray, dq: FloatArray, limits: FloatArray, prismatic:
     lo, hi = limits[:, 0], limits[:, 1]
     at_limit = ((q - lo) <= LIMIT_TOL) | ((hi - q) <= LIMIT_TOL)
     w = q + dq
-    diff = apply_limits(w, limits, prismatic) - w
+    diff = _limits(w, limits, prismatic) - w
     diff = np.where(prismatic, diff, diff - 2.0 * np.pi * np.round(diff / (2.0 * np.pi)))
     return at_limit & (np.abs(diff) > LIMIT_TOL)
 
@@ -1418,14 +1432,14 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
     col_scale = np.where(prismatic, scale, 1.0)
     nudge = singular_nudge(N) * col_scale
     max_step = options.max_step
-    starts = apply_limits(random_starts(limits, prismatic, restarts, _seed(options.seed)), limits, prismatic) if restarts else None
+    starts = _limits(random_starts(limits, prismatic, restarts, _seed(options.seed)), limits, prismatic) if restarts else None
     capacity = max(B, PARALLEL_MIN)
 
     # Per target.
     next_att = np.ones(B, dtype=np.int64)  # attempt 0 starts now
     conv_att = np.full(B, _NONE)
     resolved = np.zeros(B, dtype=bool)
-    res_q = apply_limits(start, limits, prismatic)
+    res_q = _limits(start, limits, prismatic)
     res_it = np.zeros(B, dtype=np.int64)
     res_att = np.zeros(B, dtype=np.int64)
     best_f = np.full(B, np.inf)
@@ -1542,7 +1556,7 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
         step_rows = ~slots.fresh
         if np.any(step_rows):
             qt = slots.q[step_rows] + slots.alpha[step_rows, None] * slots.dq[step_rows]
-            slots.q_t[step_rows] = apply_limits(qt, limits, prismatic)
+            slots.q_t[step_rows] = _limits(qt, limits, prismatic)
 
     converged = conv_att != _NONE
     attempts_made = np.where(converged, res_att, restarts)
