@@ -1295,35 +1295,146 @@ def _cho_solve_stack(L: FloatArray, b: FloatArray) -> FloatArray:
     return x
 
 
-def _task_jacobians(frames: FloatArray, prismatic: NDArray[np.bool_], modified: bool, scale: float, rows: NDArray[np.intp]) -> FloatArray:
-    """Scaled Jacobians (S, M, N), task rows, from DH frames (S, N + 2, 4, 4).
-
-    The same columns as :func:`rmms_cli.jacobian.scaled_jacobian` of
-    :func:`rmms_cli.jacobian.jacobian_from_frames`, written out per component.
-    """
-    n = prismatic.shape[0]
-    ax = frames[:, 1 : n + 1] if modified else frames[:, 0:n]
-    z0, z1, z2 = ax[:, :, 0, 2], ax[:, :, 1, 2], ax[:, :, 2, 2]  # (S, N) each
-    inv = 1.0 / scale
-    r0 = (frames[:, -1, 0, 3, None] - ax[:, :, 0, 3]) * inv
-    r1 = (frames[:, -1, 1, 3, None] - ax[:, :, 1, 3]) * inv
-    r2 = (frames[:, -1, 2, 3, None] - ax[:, :, 2, 3]) * inv
-    J = np.empty((frames.shape[0], 6, n))
-    J[:, 0] = z1 * r2 - z2 * r1
-    J[:, 1] = z2 * r0 - z0 * r2
-    J[:, 2] = z0 * r1 - z1 * r0
-    J[:, 3] = z0
-    J[:, 4] = z1
-    J[:, 5] = z2
-    if prismatic.any():
-        J[:, 0, prismatic] = z0[:, prismatic]
-        J[:, 1, prismatic] = z1[:, prismatic]
-        J[:, 2, prismatic] = z2[:, prismatic]
-        J[:, 3:, prismatic] = 0.0
-    return J if rows.size == 6 and np.array_equal(rows, _ALL_ROWS) else J[:, rows]
-
-
 _ALL_ROWS = np.arange(6)
+
+
+class _BatchArm:
+    """Constants of one DH table for the vectorized path: FK, error and Jacobian of many joint vectors.
+
+    Works on (3, S) column arrays (x, y, z axes and origin of the current
+    frame), like :func:`rmms_cli.fk.dh_frames`, but records only what the
+    solver needs: every joint axis and a point on it, and the tool pose.
+    """
+
+    def __init__(self, dh: DHTable, rows: NDArray[np.intp]):
+        self.n = dh.n_joints
+        self.modified = dh.convention == "modified"
+        self.prismatic = dh.prismatic.copy()
+        self.any_prismatic = bool(dh.prismatic.any())
+        self.theta = dh.theta.tolist()
+        self.d = dh.d.tolist()
+        self.a = dh.a.tolist()
+        self.ca = np.cos(dh.alpha).tolist()
+        self.sa = np.sin(dh.alpha).tolist()
+        self.base = dh.base.copy()
+        self.tool = dh.tool.copy()
+        self.tool_identity = bool(np.array_equal(dh.tool, np.eye(4)))
+        self.scale = float(dh.length_scale())
+        self.rows = np.asarray(rows)
+        self.full = self.rows.size == 6 and bool(np.array_equal(self.rows, _ALL_ROWS))
+        self.rot_task = bool(np.any(self.rows >= 3))
+
+    def evaluate(self, q: FloatArray, Rd: FloatArray, pd: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Scaled task errors and the state for :meth:`jacobian`.
+
+        Parameters
+        ----------
+        q
+            (S, N) joint values (rad / m).
+        Rd, pd
+            (S, 3, 3) and (S, 3) target rotations and positions (m).
+
+        Returns
+        -------
+        e, P, Z, O
+            (S, M) scaled task errors ``[(p_d − p)/s, log(R_d R^T)]`` (task rows),
+            (3, S) tool positions, (N, 3, S) joint axes and (N, 3, S) points on them.
+        """
+        S = q.shape[0]
+        n = self.n
+        qT = q.T
+        Z = np.empty((n, 3, S))
+        O = np.empty((n, 3, S))
+        b = self.base
+        x = np.repeat(b[:3, 0:1], S, axis=1)
+        y = np.repeat(b[:3, 1:2], S, axis=1)
+        z = np.repeat(b[:3, 2:3], S, axis=1)
+        p = np.repeat(b[:3, 3:4], S, axis=1)
+        for i in range(n):
+            if self.prismatic[i]:
+                c, s = math.cos(self.theta[i]), math.sin(self.theta[i])
+                d = self.d[i] + qT[i]
+            else:
+                th = qT[i] + self.theta[i]
+                c, s = np.cos(th), np.sin(th)
+                d = self.d[i]
+            a, ca, sa = self.a[i], self.ca[i], self.sa[i]
+            rot_alpha = not (ca == 1.0 and sa == 0.0)
+            if self.modified:
+                if rot_alpha:
+                    y, z = ca * y + sa * z, ca * z - sa * y
+                if a != 0.0:
+                    p = p + a * x
+                Z[i] = z
+                O[i] = p
+                x, y = c * x + s * y, c * y - s * x
+                if not (isinstance(d, float) and d == 0.0):
+                    p = p + d * z
+            else:
+                Z[i] = z
+                O[i] = p
+                x, y = c * x + s * y, c * y - s * x
+                if not (isinstance(d, float) and d == 0.0):
+                    p = p + d * z
+                if a != 0.0:
+                    p = p + a * x
+                if rot_alpha:
+                    y, z = ca * y + sa * z, ca * z - sa * y
+        if not self.tool_identity:
+            t = self.tool
+            p = p + x * t[0, 3] + y * t[1, 3] + z * t[2, 3]
+            x, y, z = (x * t[0, j] + y * t[1, j] + z * t[2, j] for j in range(3))
+        inv_s = 1.0 / self.scale
+        e = np.empty((S, 6))
+        e[:, 0:3] = ((pd.T - p) * inv_s).T
+        if self.rot_task:
+            # E = R_d R^T with R = [x y z] (columns): E_ij = Σ_k Rd_ik R_jk
+            E = [[Rd[:, i, 0] * x[j] + Rd[:, i, 1] * y[j] + Rd[:, i, 2] * z[j] for j in range(3)] for i in range(3)]
+            e[:, 3:6] = _rotation_log_cols(E)
+        else:
+            e[:, 3:6] = 0.0
+        return (e if self.full else e[:, self.rows]), p, Z, O
+
+    def jacobian(self, P: FloatArray, Z: FloatArray, O: FloatArray) -> FloatArray:
+        """(S, M, N) scaled Jacobians (task rows) from the state of :meth:`evaluate` (same S)."""
+        inv_s = 1.0 / self.scale
+        r = (P[None] - O) * inv_s  # (N, 3, S)
+        z0, z1, z2 = Z[:, 0], Z[:, 1], Z[:, 2]
+        r0, r1, r2 = r[:, 0], r[:, 1], r[:, 2]
+        S = P.shape[1]
+        J = np.empty((S, 6, self.n))
+        J[:, 0] = (z1 * r2 - z2 * r1).T
+        J[:, 1] = (z2 * r0 - z0 * r2).T
+        J[:, 2] = (z0 * r1 - z1 * r0).T
+        J[:, 3] = z0.T
+        J[:, 4] = z1.T
+        J[:, 5] = z2.T
+        if self.any_prismatic:
+            pr = self.prismatic
+            J[:, 0:3, pr] = np.transpose(Z[pr], (2, 1, 0))
+            J[:, 3:6, pr] = 0.0
+        return J if self.full else J[:, self.rows]
+
+
+def _rotation_log_cols(E: list[list[FloatArray]]) -> FloatArray:
+    """:func:`rotation_log` of rotations given entry by entry (E[i][j] of shape (S,)) -> (S, 3)."""
+    w0 = 0.5 * (E[2][1] - E[1][2])
+    w1 = 0.5 * (E[0][2] - E[2][0])
+    w2 = 0.5 * (E[1][0] - E[0][1])
+    sin = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    cos = 0.5 * (E[0][0] + E[1][1] + E[2][2] - 1.0)
+    theta = np.arctan2(sin, cos)
+    factor = theta / np.where(sin > 1e-12, sin, 1.0)
+    factor = np.where(sin > 1e-12, factor, 1.0)
+    out = np.stack([factor * w0, factor * w1, factor * w2], axis=-1)
+    near_pi = np.flatnonzero(cos < 0.0)
+    if near_pi.size:
+        R = np.empty((near_pi.size, 3, 3))
+        for i in range(3):
+            for j in range(3):
+                R[:, i, j] = E[i][j][near_pi]
+        out[near_pi] = rotation_log(R)
+    return out
 
 
 class _Slots:
@@ -1434,6 +1545,9 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
     max_step = options.max_step
     starts = _limits(random_starts(limits, prismatic, restarts, _seed(options.seed)), limits, prismatic) if restarts else None
     capacity = max(B, PARALLEL_MIN)
+    barm = _BatchArm(dh, rows)
+    target_R = np.ascontiguousarray(targets[:, :3, :3])
+    target_p = np.ascontiguousarray(targets[:, :3, 3])
 
     # Per target.
     next_att = np.ones(B, dtype=np.int64)  # attempt 0 starts now
@@ -1450,13 +1564,12 @@ def _solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IK
 
     while len(slots):
         # 1. Trial points: fresh starts, full steps, or halved steps.
-        frames = dh_frames(dh, slots.q_t)
-        e_t = pose_error(frames[:, -1], targets[slots.tgt], scale)[:, rows]
+        e_t, P_t, Z_t, O_t = barm.evaluate(slots.q_t, target_R[slots.tgt], target_p[slots.tgt])
         f_t = np.sum(e_t * e_t, axis=-1)
         accepted = f_t < slots.f
         acc = np.flatnonzero(accepted)
         if acc.size:
-            J_t = _task_jacobians(frames[acc], prismatic, dh.convention == "modified", scale, rows)
+            J_t = barm.jacobian(P_t[:, acc], Z_t[:, :, acc], O_t[:, :, acc])
             slots.q[acc] = slots.q_t[acc]
             slots.e[acc] = e_t[acc]
             slots.f[acc] = f_t[acc]

@@ -348,3 +348,40 @@ def test_parallel_restarts_report_the_first_converged_attempt(arms):
     single = [solve(arm.dh, T[b], q0[b], IKOptions(seed=3)) for b in range(len(T))]
     assert all(r.converged for r in batch) and all(r.converged for r in single)
     assert sum(a.restarts_used == b.restarts_used for a, b in zip(batch, single)) >= 38
+
+
+@pytest.mark.parametrize("name", ["cylindrical_rppr", "rmms_7dof", "planar_3dof"])
+@pytest.mark.parametrize("modified", [False, True])
+def test_lean_kinematics_equal_the_dh_fk_and_jacobian(arms, name, modified):
+    """The solver's own FK / error / Jacobian code (single: Python floats, batch: numpy columns) equals
+    rmms_cli.fk.dh_frames, pose_error and the scaled geometric Jacobian, with a non-trivial base and tool."""
+    from dataclasses import replace
+
+    from rmms_cli import ik
+    from rmms_cli.dh_table import to_modified
+    from rmms_cli.fk import dh_frames
+    from rmms_cli.jacobian import scaled_jacobian
+
+    dh = arms[name].dh
+    dh = replace(dh, base=se3.pose_from_xyz_rpy([0.1, -0.2, 0.3], [0.1, 0.2, -0.4]), tool=se3.pose_from_xyz_rpy([0.01, 0.02, 0.1], [0.3, -0.2, 0.5]))
+    if modified:
+        dh = to_modified(dh)
+    rng = np.random.default_rng(5)
+    Q = _random_q(arms[name], 25, rng)
+    T = dh_frames(dh, _random_q(arms[name], 25, rng))[:, -1]
+    s = dh.length_scale()
+    for task in ("full", "position", "xyz+yaw"):
+        rows = ik.task_rows(task)
+        ref_e = pose_error(dh_frames(dh, Q)[:, -1], T, s)[:, rows]
+        ref_J = scaled_jacobian(geometric_jacobian(dh, Q), dh.prismatic, s)[:, rows, :]
+        barm = ik._BatchArm(dh, rows)
+        e, P, Z, O = barm.evaluate(Q, T[:, :3, :3], T[:, :3, 3])
+        np.testing.assert_allclose(e, ref_e, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(barm.jacobian(P, Z, O), ref_J, rtol=0, atol=1e-12)
+        arm = ik._Arm(dh, rows)
+        for k in range(5):
+            P1, R1, axes = arm.kinematics(Q[k].tolist())
+            Tk = dh_frames(dh, Q[k])[-1]
+            np.testing.assert_allclose(P1, Tk[:3, 3], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(np.reshape(R1, (3, 3)), Tk[:3, :3], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(arm.jacobian(P1, axes), ref_J[k], rtol=0, atol=1e-12)
