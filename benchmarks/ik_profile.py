@@ -15,7 +15,8 @@ seed 0) and its amortized time per target; median / p90 time of ``solve`` one
 target at a time (the first ``--single`` targets), with its success; the same for
 the toolbox's ``ets.ik_LM`` (tol 1e-14, default restarts, joint limits on) on the
 same targets and starts, interleaved with the rmms single solves so that both see
-the same machine load. ``--profile`` also prints a cProfile of the single solves.
+the same machine load; the mean number of attempts (rmms: 1 + restarts used) and of
+searches (RTB) per target. ``--profile`` also prints a cProfile of the single solves.
 
 This is the IK engineer's measuring script; the side-by-side benchmark of the
 whole package is benchmarks/compare.py.
@@ -113,23 +114,26 @@ def run_arm(name, args, use_rtb):
     restarts = np.array([r.restarts_used for r in res])
 
     S = min(args.single, args.targets)
-    t_rmms, t_rtb, q_rmms, q_rtb = [], [], [], []
+    t_rmms, t_rtb, q_rmms, q_rtb, a_rmms, a_rtb = [], [], [], [], [], []
     for k in range(S):
         t0 = time.perf_counter()
         r = solve(arm.dh, targets[k], starts[k], opts)
         t_rmms.append(time.perf_counter() - t0)
         q_rmms.append(r.q)
+        a_rmms.append(r.restarts_used + 1)
         if ets is not None:
             t0 = time.perf_counter()
             sol = ets.ik_LM(targets[k], q0=starts[k], tol=RTB_TOL)
             t_rtb.append(time.perf_counter() - t0)
             q_rtb.append(sol.q)
+            a_rtb.append(sol.searches)
     ok_s = verify(arm, np.array(q_rmms), targets[:S])
     us = np.array(t_rmms) * 1e6
     line = (
         f"{name:<10} batch: {ok_b.mean():7.2%} verified ({(~ok_b).sum()} fail, flag lies {int(np.sum(flags & ~ok_b))}, "
         f"restarts>0 {int(np.sum(restarts > 0))}), {batch_s / args.targets * 1e6:6.1f} µs/target | "
-        f"single ({S}): {ok_s.mean():7.2%}, median {np.median(us):6.0f} µs, p90 {np.percentile(us, 90):6.0f} µs"
+        f"single ({S}): {ok_s.mean():7.2%}, median {np.median(us):6.0f} µs, p90 {np.percentile(us, 90):6.0f} µs, "
+        f"{np.mean(a_rmms):4.2f} attempts"
     )
     out = {"name": name, "batch_success": ok_b.mean(), "batch_us": batch_s / args.targets * 1e6,
            "single_success": ok_s.mean(), "single_median": np.median(us), "single_p90": np.percentile(us, 90)}
@@ -138,7 +142,7 @@ def run_arm(name, args, use_rtb):
         ur = np.array(t_rtb) * 1e6
         med = np.median(ur)
         line += (
-            f" | RTB: {ok_r.mean():7.2%}, median {med:5.0f} µs, p90 {np.percentile(ur, 90):5.0f} µs"
+            f" | RTB: {ok_r.mean():7.2%}, median {med:5.0f} µs, p90 {np.percentile(ur, 90):5.0f} µs, {np.mean(a_rtb):4.2f} searches"
             f" | ratios single {np.median(us) / med:4.2f}, batch {batch_s / args.targets * 1e6 / med:4.2f}"
         )
         out.update(rtb_success=ok_r.mean(), rtb_median=med, rtb_p90=np.percentile(ur, 90))
