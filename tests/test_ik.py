@@ -57,17 +57,18 @@ def _independent_check(arm, Q, targets, tol_rad=1e-6):
 
 @pytest.mark.parametrize("name", ["rmms_6dof", "rmms_7dof"])
 def test_thousand_random_reachable_targets_converge(arms, name):
-    """Done-when: >= 99.5 % of 1000 random reachable targets from random starts, checked by modular FK."""
+    """Done-when: >= 99.8 % of 1000 random reachable targets from random starts with the default options
+    (50 restarts), checked by modular FK (measured: 99.9-100 % over 4 target seeds; 100 % for this one)."""
     arm = arms[name]
     rng = np.random.default_rng(2024)
     q_true = _random_q(arm, 1000, rng)
     targets = modular_fk(arm.chain, q_true)
     q_start = _random_q(arm, 1000, rng)
-    results = solve_batch(arm.dh, targets, q_start, IKOptions(restarts=10, seed=7))
+    results = solve_batch(arm.dh, targets, q_start, IKOptions(seed=7))
     Q = np.array([r.q for r in results])
     assert np.all(np.isfinite(Q))
     ok = _independent_check(arm, Q, targets)
-    assert ok.mean() >= 0.995, f"{name}: only {ok.mean():.1%} verified"
+    assert ok.mean() >= 0.998, f"{name}: only {ok.mean():.1%} verified"
     # the solver's flag never claims a solution the independent check rejects
     flags = np.array([r.converged for r in results])
     assert not np.any(flags & ~ok)
