@@ -187,7 +187,7 @@ DEFAULT_SEED = 0
 #: The Cholesky path is used when every pivot² exceeds this times the largest diagonal element of J J^T.
 CHOL_RCOND = 1e-10
 #: Halvings of a step that does not decrease the error before the attempt counts as stalled.
-MAX_BACKTRACK = 4
+MAX_BACKTRACK = 2
 #: Stall test: an attempt ends when |e|² has not fallen below STALL_FACTOR times its value STALL_WINDOW steps before.
 STALL_WINDOW = 5
 STALL_FACTOR = 0.5
