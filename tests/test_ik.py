@@ -58,7 +58,7 @@ def _independent_check(arm, Q, targets, tol_rad=1e-6):
 @pytest.mark.parametrize("name", ["rmms_6dof", "rmms_7dof"])
 def test_thousand_random_reachable_targets_converge(arms, name):
     """Done-when: >= 99.8 % of 1000 random reachable targets from random starts with the default options
-    (50 restarts), checked by modular FK (measured: 99.9-100 % over 4 target seeds; 100 % for this one)."""
+    (50 restarts), checked by modular FK (measured: 100 % over 4 target seeds, 99.3-99.8 % with 10 restarts)."""
     arm = arms[name]
     rng = np.random.default_rng(2024)
     q_true = _random_q(arm, 1000, rng)
