@@ -783,16 +783,17 @@ class _Arm:
         """(M, N) scaled Jacobian (task rows) from the tool position and the axes of :meth:`kinematics`."""
         P0, P1, P2 = P
         inv_s = self.inv_s
-        cols = []
+        flat: list[float] = []
+        extend = flat.extend
         for (a0, a1, a2, o0, o1, o2), prism in zip(axes, self.prismatic):
             if prism:
-                cols.append((a0, a1, a2, 0.0, 0.0, 0.0))
+                extend((a0, a1, a2, 0.0, 0.0, 0.0))
             else:
                 r0 = P0 - o0
                 r1 = P1 - o1
                 r2 = P2 - o2
-                cols.append(((a1 * r2 - a2 * r1) * inv_s, (a2 * r0 - a0 * r2) * inv_s, (a0 * r1 - a1 * r0) * inv_s, a0, a1, a2))
-        J = np.array(cols).T
+                extend(((a1 * r2 - a2 * r1) * inv_s, (a2 * r0 - a0 * r2) * inv_s, (a0 * r1 - a1 * r0) * inv_s, a0, a1, a2))
+        J = np.fromiter(flat, float, 6 * self.n).reshape(self.n, 6).T  # one column per joint
         return J if self.full else J[self.rows]
 
 
@@ -1031,7 +1032,7 @@ def _solve_one(dh: DHTable, target: FloatArray, start: FloatArray, options: IKOp
             if it >= options.max_iter:
                 break
             Jr = arm.jacobian(*cols)
-            e_arr = np.array(e)
+            e_arr = np.fromiter(e, float, len(e))
             dq, omega, lam, singular = _direction(Jr, e_arr, lam_of)
             dq = dq.tolist()
             blocked = arm.blocked(q, dq)
