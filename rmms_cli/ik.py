@@ -674,6 +674,7 @@ class _Arm:
             for pr, th, d, a, ca, sa in zip(self.prismatic, self.theta, self.d, self.a, self.ca, self.sa)
         ]
         self.tool_identity = bool(np.array_equal(dh.tool, np.eye(4)))
+        self.any_prismatic = any(self.prismatic)
         # Windows in which a joint value is kept as it is (free revolute joints: [-π, π)).
         free = ~np.isfinite(lo) | ~np.isfinite(hi)
         self.win_lo = np.where(free & ~dh.prismatic, -math.pi, lo).tolist()
@@ -728,11 +729,33 @@ class _Arm:
         axes = []
         append = axes.append
         modified = self.modified
+        cos, sin = math.cos, math.sin
+        if not modified and not self.any_prismatic:  # the common case, without the per-joint branches
+            for v, (_, th0, d, a, ca, sa, rot_alpha) in zip(q, self.joints):
+                append((z0, z1, z2, p0, p1, p2))
+                c = cos(th0 + v)
+                s = sin(th0 + v)
+                x0, y0 = c * x0 + s * y0, c * y0 - s * x0
+                x1, y1 = c * x1 + s * y1, c * y1 - s * x1
+                x2, y2 = c * x2 + s * y2, c * y2 - s * x2
+                if d != 0.0:
+                    p0 += d * z0
+                    p1 += d * z1
+                    p2 += d * z2
+                if a != 0.0:
+                    p0 += a * x0
+                    p1 += a * x1
+                    p2 += a * x2
+                if rot_alpha:
+                    y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
+                    y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
+                    y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
+            return self._tool_pose(x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2, axes)
         for v, (prism, th0, d0, a, ca, sa, rot_alpha) in zip(q, self.joints):
             if prism:
                 c, s, d = th0[0], th0[1], d0 + v
             else:
-                c, s, d = math.cos(th0 + v), math.sin(th0 + v), d0
+                c, s, d = cos(th0 + v), sin(th0 + v), d0
             if modified:
                 if rot_alpha:
                     y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
@@ -767,6 +790,10 @@ class _Arm:
                     y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
                     y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
                     y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
+        return self._tool_pose(x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2, axes)
+
+    def _tool_pose(self, x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2, axes):  # noqa: ANN001, ANN202
+        """(P, R, axes) of :meth:`kinematics` from the columns of world_T_dhN (applies the tool)."""
         if self.tool_identity:
             return (p0, p1, p2), [x0, y0, z0, x1, y1, z1, x2, y2, z2], axes
         (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = self.tool_R
