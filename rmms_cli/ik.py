@@ -824,9 +824,13 @@ class _Arm:
         return J if self.full else J[self.rows]
 
 
-@functools.lru_cache(maxsize=64)
-def _task_rows(task: str | tuple[int, ...]) -> NDArray[np.intp]:
+def _task_rows(task: "str | tuple[int, ...] | list[int]") -> NDArray[np.intp]:
     """:func:`rmms_cli.jacobian.task_rows`, memoised (read-only result)."""
+    return _task_rows_cached(task if isinstance(task, str) else tuple(int(r) for r in task))
+
+
+@functools.lru_cache(maxsize=64)
+def _task_rows_cached(task: str | tuple[int, ...]) -> NDArray[np.intp]:
     rows = task_rows(task)
     rows.setflags(write=False)
     return rows
