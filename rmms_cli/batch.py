@@ -645,12 +645,12 @@ def _run(
                     text = "".join(layout.line(r, res) for r, res in zip(rows, results))
                 except (ValueError, TypeError) as exc:
                     raise RuntimeError(f"internal error: a result in lines {rows[0]}-{rows[-1]} is not finite or not JSON ({exc})") from None
-                with guard.protect():
+                with guard.protect():  # a signal here is raised at the end of the block: count the rows first
                     out.write(text)
                     out.flush()
-                stats.written += len(rows)
-                if layout.kind == "ik":
-                    stats.not_converged += sum(not r["converged"] for r in results)
+                    stats.written += len(rows)
+                    if layout.kind == "ik":
+                        stats.not_converged += sum(not r["converged"] for r in results)
                 bar.advance(last_line)
     except BatchInterrupted as exc:
         interrupted = exc.signum

@@ -187,10 +187,10 @@ DEFAULT_SEED = 0
 #: The Cholesky path is used when every pivot² exceeds this times the largest diagonal element of J J^T.
 CHOL_RCOND = 1e-10
 #: Halvings of a step that does not decrease the error before the attempt counts as stalled.
-MAX_BACKTRACK = 2
+MAX_BACKTRACK = 4
 #: Stall test: an attempt ends when |e|² has not fallen below STALL_FACTOR times its value STALL_WINDOW steps before.
 STALL_WINDOW = 5
-STALL_FACTOR = 0.5
+STALL_FACTOR = 0.9
 _TWO_PI = 2.0 * math.pi
 #: After a rejected step, the next trial moves no joint by more than this (rad / m).
 BACKTRACK_STEP = 1.0
