@@ -163,7 +163,7 @@ def ik(
 
     Exit status: 0 converged, 3 not converged (best attempt printed), 2 invalid input.
     """
-    from .ik import IKOptions, check_options, solve, solve_batch
+    from .ik import IKOptions, check_options, result_to_json, solve, solve_batch
     from .jacobian import task_rows
 
     given = [name for name, v in (("--target", target), ("--target-matrix", target_matrix), ("--targets", targets_path)) if v is not None]
@@ -201,7 +201,6 @@ def ik(
 
     if targets_path is not None:
         from .batch import DEFAULT_CHUNK_SIZE, run_ik_targets
-        from .ik import result_to_json
 
         def solve_chunk(world_T_targets: np.ndarray) -> list[dict]:
             return [result_to_json(r) for r in solve_batch(arm.dh, world_T_targets, q0, options)]
@@ -223,8 +222,6 @@ def ik(
     world_T_target = _target_from_options(target, target_matrix, rad)
     result = solve(arm.dh, world_T_target, q0, options)
     if as_json:
-        from .ik import result_to_json
-
         obj = result_to_json(result)
         if not result.converged and len(rows) > arm.n:
             obj["message"] = f"{obj.get('message', '')}; {_cannot_meet_sentence(arm, len(rows))}".lstrip("; ")
