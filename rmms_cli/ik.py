@@ -72,6 +72,18 @@ bit-identical) but agree in meaning: the same convergence flag, and both
 answers pass the independent FK check (tested). ``solve_batch`` gives a
 target bit-identical answers whatever the size of the batch it is in.
 
+Backends
+--------
+Without ``trace``, ``solve`` and ``solve_batch`` run the compiled kernel of
+:mod:`rmms_cli.ik_numba` (the single-target algorithm in numba, batches one
+target after the other in compiled code) when numba is installed (the
+``fast`` extra); otherwise, with ``trace``, or when the environment variable
+``RMMS_NO_NUMBA`` is set (to anything but ``""`` or ``"0"``), the numpy code
+below. numba is imported on the first solve, never at the import of this
+module; :func:`backend` tells which one runs. Both agree in meaning (same
+convergence criterion and flag, answers inside the limits, verified by FK),
+not bit for bit.
+
 Where we differ from the paper (additions it does not have)
 ------------------------------------------------------------
 The paper's iteration is plain Newton-Raphson from one start. The
@@ -146,6 +158,8 @@ from __future__ import annotations
 
 import functools
 import math
+import os
+import warnings
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -1179,6 +1193,9 @@ def solve(
             raise RmmsInputError(f"expected {N} joint values per start, got shape {start.shape}", source="--q0")
         if not np.all(np.isfinite(start)):
             raise RmmsInputError("start joint values must be finite", source="--q0")
+    fast = _compiled(options, dh)
+    if fast is not None:
+        return fast.solve_one(dh, target[0], start, options)
     return _solve_one(dh, target[0], start, options)
 
 
@@ -1230,7 +1247,50 @@ def solve_batch(
         start = np.broadcast_to(q0, (B, N)).astype(float)
     if B == 0:
         return []
+    fast = _compiled(options, dh)
+    if fast is not None:
+        return fast.solve_many(dh, targets, np.ascontiguousarray(start), options)
     return _solve_many(dh, targets, start, options)
+
+
+# --------------------------------------------------------------------------- optional compiled backend
+
+#: Environment variable: set to anything but "" or "0" to keep solve / solve_batch on the numpy code.
+NO_NUMBA_ENV = "RMMS_NO_NUMBA"
+_COMPILED: object = None  # rmms_cli.ik_numba once imported, False when it cannot be, None before the first try
+
+
+def _compiled_module():  # noqa: ANN202
+    """:mod:`rmms_cli.ik_numba`, imported on first use, or None (numba missing or unusable, or RMMS_NO_NUMBA set)."""
+    global _COMPILED
+    if os.environ.get(NO_NUMBA_ENV, "") not in ("", "0"):
+        return None
+    if _COMPILED is None:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                from . import ik_numba
+            _COMPILED = ik_numba
+        except Exception:  # noqa: BLE001 - no numba, a broken install, or no place for its cache: numpy path
+            _COMPILED = False
+    return _COMPILED or None
+
+
+def _compiled(options: IKOptions, dh: DHTable):  # noqa: ANN202
+    """The compiled backend for these options and this arm, or None (``trace`` stays on the Python path)."""
+    if options.trace or dh.n_joints == 0:
+        return None
+    return _compiled_module()
+
+
+def backend() -> str:
+    """The backend :func:`solve` and :func:`solve_batch` use (without ``trace``): ``"numba"`` or ``"numpy"``.
+
+    ``"numba"`` when numba is installed (the ``fast`` extra) and the environment
+    variable ``RMMS_NO_NUMBA`` is unset, empty or ``0``; asking imports numba
+    (not the compiled code, which is loaded or compiled on the first solve).
+    """
+    return "numba" if _compiled_module() is not None else "numpy"
 
 
 # --------------------------------------------------------------------------- many targets: numpy over attempts

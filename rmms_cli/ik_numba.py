@@ -1,0 +1,770 @@
+"""Compiled (numba) backend of :mod:`rmms_cli.ik`: the single-target algorithm of ``ik._solve_one`` in njit code.
+
+This module is optional: it imports numba at import time, and :mod:`rmms_cli.ik`
+imports it lazily on the first solve, only when numba is installed and the
+environment variable ``RMMS_NO_NUMBA`` is not set (see :func:`rmms_cli.ik.backend`).
+
+It runs the same algorithm as the Python-float path of :func:`rmms_cli.ik.solve`
+(see the module docstring of :mod:`rmms_cli.ik`), with the same constants,
+imported from there: FK over the DH rows (standard or modified, revolute and
+prismatic joints, base and tool), the scaled geometric Jacobian of the task
+rows, the pose error with the rotation log, the ``sr`` / ``pinv`` direction
+(Cholesky of the shifted normal matrix when well conditioned, an SVD
+otherwise, with the rank cut-off and the singular nudge), the optional step
+bound, the joint limits (wrap + clamp), the active set at the limits, the
+backtracking line search, the stall test and the seeded restarts (computed in
+Python by :func:`rmms_cli.ik.random_starts` and passed in). Several targets
+are solved one after the other in compiled code (``solve_many``); each target
+gets what it would get alone.
+
+The SVD is a one-sided (Hestenes) Jacobi SVD written here rather than
+``np.linalg.svd``: numba's ``np.linalg`` needs SciPy's LAPACK, which the
+optional extra would otherwise have to pull in. It is accurate to a few ulps
+of σ_max, also for the tiny singular values of an exactly singular J.
+
+The arithmetic differs from the Python path (another Cholesky, another SVD),
+so the numbers are not bit-identical; the meaning is: the same convergence
+criterion, solutions inside the limits, the same attempt structure.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+import weakref
+
+import numpy as np
+from numba import njit
+
+from . import ik
+from .dh_table import DHTable
+from .ik import (
+    BACKTRACK_STEP,
+    CHOL_RCOND,
+    CHOL_SHIFT,
+    LIMIT_TOL,
+    MAX_BACKTRACK,
+    OMEGA_FLOOR,
+    RCOND,
+    SINGULAR_RCOND,
+    STALL_FACTOR,
+    STALL_WINDOW,
+    IKOptions,
+    IKResult,
+)
+
+_TWO_PI = 2.0 * math.pi
+#: Convergence of the Jacobi SVD: |h_p · h_q| ≤ this · |h_p| |h_q| for every pair of columns.
+_JACOBI_TOL = 1e-15
+_JACOBI_SWEEPS = 40
+
+# Columns of the per-joint float table ``arm_f`` (N, 9).
+_THETA, _D, _A, _CA, _SA, _LO, _HI, _COL, _NUDGE = range(9)
+# Columns of the per-joint int table ``arm_i`` (N, 2).
+_PRISM, _BOUNDED = range(2)
+# Entries of ``cfg``.
+_EPS, _MAX_ITER, _MODE, _FIXED, _LAMBDA0, _MU, _MAX_STEP, _SCALE, _MODIFIED, _ROT_TASK = range(10)
+# Direction modes (lambda of ω).
+_SR, _PINV, _FIXED_DAMPING = 0, 1, 2
+# Columns of the output after q (N values): iterations, attempt, converged, position error, orientation error, ω.
+_N_EXTRA = 6
+
+
+# --------------------------------------------------------------------------- compiled maths
+
+
+@njit(cache=True)
+def _limit_one(v, lo, hi, prism, bounded):  # noqa: ANN001, ANN202
+    """``ik._Arm.limit_one``: one joint value inside its limits (rad / m)."""
+    if prism:
+        return hi if v > hi else (lo if v < lo else v)
+    if not bounded:
+        if -math.pi <= v < math.pi:
+            return v
+        return np.fmod(np.fmod(v + math.pi, _TWO_PI) + _TWO_PI, _TWO_PI) - math.pi
+    if lo <= v <= hi:
+        return v
+    w = lo + np.fmod(np.fmod(v - lo, _TWO_PI) + _TWO_PI, _TWO_PI)
+    if w > hi:
+        w = hi if (w - hi) <= (lo + _TWO_PI - w) else lo
+    return w
+
+
+@njit(cache=True)
+def _limit(q, arm_f, arm_i, out):  # noqa: ANN001, ANN202
+    """``ik._limits`` of one joint vector q (N,) into out (N,) (values inside are kept exactly)."""
+    for j in range(q.shape[0]):
+        out[j] = _limit_one(q[j], arm_f[j, _LO], arm_f[j, _HI], arm_i[j, _PRISM], arm_i[j, _BOUNDED])
+
+
+@njit(cache=True)
+def _blocked(q, dq, arm_f, arm_i, blocked):  # noqa: ANN001, ANN202
+    """``ik._Arm.blocked``: joints at a limit that the step dq (scaled units) pushes through it; returns their count."""
+    count = 0
+    for j in range(q.shape[0]):
+        blocked[j] = False
+        prism = arm_i[j, _PRISM]
+        bounded = arm_i[j, _BOUNDED]
+        if not (bounded or prism):
+            continue
+        lo = arm_f[j, _LO]
+        hi = arm_f[j, _HI]
+        v = q[j]
+        if v - lo > LIMIT_TOL and hi - v > LIMIT_TOL:
+            continue
+        w = v + dq[j] * arm_f[j, _COL]
+        diff = _limit_one(w, lo, hi, prism, bounded) - w
+        if not prism:
+            diff -= _TWO_PI * math.floor(diff / _TWO_PI + 0.5)
+        if abs(diff) > LIMIT_TOL:
+            blocked[j] = True
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def _kinematics(q, arm_f, arm_i, frames, modified, P, R, Z, O):  # noqa: ANN001, ANN202
+    """FK of the DH rows: tool position P (3,), rotation R (3, 3) and the joint axes Z (N, 3) through points O (N, 3).
+
+    The same products as ``ik._Arm.kinematics`` (world frame, metres); frames
+    holds base (frames[0]) and tool (frames[1]), (2, 4, 4).
+    """
+    base = frames[0]
+    x0, x1, x2 = base[0, 0], base[1, 0], base[2, 0]
+    y0, y1, y2 = base[0, 1], base[1, 1], base[2, 1]
+    z0, z1, z2 = base[0, 2], base[1, 2], base[2, 2]
+    p0, p1, p2 = base[0, 3], base[1, 3], base[2, 3]
+    for i in range(q.shape[0]):
+        th = arm_f[i, _THETA]
+        d = arm_f[i, _D]
+        if arm_i[i, _PRISM]:
+            d = d + q[i]
+        else:
+            th = th + q[i]
+        c = math.cos(th)
+        s = math.sin(th)
+        a = arm_f[i, _A]
+        ca = arm_f[i, _CA]
+        sa = arm_f[i, _SA]
+        if modified:
+            y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
+            y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
+            y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
+            p0 += a * x0
+            p1 += a * x1
+            p2 += a * x2
+            Z[i, 0], Z[i, 1], Z[i, 2] = z0, z1, z2
+            O[i, 0], O[i, 1], O[i, 2] = p0, p1, p2
+            x0, y0 = c * x0 + s * y0, c * y0 - s * x0
+            x1, y1 = c * x1 + s * y1, c * y1 - s * x1
+            x2, y2 = c * x2 + s * y2, c * y2 - s * x2
+            p0 += d * z0
+            p1 += d * z1
+            p2 += d * z2
+        else:
+            Z[i, 0], Z[i, 1], Z[i, 2] = z0, z1, z2
+            O[i, 0], O[i, 1], O[i, 2] = p0, p1, p2
+            x0, y0 = c * x0 + s * y0, c * y0 - s * x0
+            x1, y1 = c * x1 + s * y1, c * y1 - s * x1
+            x2, y2 = c * x2 + s * y2, c * y2 - s * x2
+            p0 += d * z0
+            p1 += d * z1
+            p2 += d * z2
+            p0 += a * x0
+            p1 += a * x1
+            p2 += a * x2
+            y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
+            y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
+            y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
+    t = frames[1]
+    P[0] = p0 + x0 * t[0, 3] + y0 * t[1, 3] + z0 * t[2, 3]
+    P[1] = p1 + x1 * t[0, 3] + y1 * t[1, 3] + z1 * t[2, 3]
+    P[2] = p2 + x2 * t[0, 3] + y2 * t[1, 3] + z2 * t[2, 3]
+    for j in range(3):
+        R[0, j] = x0 * t[0, j] + y0 * t[1, j] + z0 * t[2, j]
+        R[1, j] = x1 * t[0, j] + y1 * t[1, j] + z1 * t[2, j]
+        R[2, j] = x2 * t[0, j] + y2 * t[1, j] + z2 * t[2, j]
+
+
+@njit(cache=True)
+def _rotation_log(E, out):  # noqa: ANN001, ANN202
+    """``ik._rotation_log_py``: rotation vector (3,) of the rotation E (3, 3), radians, into out[3:6]."""
+    w0 = 0.5 * (E[2, 1] - E[1, 2])
+    w1 = 0.5 * (E[0, 2] - E[2, 0])
+    w2 = 0.5 * (E[1, 0] - E[0, 1])
+    sin = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    cos = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    theta = math.atan2(sin, cos)
+    if cos >= 0.0:
+        f = theta / sin if sin > 1e-12 else 1.0
+        out[3], out[4], out[5] = f * w0, f * w1, f * w2
+        return
+    k = 1.0 / (1.0 - cos)
+    b00 = (E[0, 0] - cos) * k
+    b11 = (E[1, 1] - cos) * k
+    b22 = (E[2, 2] - cos) * k
+    b01 = 0.5 * (E[0, 1] + E[1, 0]) * k
+    b02 = 0.5 * (E[0, 2] + E[2, 0]) * k
+    b12 = 0.5 * (E[1, 2] + E[2, 1]) * k
+    if b00 >= b11 and b00 >= b22:
+        n = math.sqrt(max(b00, 1e-300))
+        a0, a1, a2 = b00 / n, b01 / n, b02 / n
+    elif b11 >= b22:
+        n = math.sqrt(max(b11, 1e-300))
+        a0, a1, a2 = b01 / n, b11 / n, b12 / n
+    else:
+        n = math.sqrt(max(b22, 1e-300))
+        a0, a1, a2 = b02 / n, b12 / n, b22 / n
+    if a0 * w0 + a1 * w1 + a2 * w2 < 0.0:
+        theta = -theta
+    out[3], out[4], out[5] = theta * a0, theta * a1, theta * a2
+
+
+@njit(cache=True)
+def _evaluate(q, target, arm_f, arm_i, frames, rows, cfg, P, R, Z, O, E, e6, e):  # noqa: ANN001, ANN202
+    """Scaled task error e (M,) at q; returns (|e|², max |e_i|). Fills the FK state P, R, Z, O for :func:`_jacobian`."""
+    _kinematics(q, arm_f, arm_i, frames, cfg[_MODIFIED] != 0.0, P, R, Z, O)
+    inv_s = 1.0 / cfg[_SCALE]
+    for k in range(3):
+        e6[k] = (target[k, 3] - P[k]) * inv_s
+    if cfg[_ROT_TASK] != 0.0:
+        for i in range(3):  # E = R_d R^T
+            for j in range(3):
+                E[i, j] = target[i, 0] * R[j, 0] + target[i, 1] * R[j, 1] + target[i, 2] * R[j, 2]
+        _rotation_log(E, e6)
+    else:
+        e6[3] = e6[4] = e6[5] = 0.0
+    f = 0.0
+    err = 0.0
+    for k in range(rows.shape[0]):
+        v = e6[rows[k]]
+        e[k] = v
+        f += v * v
+        if abs(v) > err:
+            err = abs(v)
+    return f, err
+
+
+@njit(cache=True)
+def _jacobian(P, Z, O, arm_i, rows, scale, J6, J):  # noqa: ANN001, ANN202
+    """Scaled geometric Jacobian of the task rows J (M, N) from the FK state (J6: (6, N) work array)."""
+    inv_s = 1.0 / scale
+    for i in range(Z.shape[0]):
+        a0, a1, a2 = Z[i, 0], Z[i, 1], Z[i, 2]
+        if arm_i[i, _PRISM]:
+            J6[0, i], J6[1, i], J6[2, i] = a0, a1, a2
+            J6[3, i] = J6[4, i] = J6[5, i] = 0.0
+        else:
+            r0 = P[0] - O[i, 0]
+            r1 = P[1] - O[i, 1]
+            r2 = P[2] - O[i, 2]
+            J6[0, i] = (a1 * r2 - a2 * r1) * inv_s
+            J6[1, i] = (a2 * r0 - a0 * r2) * inv_s
+            J6[2, i] = (a0 * r1 - a1 * r0) * inv_s
+            J6[3, i], J6[4, i], J6[5, i] = a0, a1, a2
+    for k in range(rows.shape[0]):
+        J[k, :] = J6[rows[k], :]
+
+
+@njit(cache=True)
+def _jacobi_svd(G, H, W, S):  # noqa: ANN001, ANN202
+    """One-sided Jacobi SVD of G (m, k), m ≥ k: ``G W = H`` with orthogonal columns, S (k,) = their norms.
+
+    W (k, k) is orthogonal, so ``G = Σ_j S_j (H_j / S_j) W_j^T``. The singular
+    values are not sorted.
+    """
+    m, k = G.shape
+    H[:, :] = G
+    W[:, :] = 0.0
+    for j in range(k):
+        W[j, j] = 1.0
+    for _ in range(_JACOBI_SWEEPS):
+        rotated = False
+        for p in range(k - 1):
+            for r in range(p + 1, k):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for i in range(m):
+                    alpha += H[i, p] * H[i, p]
+                    beta += H[i, r] * H[i, r]
+                    gamma += H[i, p] * H[i, r]
+                if gamma == 0.0 or abs(gamma) <= _JACOBI_TOL * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.hypot(1.0, zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(m):
+                    hp = H[i, p]
+                    hr = H[i, r]
+                    H[i, p] = c * hp - s * hr
+                    H[i, r] = s * hp + c * hr
+                for i in range(k):
+                    wp = W[i, p]
+                    wr = W[i, r]
+                    W[i, p] = c * wp - s * wr
+                    W[i, r] = s * wp + c * wr
+        if not rotated:
+            break
+    for j in range(k):
+        acc = 0.0
+        for i in range(m):
+            acc += H[i, j] * H[i, j]
+        S[j] = math.sqrt(acc)
+
+
+@njit(cache=True)
+def _singular_values(J):  # noqa: ANN001, ANN202
+    """Singular values (min(M, N),) of J (M, N), unsorted."""
+    M, N = J.shape
+    G = np.ascontiguousarray(J.T) if M <= N else J.copy()
+    m, k = G.shape
+    H = np.empty((m, k))
+    W = np.empty((k, k))
+    S = np.empty(k)
+    _jacobi_svd(G, H, W, S)
+    return S
+
+
+@njit(cache=True)
+def _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq):  # noqa: ANN001, ANN202
+    """``ik.svd_step`` with λ of the mode: dq (N,) = V g(Σ) U^T e; returns (ω, λ, exactly singular)."""
+    M, N = J.shape
+    G = np.ascontiguousarray(J.T) if M <= N else J.copy()
+    m, k = G.shape
+    H = np.empty((m, k))
+    W = np.empty((k, k))
+    S = np.empty(k)
+    _jacobi_svd(G, H, W, S)
+    smax = 0.0
+    smin = math.inf
+    omega = 1.0
+    for j in range(k):
+        smax = max(smax, S[j])
+        smin = min(smin, S[j])
+        omega *= S[j]
+    lam = _lambda(omega, mode, fixed, omega_prev, lambda0, mu)
+    cut = RCOND * smax
+    dq[:] = 0.0
+    for j in range(k):
+        sj = S[j]
+        if not sj > cut:
+            continue
+        g = sj / (sj * sj + lam)
+        if M <= N:  # J = Σ S_j W_j (H_j / S_j)^T: left vectors W_j, right vectors H_j / S_j
+            coef = 0.0
+            for i in range(M):
+                coef += W[i, j] * e[i]
+            coef *= g / sj
+            for i in range(N):
+                dq[i] += coef * H[i, j]
+        else:  # J = Σ S_j (H_j / S_j) W_j^T
+            coef = 0.0
+            for i in range(M):
+                coef += H[i, j] * e[i]
+            coef *= g / sj
+            for i in range(N):
+                dq[i] += coef * W[i, j]
+    return omega, lam, smin <= SINGULAR_RCOND * smax
+
+
+@njit(cache=True)
+def _lambda(omega, mode, fixed, omega_prev, lambda0, mu):  # noqa: ANN001, ANN202
+    """λ of the method: 0 (pinv), the fixed damping, or equation (10) (``ik._sr_lambda_py``)."""
+    if mode == _PINV:
+        return 0.0
+    if mode == _FIXED_DAMPING:
+        return fixed
+    if omega <= OMEGA_FLOOR:
+        return lambda0
+    ratio = omega / omega_prev if (omega_prev > 0.0 and math.isfinite(omega_prev)) else 1.0
+    return lambda0 * (1.0 - ratio) if ratio < mu else 0.0
+
+
+@njit(cache=True)
+def _cholesky(A, L):  # noqa: ANN001, ANN202
+    """Lower Cholesky factor L (K, K) of A; returns the smallest pivot² (-inf when A is not positive definite)."""
+    K = A.shape[0]
+    smallest = math.inf
+    for j in range(K):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return -math.inf
+        smallest = min(smallest, s)
+        piv = math.sqrt(s)
+        L[j, j] = piv
+        inv = 1.0 / piv
+        for i in range(j + 1, K):
+            t = A[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t * inv
+        for i in range(j):
+            L[i, j] = 0.0
+    return smallest
+
+
+@njit(cache=True)
+def _cho_solve(L, b, x):  # noqa: ANN001, ANN202
+    """x (K,) with L L^T x = b."""
+    K = b.shape[0]
+    for i in range(K):
+        t = b[i]
+        for k in range(i):
+            t -= L[i, k] * x[k]
+        x[i] = t / L[i, i]
+    for i in range(K - 1, -1, -1):
+        t = x[i]
+        for k in range(i + 1, K):
+            t -= L[k, i] * x[k]
+        x[i] = t / L[i, i]
+
+
+@njit(cache=True)
+def _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq):  # noqa: ANN001, ANN202
+    """``ik._direction``: dq (N,) = J^T (J J^T + λI)^-1 e (least squares for M > N); returns (ω, λ, singular).
+
+    A, L (K, K) and b, y (K,) are work arrays, K = min(M, N).
+    """
+    M, N = J.shape
+    K = A.shape[0]
+    if M <= N:
+        for i in range(K):
+            for j in range(i + 1):
+                t = 0.0
+                for k in range(N):
+                    t += J[i, k] * J[j, k]
+                A[i, j] = t
+                A[j, i] = t
+    else:
+        for i in range(K):
+            for j in range(i + 1):
+                t = 0.0
+                for k in range(M):
+                    t += J[k, i] * J[k, j]
+                A[i, j] = t
+                A[j, i] = t
+    dmax = 0.0
+    for i in range(K):
+        dmax = max(dmax, A[i, i])
+    shift = CHOL_SHIFT * dmax
+    for i in range(K):
+        A[i, i] += shift
+    smallest = _cholesky(A, L)
+    if not smallest > CHOL_RCOND * dmax:
+        return _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq)
+    omega = 1.0
+    for i in range(K):
+        omega *= L[i, i]
+    lam = _lambda(omega, mode, fixed, omega_prev, lambda0, mu)
+    if lam > 0.0:
+        for i in range(K):
+            A[i, i] += lam
+        if not _cholesky(A, L) > 0.0:  # pragma: no cover - A + λI is more definite than A
+            return _svd_direction(J, e, _FIXED_DAMPING, lam, omega_prev, lambda0, mu, dq)
+    if M <= N:
+        _cho_solve(L, e, y)
+        for k in range(N):
+            t = 0.0
+            for i in range(M):
+                t += y[i] * J[i, k]
+            dq[k] = t
+    else:
+        for k in range(N):
+            t = 0.0
+            for i in range(M):
+                t += e[i] * J[i, k]
+            b[k] = t
+        _cho_solve(L, b, dq)
+    return omega, lam, False
+
+
+@njit(cache=True)
+def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out):  # noqa: ANN001, ANN202
+    """``ik._solve_one`` for one target (4, 4) from q_start (N,); writes q, iterations, attempt, converged,
+    position error (m), orientation error (rad) and ω into out (N + 6,)."""
+    N = q_start.shape[0]
+    M = rows.shape[0]
+    K = min(M, N)
+    eps = cfg[_EPS]
+    max_iter = int(cfg[_MAX_ITER])
+    mode = int(cfg[_MODE])
+    fixed = cfg[_FIXED]
+    lambda0 = cfg[_LAMBDA0]
+    mu = cfg[_MU]
+    max_step = cfg[_MAX_STEP]
+    scale = cfg[_SCALE]
+    restarts = starts.shape[0]
+    # Work arrays.
+    P = np.empty(3)
+    R = np.empty((3, 3))
+    Z = np.empty((N, 3))
+    O = np.empty((N, 3))
+    E = np.empty((3, 3))
+    e6 = np.empty(6)
+    P_t = np.empty(3)
+    Z_t = np.empty((N, 3))
+    O_t = np.empty((N, 3))
+    J6 = np.empty((6, N))
+    J = np.empty((M, N))
+    A = np.empty((K, K))
+    L = np.empty((K, K))
+    b = np.empty(K)
+    y = np.empty(K)
+    q = np.empty(N)
+    q_t = np.empty(N)
+    q_raw = np.empty(N)
+    e = np.empty(M)
+    e_t = np.empty(M)
+    dq = np.empty(N)
+    dq_si = np.empty(N)
+    blocked = np.zeros(N, dtype=np.bool_)
+    hist = np.empty(max_iter + 1)
+    best_q = np.empty(N)
+    best_e = np.empty(M)
+    best_f = math.inf
+    best_it = 0
+    best_att = -1
+    converged = False
+    for attempt in range(restarts + 1):
+        _limit(q_start if attempt == 0 else starts[attempt - 1], arm_f, arm_i, q)
+        f, err = _evaluate(q, target, arm_f, arm_i, frames, rows, cfg, P, R, Z, O, E, e6, e)
+        omega_prev = math.nan
+        hist[0] = f
+        it = 0
+        converged = False
+        while True:
+            if err <= eps:
+                converged = True
+                break
+            if it >= max_iter:
+                break
+            _jacobian(P, Z, O, arm_i, rows, scale, J6, J)
+            omega, lam, singular = _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq)
+            if _blocked(q, dq, arm_f, arm_i, blocked):  # active set: joints held at a limit leave J for this step
+                for j in range(N):
+                    if blocked[j]:
+                        J[:, j] = 0.0
+                _direction(J, e, _FIXED_DAMPING, lam, omega_prev, lambda0, mu, A, L, b, y, dq)
+            big = 0.0
+            for j in range(N):
+                big = max(big, abs(dq[j]))
+            k_step = max_step / big if big > max_step else 1.0
+            big_si = 1e-300
+            for j in range(N):
+                v = dq[j] * k_step * arm_f[j, _COL]
+                if singular:
+                    v += arm_f[j, _NUDGE]
+                dq_si[j] = v
+                big_si = max(big_si, abs(v))
+            if singular:
+                f = math.inf  # the nudged step off an exact singularity is taken as it is
+            alpha = 1.0
+            accepted = False
+            f_t = math.inf
+            err_t = math.inf
+            for _ in range(MAX_BACKTRACK + 1):
+                for j in range(N):
+                    q_raw[j] = q[j] + alpha * dq_si[j]
+                _limit(q_raw, arm_f, arm_i, q_t)
+                f_t, err_t = _evaluate(q_t, target, arm_f, arm_i, frames, rows, cfg, P_t, R, Z_t, O_t, E, e6, e_t)
+                if f_t < f:
+                    accepted = True
+                    break
+                alpha = min(0.5 * alpha, BACKTRACK_STEP / big_si)
+            it += 1
+            omega_prev = omega
+            if not accepted:  # P, Z, O and e still describe q (the trials wrote the _t arrays)
+                break
+            q[:] = q_t
+            e[:] = e_t
+            P[:] = P_t
+            Z[:, :] = Z_t
+            O[:, :] = O_t
+            f = f_t
+            err = err_t
+            hist[it] = f
+            if err > eps and it >= STALL_WINDOW and f > STALL_FACTOR * hist[it - STALL_WINDOW]:
+                break
+        if converged or f < best_f or best_att < 0:
+            best_f = f
+            best_q[:] = q
+            best_e[:] = e
+            best_it = it
+            best_att = attempt
+        if converged:
+            break
+    # Errors and ω at the reported q.
+    pos = 0.0
+    rot = 0.0
+    for k in range(M):
+        if rows[k] < 3:
+            pos += best_e[k] * best_e[k]
+        else:
+            rot += best_e[k] * best_e[k]
+    _kinematics(best_q, arm_f, arm_i, frames, cfg[_MODIFIED] != 0.0, P, R, Z, O)
+    _jacobian(P, Z, O, arm_i, rows, scale, J6, J)
+    S = _singular_values(J)
+    omega = 1.0
+    for j in range(S.shape[0]):
+        omega *= S[j]
+    out[:N] = best_q
+    out[N] = best_it
+    out[N + 1] = best_att if converged else restarts
+    out[N + 2] = 1.0 if converged else 0.0
+    out[N + 3] = scale * math.sqrt(pos)
+    out[N + 4] = math.sqrt(rot)
+    out[N + 5] = omega
+
+
+@njit(cache=True)
+def _solve_targets(targets, q_starts, arm_f, arm_i, frames, rows, cfg, starts):  # noqa: ANN001, ANN202
+    """:func:`_solve_target` for targets (B, 4, 4) from q_starts (B, N), one after the other -> (B, N + 6)."""
+    B, N = q_starts.shape
+    out = np.empty((B, N + _N_EXTRA))
+    for t in range(B):
+        _solve_target(targets[t], q_starts[t], arm_f, arm_i, frames, rows, cfg, starts, out[t])
+    return out
+
+
+# --------------------------------------------------------------------------- Python side
+
+
+class _Packed:
+    """The arrays of one DH table and task rows that the kernel takes (built once per table object)."""
+
+    def __init__(self, dh: DHTable, rows: np.ndarray):
+        n = dh.n_joints
+        scale = float(dh.length_scale())
+        col_scale = np.where(dh.prismatic, scale, 1.0)
+        lo, hi = dh.limits[:, 0], dh.limits[:, 1]
+        self.arm_f = np.ascontiguousarray(np.stack(
+            [dh.theta, dh.d, dh.a, np.cos(dh.alpha), np.sin(dh.alpha), lo, hi, col_scale, ik.singular_nudge(n) * col_scale],
+            axis=1,
+        ).astype(float))
+        self.arm_i = np.ascontiguousarray(np.stack([dh.prismatic, np.isfinite(lo) & np.isfinite(hi)], axis=1).astype(np.int64))
+        self.frames = np.ascontiguousarray(np.stack([dh.base, dh.tool]).astype(float))
+        self.rows = np.ascontiguousarray(rows, dtype=np.int64)
+        self.scale = scale
+        self.modified = dh.convention == "modified"
+        self.rot_task = bool(np.any(self.rows >= 3))
+        self.starts: dict[tuple[int, int], np.ndarray] = {}
+        self.cfg: dict[IKOptions, np.ndarray] = {}
+
+    def restart_starts(self, dh: DHTable, restarts: int, seed: int) -> np.ndarray:
+        """(restarts, N) the raw restart starts of ``ik.random_starts`` (the kernel applies the limits)."""
+        key = (restarts, seed)
+        hit = self.starts.get(key)
+        if hit is None:
+            if restarts:
+                hit = np.ascontiguousarray(ik.random_starts(dh.limits, dh.prismatic, restarts, seed), dtype=float)
+            else:
+                hit = np.zeros((0, dh.n_joints))
+            if len(self.starts) > 16:
+                self.starts.clear()
+            self.starts[key] = hit
+        return hit
+
+    def config(self, options: IKOptions) -> np.ndarray:
+        """(10,) the kernel's settings of the options."""
+        hit = self.cfg.get(options)
+        if hit is None:
+            if options.method == "pinv":
+                mode, fixed = _PINV, 0.0
+            elif options.damping is not None:
+                mode, fixed = _FIXED_DAMPING, float(options.damping)
+            else:
+                mode, fixed = _SR, 0.0
+            max_step = math.inf if options.max_step is None else float(options.max_step)
+            hit = np.array([options.tolerance, int(options.max_iter), mode, fixed, options.lambda_0, float(options.mu),
+                            max_step, self.scale, float(self.modified), float(self.rot_task)])
+            if len(self.cfg) > 16:
+                self.cfg.clear()
+            self.cfg[options] = hit
+        return hit
+
+
+_PACKED: dict[tuple[int, tuple[int, ...]], tuple["weakref.ref[DHTable]", _Packed]] = {}
+
+
+def _packed_for(dh: DHTable, rows: np.ndarray) -> _Packed:
+    key = (id(dh), tuple(int(r) for r in rows))
+    hit = _PACKED.get(key)
+    if hit is not None and hit[0]() is dh:
+        return hit[1]
+    packed = _Packed(dh, rows)
+    if len(_PACKED) > 64:
+        _PACKED.clear()
+    try:
+        _PACKED[key] = (weakref.ref(dh), packed)
+    except TypeError:  # pragma: no cover - a table type without weak references: no cache
+        pass
+    return packed
+
+
+def _run(dh: DHTable, targets: np.ndarray, q_starts: np.ndarray, options: IKOptions) -> np.ndarray:
+    """The kernel on targets (B, 4, 4) from q_starts (B, N) -> (B, N + 6) raw results."""
+    rows = ik._task_rows(options.task)
+    packed = _packed_for(dh, rows)
+    starts = packed.restart_starts(dh, int(options.restarts), ik._seed(options.seed))
+    args = (np.ascontiguousarray(targets, dtype=float), np.ascontiguousarray(q_starts, dtype=float),
+            packed.arm_f, packed.arm_i, packed.frames, packed.rows, packed.config(options), starts)
+    global _LOADED
+    if not _LOADED:  # the first call compiles or loads the cache: keep numba's warnings (e.g. about the cache) quiet
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = _solve_targets(*args)
+        _LOADED = True
+        return out
+    return _solve_targets(*args)
+
+
+_LOADED = False
+
+
+def _result(row: np.ndarray, n: int, options: IKOptions) -> IKResult:
+    """One IKResult from a raw kernel row (N + 6,)."""
+    vals = row[n:].tolist()
+    it, att, conv, pos, rot, omega = vals
+    converged = conv != 0.0
+    restarts_used = int(att)
+    message = "" if converged else ik._failure_message(options, restarts_used, pos, rot)
+    return IKResult(converged=converged, q=row[:n].copy(), iterations=int(it), restarts_used=restarts_used,
+                    position_error=pos, orientation_error=rot, manipulability=omega, method=options.method,
+                    trace=None, message=message)
+
+
+def solve_one(dh: DHTable, target: np.ndarray, start: np.ndarray, options: IKOptions) -> IKResult:
+    """The compiled ``ik._solve_one``.
+
+    Parameters
+    ----------
+    dh
+        DH table (SI).
+    target
+        (4, 4) desired world_T_tool (m), already checked.
+    start
+        (N,) first start (rad / m), finite.
+    options
+        Checked solver settings (``trace`` is ignored: the compiled path records none).
+
+    Returns
+    -------
+    IKResult
+    """
+    out = _run(dh, target[None], start[None], options)
+    return _result(out[0], dh.n_joints, options)
+
+
+def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IKOptions) -> list[IKResult]:
+    """The compiled solver over targets (B, 4, 4) from starts (B, N) (rad / m), one target after the other.
+
+    Each target gets exactly what :func:`solve_one` gives it alone.
+    """
+    out = _run(dh, targets, starts, options)
+    n = dh.n_joints
+    return [_result(out[b], n, options) for b in range(out.shape[0])]
