@@ -3,6 +3,7 @@
     python benchmarks/ik_profile.py                       # every arm, 1000 targets, 200 one at a time
     python benchmarks/ik_profile.py --arms panda,ur5 --targets 200 --single 100
     python benchmarks/ik_profile.py --no-rtb              # rmms alone
+    python benchmarks/ik_profile.py --backend numpy       # only the numpy solver (default: both backends)
 
 For every arm (Panda, UR5, Puma 560 from benchmarks/arms/, configs/rmms_6dof.yaml,
 configs/rmms_7dof.yaml): ``--targets`` random reachable targets (modular FK of random
@@ -18,6 +19,12 @@ same targets and starts, interleaved with the rmms single solves so that both se
 the same machine load; the mean number of attempts (rmms: 1 + restarts used) and of
 searches (RTB) per target. ``--profile`` also prints a cProfile of the single solves.
 
+``--backend`` picks the solver backend of rmms_cli.ik (``numpy``: the pure-numpy
+code, via ``RMMS_NO_NUMBA=1``; ``numba``: the compiled kernel of
+rmms_cli/ik_numba.py, needs numba; ``both``, the default when numba is
+installed: one line per backend and arm). The time of the first compiled solve
+of the process (compile, or load of numba's on-disk cache) is printed once.
+
 This is the IK engineer's measuring script; the side-by-side benchmark of the
 whole package is benchmarks/compare.py.
 """
@@ -26,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import sys
 import time
 from pathlib import Path
@@ -41,6 +49,7 @@ if importlib.util.find_spec("rmms_cli") is None:
 from rmms_cli import se3  # noqa: E402
 from rmms_cli.assembly import modular_fk  # noqa: E402
 from rmms_cli.cli_common import load_arm  # noqa: E402
+from rmms_cli import ik  # noqa: E402
 from rmms_cli.ik import IKOptions, solve, solve_batch  # noqa: E402
 
 ARMS = {
@@ -95,7 +104,26 @@ def verify(arm, Q, targets):
     return (pos <= 1e-6 * min(s, 1.0)) & (ang <= 1e-6) & inside
 
 
-def run_arm(name, args, use_rtb):
+def set_backend(backend):
+    """Make rmms_cli.ik use the backend ``numpy`` or ``numba`` (checked with ik.backend())."""
+    if backend == "numpy":
+        os.environ[ik.NO_NUMBA_ENV] = "1"
+    else:
+        os.environ.pop(ik.NO_NUMBA_ENV, None)
+    if ik.backend() != backend:
+        raise SystemExit(f"backend {backend} is not available (is numba installed?)")
+
+
+def first_compiled_call():
+    """Seconds of the first compiled solve of the process (compile, or load of numba's cache)."""
+    arm = load_arm(str(ARMS["rmms_6dof"]))
+    t0 = time.perf_counter()
+    solve(arm.dh, modular_fk(arm.chain, np.full(arm.n, 0.3)), None, IKOptions(restarts=1))
+    return time.perf_counter() - t0
+
+
+def run_arm(name, args, use_rtb, backend):
+    set_backend(backend)
     arm = load_arm(str(ARMS[name]))
     rng = np.random.default_rng([args.seed, list(ARMS).index(name)])
     targets = modular_fk(arm.chain, random_q(arm, args.targets, rng))
@@ -129,12 +157,12 @@ def run_arm(name, args, use_rtb):
     ok_s = verify(arm, np.array(q_rmms), targets[:S])
     us = np.array(t_rmms) * 1e6
     line = (
-        f"{name:<10} batch: {ok_b.mean():7.2%} verified ({(~ok_b).sum()} fail, flag lies {int(np.sum(flags & ~ok_b))}, "
+        f"{name:<10} {backend:<5} batch: {ok_b.mean():7.2%} verified ({(~ok_b).sum()} fail, flag lies {int(np.sum(flags & ~ok_b))}, "
         f"restarts>0 {int(np.sum(restarts > 0))}), {batch_s / args.targets * 1e6:6.1f} µs/target | "
         f"single ({S}): {ok_s.mean():7.2%}, median {np.median(us):6.0f} µs, p90 {np.percentile(us, 90):6.0f} µs, "
         f"{np.mean(a_rmms):4.2f} attempts"
     )
-    out = {"name": name, "batch_success": ok_b.mean(), "batch_us": batch_s / args.targets * 1e6,
+    out = {"name": name, "backend": backend, "batch_success": ok_b.mean(), "batch_us": batch_s / args.targets * 1e6,
            "single_success": ok_s.mean(), "single_median": np.median(us), "single_p90": np.percentile(us, 90)}
     if t_rtb:
         ok_r = verify(arm, np.array(q_rtb), targets[:S])
@@ -163,12 +191,21 @@ def main(argv=None):
     p.add_argument("--no-rtb", action="store_true")
     p.add_argument("--failures", action="store_true", help="list the failed targets")
     p.add_argument("--profile", action="store_true", help="cProfile of the single solves of the first arm")
+    p.add_argument("--backend", choices=("numpy", "numba", "both"), default=None,
+                   help="solver backend(s) of rmms_cli.ik (default: both when numba is installed, else numpy)")
     args = p.parse_args(argv)
     names = [a.strip() for a in args.arms.split(",") if a.strip()]
+    numba_ok = importlib.util.find_spec("numba") is not None
+    backend = args.backend or ("both" if numba_ok else "numpy")
+    backends = ["numpy", "numba"] if backend == "both" else [backend]
+    if "numba" in backends:
+        set_backend("numba")
+        print(f"numba first compiled solve: {first_compiled_call():.2f} s (compile, or load of the cache)", flush=True)
     if args.profile:
         import cProfile
         import pstats
 
+        set_backend(backends[-1])
         arm = load_arm(str(ARMS[names[0]]))
         rng = np.random.default_rng([args.seed, list(ARMS).index(names[0])])
         targets = modular_fk(arm.chain, random_q(arm, args.single, rng))
@@ -183,7 +220,8 @@ def main(argv=None):
         pstats.Stats(prof).sort_stats("tottime").print_stats(25)
         return 0
     for name in names:
-        run_arm(name, args, not args.no_rtb)
+        for b in backends:
+            run_arm(name, args, not args.no_rtb, b)
     return 0
 
 
