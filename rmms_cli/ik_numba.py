@@ -57,6 +57,8 @@ _TWO_PI = 2.0 * math.pi
 #: Convergence of the Jacobi SVD: |h_p · h_q| ≤ this · |h_p| |h_q| for every pair of columns.
 _JACOBI_TOL = 1e-15
 _JACOBI_SWEEPS = 40
+#: A column whose squared norm is below this times |G|_F² is rounding noise (σ ≲ 1e-16 |G|): no rotation with it.
+_JACOBI_NEGLIGIBLE = 1e-32
 
 # Columns of the per-joint float table ``arm_f`` (N, 9).
 _THETA, _D, _A, _CA, _SA, _LO, _HI, _COL, _NUDGE = range(9)
@@ -271,7 +273,8 @@ def _jacobi_svd(G, H, W, S):  # noqa: ANN001, ANN202
     """One-sided Jacobi SVD of G (m, k), m ≥ k: ``G W = H`` with orthogonal columns, S (k,) = their norms.
 
     W (k, k) is orthogonal, so ``G = Σ_j S_j (H_j / S_j) W_j^T``. The singular
-    values are not sorted.
+    values are not sorted. Columns of norm below ~1e-16 |G|_F are left alone
+    (they stand for zero singular values; the absolute accuracy of LAPACK).
     """
     m, k = G.shape
     H[:, :] = G
@@ -280,20 +283,32 @@ def _jacobi_svd(G, H, W, S):  # noqa: ANN001, ANN202
         W[j, j] = 1.0
     for _ in range(_JACOBI_SWEEPS):
         rotated = False
+        total = 0.0
+        for j in range(k):  # squared column norms, exact at the start of a sweep, then updated by the rotations
+            acc = 0.0
+            for i in range(m):
+                acc += H[i, j] * H[i, j]
+            S[j] = acc
+            total += acc
+        negligible = _JACOBI_NEGLIGIBLE * total
         for p in range(k - 1):
             for r in range(p + 1, k):
-                alpha = 0.0
-                beta = 0.0
+                alpha = S[p]
+                beta = S[r]
+                if alpha <= negligible or beta <= negligible:  # a column of rounding noise: a zero singular value
+                    continue
                 gamma = 0.0
                 for i in range(m):
-                    alpha += H[i, p] * H[i, p]
-                    beta += H[i, r] * H[i, r]
                     gamma += H[i, p] * H[i, r]
-                if gamma == 0.0 or abs(gamma) <= _JACOBI_TOL * math.sqrt(alpha * beta):
+                if abs(gamma) <= _JACOBI_TOL * math.sqrt(alpha) * math.sqrt(beta):  # (two roots: no underflow)
                     continue
-                rotated = True
                 zeta = (beta - alpha) / (2.0 * gamma)
                 t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.hypot(1.0, zeta))
+                if t == 0.0:  # the rotation is the identity in floating point
+                    continue
+                rotated = True
+                S[p] = max(alpha - t * gamma, 0.0)
+                S[r] = max(beta + t * gamma, 0.0)
                 c = 1.0 / math.sqrt(1.0 + t * t)
                 s = c * t
                 for i in range(m):
@@ -326,6 +341,53 @@ def _singular_values(J):  # noqa: ANN001, ANN202
     S = np.empty(k)
     _jacobi_svd(G, H, W, S)
     return S
+
+
+@njit(cache=True)
+def _normal(J, A):  # noqa: ANN001, ANN202
+    """A (K, K) = J J^T (M ≤ N) or J^T J (M > N), shifted by CHOL_SHIFT times its largest diagonal element; returns that element."""
+    M, N = J.shape
+    K = A.shape[0]
+    if M <= N:
+        for i in range(K):
+            for j in range(i + 1):
+                t = 0.0
+                for k in range(N):
+                    t += J[i, k] * J[j, k]
+                A[i, j] = t
+                A[j, i] = t
+    else:
+        for i in range(K):
+            for j in range(i + 1):
+                t = 0.0
+                for k in range(M):
+                    t += J[k, i] * J[k, j]
+                A[i, j] = t
+                A[j, i] = t
+    dmax = 0.0
+    for i in range(K):
+        dmax = max(dmax, A[i, i])
+    shift = CHOL_SHIFT * dmax
+    for i in range(K):
+        A[i, i] += shift
+    return dmax
+
+
+@njit(cache=True)
+def _manipulability(J, A, L):  # noqa: ANN001, ANN202
+    """ω of J (M, N): the product of the Cholesky pivots of the normal matrix when J is well conditioned
+    (as in the solver's step), else the product of the singular values."""
+    dmax = _normal(J, A)
+    if _cholesky(A, L) > CHOL_RCOND * dmax:
+        omega = 1.0
+        for i in range(A.shape[0]):
+            omega *= L[i, i]
+        return omega
+    S = _singular_values(J)
+    omega = 1.0
+    for j in range(S.shape[0]):
+        omega *= S[j]
+    return omega
 
 
 @njit(cache=True)
@@ -432,28 +494,7 @@ def _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq):  # n
     """
     M, N = J.shape
     K = A.shape[0]
-    if M <= N:
-        for i in range(K):
-            for j in range(i + 1):
-                t = 0.0
-                for k in range(N):
-                    t += J[i, k] * J[j, k]
-                A[i, j] = t
-                A[j, i] = t
-    else:
-        for i in range(K):
-            for j in range(i + 1):
-                t = 0.0
-                for k in range(M):
-                    t += J[k, i] * J[k, j]
-                A[i, j] = t
-                A[j, i] = t
-    dmax = 0.0
-    for i in range(K):
-        dmax = max(dmax, A[i, i])
-    shift = CHOL_SHIFT * dmax
-    for i in range(K):
-        A[i, i] += shift
+    dmax = _normal(J, A)
     smallest = _cholesky(A, L)
     if not smallest > CHOL_RCOND * dmax:
         return _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq)
@@ -608,10 +649,7 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
             rot += best_e[k] * best_e[k]
     _kinematics(best_q, arm_f, arm_i, frames, cfg[_MODIFIED] != 0.0, P, R, Z, O)
     _jacobian(P, Z, O, arm_i, rows, scale, J6, J)
-    S = _singular_values(J)
-    omega = 1.0
-    for j in range(S.shape[0]):
-        omega *= S[j]
+    omega = _manipulability(J, A, L)
     out[:N] = best_q
     out[N] = best_it
     out[N + 1] = best_att if converged else restarts
