@@ -265,7 +265,9 @@ def bench_ik(arm: Arm, ik: Any, cfg: dict, rng: np.random.Generator) -> dict[str
     targets = modular_fk(arm.chain, arm.random_q(M, rng))
     starts = arm.random_q(M, rng)
     options = ik.IKOptions(seed=0)
-    out: dict[str, Any] = {"options_rmms": "IKOptions(seed=0) (defaults otherwise)"}
+    out: dict[str, Any] = {"options_rmms": "IKOptions(seed=0) (defaults otherwise)", "backend": ik_backend(ik)}
+    ik.solve(arm.dh, targets[0], starts[0], options)  # warm-up: loads (or compiles) the numba kernels
+    ik.solve_batch(arm.dh, targets[:4], starts[:4], options)
 
     # rmms, one target at a time (the first ik_single targets).
     S = min(cfg["ik_single"], M)
@@ -302,12 +304,41 @@ def bench_ik(arm: Arm, ik: Any, cfg: dict, rng: np.random.Generator) -> dict[str
         out["rtb"]["reported_success"] = float(np.mean(reported))
         out["rtb"]["options"] = f"ets.ik_LM(tol={RTB_TOL:g}), defaults otherwise (ilimit=30, slimit=100, joint_limits=True)"
         rtb_med = out["rtb"]["median_us"]
+        # one target at a time: against the toolbox on the same S targets
+        out["rtb_first"] = summary(times[:S], rtb_ok[:S])
         out["ratios"] = {
-            "single_median": ratio(out["rmms_single"]["median_us"], rtb_med),
-            "single_p90": ratio(out["rmms_single"]["p90_us"], out["rtb"]["p90_us"]),
+            "single_median": ratio(out["rmms_single"]["median_us"], out["rtb_first"]["median_us"]),
+            "single_p90": ratio(out["rmms_single"]["p90_us"], out["rtb_first"]["p90_us"]),
             "batch_amortized_vs_rtb_median": ratio(out["rmms_batch"]["amortized_us"], rtb_med),
         }
     return out
+
+
+def ik_backend(ik: Any) -> str:
+    """The backend rmms_cli.ik runs now: "numba" (the optional ``fast`` extra) or "numpy"."""
+    return ik.backend() if hasattr(ik, "backend") else "numpy"
+
+
+def ik_backends(ik: Any) -> list[str]:
+    """Every backend to measure: the compiled one (when numba is installed) and always the numpy one."""
+    return ["numba", "numpy"] if ik_backend(ik) == "numba" else ["numpy"]
+
+
+class use_backend:
+    """Context manager: run rmms_cli.ik on the given backend (through its RMMS_NO_NUMBA switch)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __enter__(self) -> None:
+        self.saved = os.environ.get("RMMS_NO_NUMBA")
+        os.environ["RMMS_NO_NUMBA"] = "1" if self.name == "numpy" else ""
+
+    def __exit__(self, *exc: object) -> None:
+        if self.saved is None:
+            os.environ.pop("RMMS_NO_NUMBA", None)
+        else:
+            os.environ["RMMS_NO_NUMBA"] = self.saved
 
 
 # ----------------------------------------------------------------------------- start-up
@@ -359,14 +390,16 @@ def targets_check(results: dict[str, Any]) -> list[dict[str, Any]]:
         fkb = arm["fk"]["batch"]
         if name in ("panda", "rmms_7dof") and "ratio" in fkb:
             rows.append({"target": f"{name}: batch FK >= 2x toolbox ets.eval", "value": fkb["ratio"], "met": fkb["ratio"] >= 2.0})
-        ikr = arm.get("ik")
-        if ikr:
+        for backend, ikr in arm.get("ik", {}).items():
+            tag = f"{name} [{backend}]"
             succ = ikr["rmms_batch"]["success"]
-            rows.append({"target": f"{name}: IK success 100% ({ikr['rmms_batch']['targets']} targets, batch)", "value": succ, "met": succ == 1.0})
+            rows.append({"target": f"{tag}: IK success 100% ({ikr['rmms_batch']['targets']} targets, batch)", "value": succ, "met": succ == 1.0})
+            succ1 = ikr["rmms_single"]["success"]
+            rows.append({"target": f"{tag}: IK success 100% ({ikr['rmms_single']['targets']} targets, one at a time)", "value": succ1, "met": succ1 == 1.0})
             if "ratios" in ikr:
                 r = ikr["ratios"]
-                rows.append({"target": f"{name}: batch IK amortized <= 1/5 toolbox median", "value": r["batch_amortized_vs_rtb_median"], "met": r["batch_amortized_vs_rtb_median"] <= 0.2})
-                rows.append({"target": f"{name}: single IK median <= 2x toolbox median", "value": r["single_median"], "met": r["single_median"] <= 2.0})
+                rows.append({"target": f"{tag}: batch IK amortized <= 1/5 toolbox median", "value": r["batch_amortized_vs_rtb_median"], "met": r["batch_amortized_vs_rtb_median"] <= 0.2})
+                rows.append({"target": f"{tag}: single IK median <= 2x toolbox median", "value": r["single_median"], "met": r["single_median"] <= 2.0})
     st = results.get("startup", {})
     if st.get("ratio_dh_vs_import_rtb") is not None:
         rows.append({"target": "rmms dh start-up <= 1/4 of import roboticstoolbox", "value": st["ratio_dh_vs_import_rtb"], "met": st["ratio_dh_vs_import_rtb"] <= 0.25})
@@ -395,21 +428,21 @@ def table(results: dict[str, Any]) -> str:
             f"| {name} | FK, batch of {b['poses']:,} (M poses/s) | {_f(b['rmms_poses_per_s'] / 1e6, '.2f')} | "
             f"{_f(b.get('rtb_poses_per_s', None) and b['rtb_poses_per_s'] / 1e6, '.2f')} | {_f(b.get('ratio'), '.2f')} |"
         )
-        ikr = arm.get("ik")
-        if ikr:
+        for backend, ikr in arm.get("ik", {}).items():
             s, bt, r = ikr["rmms_single"], ikr["rmms_batch"], ikr.get("rtb", {})
             ra = ikr.get("ratios", {})
             lines.append(
-                f"| {name} | IK success, verified ({bt['targets']} targets; rmms batch / RTB) | {bt['success'] * 100:.1f}% | "
+                f"| {name} | IK [{backend}] success, verified ({bt['targets']} targets; rmms batch / RTB) | {bt['success'] * 100:.1f}% | "
                 f"{_f(r.get('success') and r['success'] * 100, '.1f')}{'%' if r else ''} | |"
             )
             lines.append(
-                f"| {name} | IK success, verified (rmms one at a time, first {s['targets']}) | {s['success'] * 100:.1f}% | | |"
+                f"| {name} | IK [{backend}] success, verified (rmms one at a time, first {s['targets']}) | {s['success'] * 100:.1f}% | | |"
             )
-            lines.append(f"| {name} | IK one target, median (µs) | {_f(s['median_us'], '.0f')} | {_f(r.get('median_us'), '.0f')} | {_f(ra.get('single_median'), '.1f')} |")
-            lines.append(f"| {name} | IK one target, p90 (µs) | {_f(s['p90_us'], '.0f')} | {_f(r.get('p90_us'), '.0f')} | {_f(ra.get('single_p90'), '.1f')} |")
+            r1 = ikr.get("rtb_first", {})  # the toolbox on the same targets as rmms' one-at-a-time run
+            lines.append(f"| {name} | IK [{backend}] one target, median (µs) | {_f(s['median_us'], '.0f')} | {_f(r1.get('median_us'), '.0f')} | {_f(ra.get('single_median'), '.1f')} |")
+            lines.append(f"| {name} | IK [{backend}] one target, p90 (µs) | {_f(s['p90_us'], '.0f')} | {_f(r1.get('p90_us'), '.0f')} | {_f(ra.get('single_p90'), '.1f')} |")
             lines.append(
-                f"| {name} | IK batch, amortized per target (µs; RTB: its one-target median) | {_f(bt['amortized_us'], '.0f')} | "
+                f"| {name} | IK [{backend}] batch, amortized per target (µs; RTB: its one-target median) | {_f(bt['amortized_us'], '.0f')} | "
                 f"{_f(r.get('median_us'), '.0f')} | {_f(ra.get('batch_amortized_vs_rtb_median'), '.1f')} |"
             )
     st = results.get("startup")
@@ -482,7 +515,11 @@ def main(argv: list[str] | None = None) -> int:
         entry["fk"] = bench_fk(arm, cfg, rng)
         if ik is not None:
             print(f"{name}: IK ({cfg['ik_batch']} targets, {min(cfg['ik_single'], cfg['ik_batch'])} one at a time) ...", flush=True)
-            entry["ik"] = bench_ik(arm, ik, cfg, rng)
+            entry["ik"] = {}
+            for backend in ik_backends(ik):
+                with use_backend(backend):
+                    # the same targets and starts for every backend
+                    entry["ik"][backend] = bench_ik(arm, ik, cfg, np.random.default_rng([SEED, list(ARMS).index(name), 1]))
         results["arms"][name] = entry
     print("start-up ...", flush=True)
     results["startup"] = startup(cfg, rtb is not None)
