@@ -14,8 +14,9 @@ otherwise, with the rank cut-off and the singular nudge), the optional step
 bound, the joint limits (wrap + clamp), the active set at the limits, the
 backtracking line search, the stall test and the seeded restarts (computed in
 Python by :func:`rmms_cli.ik.random_starts` and passed in). Several targets
-are solved one after the other in compiled code (``solve_many``); each target
-gets what it would get alone.
+are solved in compiled code (``solve_many``), spread over numba's threads for
+batches of :data:`PARALLEL_MIN_TARGETS` or more; each target gets exactly
+what it would get alone (the targets are independent).
 
 The SVD is a one-sided (Hestenes) Jacobi SVD written here rather than
 ``np.linalg.svd``: numba's ``np.linalg`` needs SciPy's LAPACK, which the
@@ -30,11 +31,13 @@ criterion, solutions inside the limits, the same attempt structure.
 from __future__ import annotations
 
 import math
+import threading
 import warnings
 import weakref
 
 import numpy as np
-from numba import njit
+import numba
+from numba import njit, prange
 
 from . import ik
 from .dh_table import DHTable
@@ -669,6 +672,16 @@ def _solve_targets(targets, q_starts, arm_f, arm_i, frames, rows, cfg, starts): 
     return out
 
 
+@njit(cache=True, parallel=True)
+def _solve_targets_parallel(targets, q_starts, arm_f, arm_i, frames, rows, cfg, starts):  # noqa: ANN001, ANN202
+    """:func:`_solve_targets` with the targets spread over numba's threads (the same result: targets are independent)."""
+    B, N = q_starts.shape
+    out = np.empty((B, N + _N_EXTRA))
+    for t in prange(B):
+        _solve_target(targets[t], q_starts[t], arm_f, arm_i, frames, rows, cfg, starts, out[t])
+    return out
+
+
 # --------------------------------------------------------------------------- Python side
 
 
@@ -729,12 +742,13 @@ class _Packed:
 _PACKED: dict[tuple[int, tuple[int, ...]], tuple["weakref.ref[DHTable]", _Packed]] = {}
 
 
-def _packed_for(dh: DHTable, rows: np.ndarray) -> _Packed:
-    key = (id(dh), tuple(int(r) for r in rows))
+def _packed_for(dh: DHTable, task: object) -> _Packed:
+    """:class:`_Packed` of a table and a task (name, mask or row indices), built once per table object."""
+    key = (id(dh), task if isinstance(task, str) else tuple(int(r) for r in task))
     hit = _PACKED.get(key)
     if hit is not None and hit[0]() is dh:
         return hit[1]
-    packed = _Packed(dh, rows)
+    packed = _Packed(dh, ik._task_rows(task))
     if len(_PACKED) > 64:
         _PACKED.clear()
     try:
@@ -744,24 +758,44 @@ def _packed_for(dh: DHTable, rows: np.ndarray) -> _Packed:
     return packed
 
 
+#: Batches of at least this many targets use the parallel kernel (when numba has more than one thread).
+PARALLEL_MIN_TARGETS = 64
+#: The compiled batch runs in chunks of this many targets, so that Ctrl-C is seen between chunks.
+CHUNK = 4096
+_PARALLEL_LOCK = threading.Lock()  # one parallel kernel at a time (numba's workqueue layer is not thread-safe)
+_LOADED: set[str] = set()
+
+
+def _call(kernel, args: tuple) -> np.ndarray:  # noqa: ANN001
+    """kernel(*args); the first call of each kernel (compile or load of the cache) keeps numba's warnings quiet."""
+    if kernel.__name__ in _LOADED:
+        return kernel(*args)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        out = kernel(*args)
+    _LOADED.add(kernel.__name__)
+    return out
+
+
 def _run(dh: DHTable, targets: np.ndarray, q_starts: np.ndarray, options: IKOptions) -> np.ndarray:
-    """The kernel on targets (B, 4, 4) from q_starts (B, N) -> (B, N + 6) raw results."""
-    rows = ik._task_rows(options.task)
-    packed = _packed_for(dh, rows)
+    """The kernel on targets (B, 4, 4) from q_starts (B, N) -> (B, N + 6) raw results (chunked, parallel when worth it)."""
+    packed = _packed_for(dh, options.task)
     starts = packed.restart_starts(dh, int(options.restarts), ik._seed(options.seed))
-    args = (np.ascontiguousarray(targets, dtype=float), np.ascontiguousarray(q_starts, dtype=float),
-            packed.arm_f, packed.arm_i, packed.frames, packed.rows, packed.config(options), starts)
-    global _LOADED
-    if not _LOADED:  # the first call compiles or loads the cache: keep numba's warnings (e.g. about the cache) quiet
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            out = _solve_targets(*args)
-        _LOADED = True
-        return out
-    return _solve_targets(*args)
-
-
-_LOADED = False
+    cfg = packed.config(options)
+    targets = np.ascontiguousarray(targets, dtype=float)
+    q_starts = np.ascontiguousarray(q_starts, dtype=float)
+    consts = (packed.arm_f, packed.arm_i, packed.frames, packed.rows, cfg, starts)
+    B = targets.shape[0]
+    if B < PARALLEL_MIN_TARGETS or numba.get_num_threads() < 2 or not _PARALLEL_LOCK.acquire(blocking=False):
+        if B <= CHUNK:
+            return _call(_solve_targets, (targets, q_starts) + consts)
+        return np.concatenate([_call(_solve_targets, (targets[k:k + CHUNK], q_starts[k:k + CHUNK]) + consts)
+                               for k in range(0, B, CHUNK)])
+    try:
+        return np.concatenate([_call(_solve_targets_parallel, (targets[k:k + CHUNK], q_starts[k:k + CHUNK]) + consts)
+                               for k in range(0, B, CHUNK)])
+    finally:
+        _PARALLEL_LOCK.release()
 
 
 def _result(row: np.ndarray, n: int, options: IKOptions) -> IKResult:
@@ -799,9 +833,11 @@ def solve_one(dh: DHTable, target: np.ndarray, start: np.ndarray, options: IKOpt
 
 
 def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IKOptions) -> list[IKResult]:
-    """The compiled solver over targets (B, 4, 4) from starts (B, N) (rad / m), one target after the other.
+    """The compiled solver over targets (B, 4, 4) from starts (B, N) (rad / m).
 
-    Each target gets exactly what :func:`solve_one` gives it alone.
+    Batches of :data:`PARALLEL_MIN_TARGETS` or more run on numba's threads
+    (``NUMBA_NUM_THREADS=1`` keeps them on one); every target gets exactly
+    what :func:`solve_one` gives it alone, whatever the batch and the threads.
     """
     out = _run(dh, targets, starts, options)
     n = dh.n_joints
