@@ -131,7 +131,7 @@ def run_arm(name, args, use_rtb, backend):
     opts = IKOptions(seed=0)
     ets = rtb_ets(name, arm) if use_rtb else None
 
-    solve_batch(arm.dh, targets[:8], starts[:8], opts)  # warm-up
+    solve_batch(arm.dh, targets[:64], starts[:64], opts)  # warm-up (64: also loads the compiled parallel kernel)
     t0 = time.perf_counter()
     res = solve_batch(arm.dh, targets, starts, opts)
     batch_s = time.perf_counter() - t0

@@ -841,4 +841,12 @@ def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IK
     """
     out = _run(dh, targets, starts, options)
     n = dh.n_joints
-    return [_result(out[b], n, options) for b in range(out.shape[0])]
+    Q = out[:, :n].copy()  # each result's q is a row of it
+    method = options.method
+    results = []
+    for q, (it, att, conv, pos, rot, omega) in zip(Q, out[:, n:].tolist()):
+        converged = conv != 0.0
+        message = "" if converged else ik._failure_message(options, int(att), pos, rot)
+        results.append(IKResult(converged=converged, q=q, iterations=int(it), restarts_used=int(att), position_error=pos,
+                                orientation_error=rot, manipulability=omega, method=method, trace=None, message=message))
+    return results
