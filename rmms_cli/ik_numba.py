@@ -850,3 +850,22 @@ def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IK
         results.append(IKResult(converged=converged, q=q, iterations=int(it), restarts_used=int(att), position_error=pos,
                                 orientation_error=rot, manipulability=omega, method=method, trace=None, message=message))
     return results
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) both kernels now, on a tiny 2-joint arm; returns the seconds it took.
+
+    Without it the first :func:`rmms_cli.ik.solve` pays this once per process
+    (≈15-20 s for a cold cache, ≈0.3 s to load a warm one).
+    """
+    import time
+
+    t0 = time.perf_counter()
+    eye = np.eye(4)
+    dh = DHTable(name="warm-up", prismatic=np.array([False, True]), theta=np.zeros(2), d=np.array([0.1, 0.0]),
+                 a=np.array([0.2, 0.0]), alpha=np.array([0.0, 0.5]), base=eye, tool=eye,
+                 limits=np.array([[-np.inf, np.inf], [-0.5, 0.5]]))
+    targets = np.repeat(eye[None], PARALLEL_MIN_TARGETS, axis=0)
+    solve_many(dh, targets, np.zeros((PARALLEL_MIN_TARGETS, 2)), IKOptions(restarts=1, max_iter=2))
+    solve_one(dh, eye, np.zeros(2), IKOptions(restarts=1, max_iter=2))
+    return time.perf_counter() - t0

@@ -47,9 +47,9 @@ def compiled(arms, monkeypatch_module):
     """The compiled backend, compiled (or loaded from the cache) once for the module."""
     monkeypatch_module.delenv(ik.NO_NUMBA_ENV, raising=False)
     assert ik.backend() == "numba"
-    arm = arms["rmms_6dof"]
-    solve(arm.dh, modular_fk(arm.chain, np.full(arm.n, 0.3)), None, IKOptions(restarts=1))
-    return ik._compiled_module()
+    module = ik._compiled_module()
+    module.warm_up()
+    return module
 
 
 @pytest.fixture(scope="module")
