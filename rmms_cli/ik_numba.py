@@ -59,6 +59,7 @@ from .ik import (
 _TWO_PI = 2.0 * math.pi
 #: Convergence of the Jacobi SVD: |h_p · h_q| ≤ this · |h_p| |h_q| for every pair of columns.
 _JACOBI_TOL = 1e-15
+_JACOBI_TOL2 = _JACOBI_TOL * _JACOBI_TOL
 _JACOBI_SWEEPS = 40
 #: A column whose squared norm is below this times |G|_F² is rounding noise (σ ≲ 1e-16 |G|): no rotation with it.
 _JACOBI_NEGLIGIBLE = 1e-32
@@ -272,18 +273,22 @@ def _jacobian(P, Z, O, arm_i, rows, scale, J6, J):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _jacobi_svd(G, H, W, S):  # noqa: ANN001, ANN202
+def _jacobi_svd(G, H, W, S, u, want_w):  # noqa: ANN001, ANN202
     """One-sided Jacobi SVD of G (m, k), m ≥ k: ``G W = H`` with orthogonal columns, S (k,) = their norms.
 
     W (k, k) is orthogonal, so ``G = Σ_j S_j (H_j / S_j) W_j^T``. The singular
     values are not sorted. Columns of norm below ~1e-16 |G|_F are left alone
     (they stand for zero singular values; the absolute accuracy of LAPACK).
+    W is accumulated only when want_w; the vector u (k,) is always replaced by
+    W^T u (the rotations applied to it), which is all the step needs of W when
+    the left singular vectors are W's columns.
     """
     m, k = G.shape
     H[:, :] = G
-    W[:, :] = 0.0
-    for j in range(k):
-        W[j, j] = 1.0
+    if want_w:
+        W[:, :] = 0.0
+        for j in range(k):
+            W[j, j] = 1.0
     for _ in range(_JACOBI_SWEEPS):
         rotated = False
         total = 0.0
@@ -303,10 +308,13 @@ def _jacobi_svd(G, H, W, S):  # noqa: ANN001, ANN202
                 gamma = 0.0
                 for i in range(m):
                     gamma += H[i, p] * H[i, r]
-                if abs(gamma) <= _JACOBI_TOL * math.sqrt(alpha) * math.sqrt(beta):  # (two roots: no underflow)
+                if gamma * gamma <= _JACOBI_TOL2 * alpha * beta:  # (α, β > 1e-32 |G|²: no underflow)
                     continue
                 zeta = (beta - alpha) / (2.0 * gamma)
-                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.hypot(1.0, zeta))
+                az = abs(zeta)
+                t = 1.0 / (az + math.sqrt(1.0 + az * az)) if az < 1e150 else 0.5 / az
+                if zeta < 0.0:
+                    t = -t
                 if t == 0.0:  # the rotation is the identity in floating point
                     continue
                 rotated = True
@@ -319,11 +327,16 @@ def _jacobi_svd(G, H, W, S):  # noqa: ANN001, ANN202
                     hr = H[i, r]
                     H[i, p] = c * hp - s * hr
                     H[i, r] = s * hp + c * hr
-                for i in range(k):
-                    wp = W[i, p]
-                    wr = W[i, r]
-                    W[i, p] = c * wp - s * wr
-                    W[i, r] = s * wp + c * wr
+                up = u[p]
+                ur = u[r]
+                u[p] = c * up - s * ur
+                u[r] = s * up + c * ur
+                if want_w:
+                    for i in range(k):
+                        wp = W[i, p]
+                        wr = W[i, r]
+                        W[i, p] = c * wp - s * wr
+                        W[i, r] = s * wp + c * wr
         if not rotated:
             break
     for j in range(k):
@@ -340,9 +353,9 @@ def _singular_values(J):  # noqa: ANN001, ANN202
     G = np.ascontiguousarray(J.T) if M <= N else J.copy()
     m, k = G.shape
     H = np.empty((m, k))
-    W = np.empty((k, k))
+    W = np.empty((1, 1))
     S = np.empty(k)
-    _jacobi_svd(G, H, W, S)
+    _jacobi_svd(G, H, W, S, np.zeros(k), False)
     return S
 
 
@@ -400,9 +413,15 @@ def _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq):  # noqa: ANN
     G = np.ascontiguousarray(J.T) if M <= N else J.copy()
     m, k = G.shape
     H = np.empty((m, k))
-    W = np.empty((k, k))
     S = np.empty(k)
-    _jacobi_svd(G, H, W, S)
+    if M <= N:  # the left singular vectors are the columns of W: only W^T e is needed
+        W = np.empty((1, 1))
+        u = e.copy()
+        _jacobi_svd(G, H, W, S, u, False)
+    else:
+        W = np.empty((k, k))
+        u = np.zeros(k)
+        _jacobi_svd(G, H, W, S, u, True)
     smax = 0.0
     smin = math.inf
     omega = 1.0
@@ -418,11 +437,8 @@ def _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq):  # noqa: ANN
         if not sj > cut:
             continue
         g = sj / (sj * sj + lam)
-        if M <= N:  # J = Σ S_j W_j (H_j / S_j)^T: left vectors W_j, right vectors H_j / S_j
-            coef = 0.0
-            for i in range(M):
-                coef += W[i, j] * e[i]
-            coef *= g / sj
+        if M <= N:  # J = Σ S_j W_j (H_j / S_j)^T: left vectors W_j (u_j = W_j · e), right vectors H_j / S_j
+            coef = u[j] * (g / sj)
             for i in range(N):
                 dq[i] += coef * H[i, j]
         else:  # J = Σ S_j (H_j / S_j) W_j^T

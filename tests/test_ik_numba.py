@@ -236,6 +236,15 @@ def test_kernel_kinematics_and_svd(compiled, arms):
             got = np.sort(compiled._singular_values(A))[::-1]
             ref = np.linalg.svd(A, compute_uv=False)
             np.testing.assert_allclose(got, ref, rtol=0, atol=1e-13 * ref[0])
+            e = rng.normal(size=shape[0])
+            for lam in (0.0, 1e-3):  # the SVD step equals ik.svd_step (numpy's SVD)
+                dq = np.empty(shape[1])
+                omega, lam_used, singular = compiled._svd_direction(A, e, compiled._FIXED_DAMPING, lam, np.nan, 0.0, 0.3, dq)
+                U, Sv, Vt = np.linalg.svd(A, full_matrices=False)
+                ref_dq = ik.svd_step(U, Sv, Vt, e, lam)
+                np.testing.assert_allclose(dq, ref_dq, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(ref_dq))))
+                assert lam_used == lam and singular == (rank < min(shape))
+                assert math.isclose(omega, np.prod(Sv), rel_tol=1e-9, abs_tol=1e-14 * ref[0] ** min(shape))
 
 
 def test_no_numba_env_selects_the_numpy_path(compiled, arms, monkeypatch):
