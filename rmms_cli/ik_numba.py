@@ -6,7 +6,8 @@ environment variable ``RMMS_NO_NUMBA`` is not set (see :func:`rmms_cli.ik.backen
 
 It runs the same algorithm as the Python-float path of :func:`rmms_cli.ik.solve`
 (see the module docstring of :mod:`rmms_cli.ik`), with the same constants,
-imported from there: FK over the DH rows (standard or modified, revolute and
+imported from there and passed to the kernel at run time (so that numba's
+on-disk cache, keyed on this file only, cannot keep stale values of them): FK over the DH rows (standard or modified, revolute and
 prismatic joints, base and tool), the scaled geometric Jacobian of the task
 rows, the pose error with the rotation log, the ``sr`` / ``pinv`` direction
 (Cholesky of the shifted normal matrix when well conditioned, an SVD
@@ -68,8 +69,11 @@ _JACOBI_NEGLIGIBLE = 1e-32
 _THETA, _D, _A, _CA, _SA, _LO, _HI, _COL, _NUDGE = range(9)
 # Columns of the per-joint int table ``arm_i`` (N, 2).
 _PRISM, _BOUNDED = range(2)
-# Entries of ``cfg``.
-_EPS, _MAX_ITER, _MODE, _FIXED, _LAMBDA0, _MU, _MAX_STEP, _SCALE, _MODIFIED, _ROT_TASK = range(10)
+# Entries of ``cfg``: the options and the arm's switches, then the solver constants of rmms_cli.ik (passed at run
+# time, not frozen into the compiled code, so that numba's cache never holds stale values of them).
+(_EPS, _MAX_ITER, _MODE, _FIXED, _LAMBDA0, _MU, _MAX_STEP, _SCALE, _MODIFIED, _ROT_TASK, _LIMIT_TOL, _MAX_BACKTRACK, _BACKTRACK_STEP,
+ _STALL_WINDOW, _STALL_FACTOR, _CHOL_SHIFT, _CHOL_RCOND, _RCOND, _SINGULAR_RCOND, _OMEGA_FLOOR) = range(20)
+_CONSTANTS = (LIMIT_TOL, MAX_BACKTRACK, BACKTRACK_STEP, STALL_WINDOW, STALL_FACTOR, CHOL_SHIFT, CHOL_RCOND, RCOND, SINGULAR_RCOND, OMEGA_FLOOR)
 # Direction modes (lambda of ω).
 _SR, _PINV, _FIXED_DAMPING = 0, 1, 2
 # Columns of the output after q (N values): iterations, attempt, converged, position error, orientation error, ω.
@@ -104,7 +108,7 @@ def _limit(q, arm_f, arm_i, out):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _blocked(q, dq, arm_f, arm_i, blocked):  # noqa: ANN001, ANN202
+def _blocked(q, dq, arm_f, arm_i, blocked, tol):  # noqa: ANN001, ANN202
     """``ik._Arm.blocked``: joints at a limit that the step dq (scaled units) pushes through it; returns their count."""
     count = 0
     for j in range(q.shape[0]):
@@ -116,13 +120,13 @@ def _blocked(q, dq, arm_f, arm_i, blocked):  # noqa: ANN001, ANN202
         lo = arm_f[j, _LO]
         hi = arm_f[j, _HI]
         v = q[j]
-        if v - lo > LIMIT_TOL and hi - v > LIMIT_TOL:
+        if v - lo > tol and hi - v > tol:
             continue
         w = v + dq[j] * arm_f[j, _COL]
         diff = _limit_one(w, lo, hi, prism, bounded) - w
         if not prism:
             diff -= _TWO_PI * math.floor(diff / _TWO_PI + 0.5)
-        if abs(diff) > LIMIT_TOL:
+        if abs(diff) > tol:
             blocked[j] = True
             count += 1
     return count
@@ -360,8 +364,8 @@ def _singular_values(J):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _normal(J, A):  # noqa: ANN001, ANN202
-    """A (K, K) = J J^T (M ≤ N) or J^T J (M > N), shifted by CHOL_SHIFT times its largest diagonal element; returns that element."""
+def _normal(J, A, chol_shift):  # noqa: ANN001, ANN202
+    """A (K, K) = J J^T (M ≤ N) or J^T J (M > N), shifted by chol_shift times its largest diagonal element; returns that element."""
     M, N = J.shape
     K = A.shape[0]
     if M <= N:
@@ -383,18 +387,18 @@ def _normal(J, A):  # noqa: ANN001, ANN202
     dmax = 0.0
     for i in range(K):
         dmax = max(dmax, A[i, i])
-    shift = CHOL_SHIFT * dmax
+    shift = chol_shift * dmax
     for i in range(K):
         A[i, i] += shift
     return dmax
 
 
 @njit(cache=True)
-def _manipulability(J, A, L):  # noqa: ANN001, ANN202
+def _manipulability(J, A, L, cfg):  # noqa: ANN001, ANN202
     """ω of J (M, N): the product of the Cholesky pivots of the normal matrix when J is well conditioned
     (as in the solver's step), else the product of the singular values."""
-    dmax = _normal(J, A)
-    if _cholesky(A, L) > CHOL_RCOND * dmax:
+    dmax = _normal(J, A, cfg[_CHOL_SHIFT])
+    if _cholesky(A, L) > cfg[_CHOL_RCOND] * dmax:
         omega = 1.0
         for i in range(A.shape[0]):
             omega *= L[i, i]
@@ -407,7 +411,7 @@ def _manipulability(J, A, L):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq):  # noqa: ANN001, ANN202
+def _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq, cfg):  # noqa: ANN001, ANN202
     """``ik.svd_step`` with λ of the mode: dq (N,) = V g(Σ) U^T e; returns (ω, λ, exactly singular)."""
     M, N = J.shape
     G = np.ascontiguousarray(J.T) if M <= N else J.copy()
@@ -429,8 +433,8 @@ def _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq):  # noqa: ANN
         smax = max(smax, S[j])
         smin = min(smin, S[j])
         omega *= S[j]
-    lam = _lambda(omega, mode, fixed, omega_prev, lambda0, mu)
-    cut = RCOND * smax
+    lam = _lambda(omega, mode, fixed, omega_prev, lambda0, mu, cfg[_OMEGA_FLOOR])
+    cut = cfg[_RCOND] * smax
     dq[:] = 0.0
     for j in range(k):
         sj = S[j]
@@ -448,17 +452,17 @@ def _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq):  # noqa: ANN
             coef *= g / sj
             for i in range(N):
                 dq[i] += coef * W[i, j]
-    return omega, lam, smin <= SINGULAR_RCOND * smax
+    return omega, lam, smin <= cfg[_SINGULAR_RCOND] * smax
 
 
 @njit(cache=True)
-def _lambda(omega, mode, fixed, omega_prev, lambda0, mu):  # noqa: ANN001, ANN202
+def _lambda(omega, mode, fixed, omega_prev, lambda0, mu, omega_floor):  # noqa: ANN001, ANN202
     """λ of the method: 0 (pinv), the fixed damping, or equation (10) (``ik._sr_lambda_py``)."""
     if mode == _PINV:
         return 0.0
     if mode == _FIXED_DAMPING:
         return fixed
-    if omega <= OMEGA_FLOOR:
+    if omega <= omega_floor:
         return lambda0
     ratio = omega / omega_prev if (omega_prev > 0.0 and math.isfinite(omega_prev)) else 1.0
     return lambda0 * (1.0 - ratio) if ratio < mu else 0.0
@@ -506,26 +510,26 @@ def _cho_solve(L, b, x):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq):  # noqa: ANN001, ANN202
+def _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq, cfg):  # noqa: ANN001, ANN202
     """``ik._direction``: dq (N,) = J^T (J J^T + λI)^-1 e (least squares for M > N); returns (ω, λ, singular).
 
     A, L (K, K) and b, y (K,) are work arrays, K = min(M, N).
     """
     M, N = J.shape
     K = A.shape[0]
-    dmax = _normal(J, A)
+    dmax = _normal(J, A, cfg[_CHOL_SHIFT])
     smallest = _cholesky(A, L)
-    if not smallest > CHOL_RCOND * dmax:
-        return _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq)
+    if not smallest > cfg[_CHOL_RCOND] * dmax:
+        return _svd_direction(J, e, mode, fixed, omega_prev, lambda0, mu, dq, cfg)
     omega = 1.0
     for i in range(K):
         omega *= L[i, i]
-    lam = _lambda(omega, mode, fixed, omega_prev, lambda0, mu)
+    lam = _lambda(omega, mode, fixed, omega_prev, lambda0, mu, cfg[_OMEGA_FLOOR])
     if lam > 0.0:
         for i in range(K):
             A[i, i] += lam
         if not _cholesky(A, L) > 0.0:  # pragma: no cover - A + λI is more definite than A
-            return _svd_direction(J, e, _FIXED_DAMPING, lam, omega_prev, lambda0, mu, dq)
+            return _svd_direction(J, e, _FIXED_DAMPING, lam, omega_prev, lambda0, mu, dq, cfg)
     if M <= N:
         _cho_solve(L, e, y)
         for k in range(N):
@@ -559,6 +563,11 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
     max_step = cfg[_MAX_STEP]
     scale = cfg[_SCALE]
     restarts = starts.shape[0]
+    limit_tol = cfg[_LIMIT_TOL]
+    max_backtrack = int(cfg[_MAX_BACKTRACK])
+    backtrack_step = cfg[_BACKTRACK_STEP]
+    stall_window = int(cfg[_STALL_WINDOW])
+    stall_factor = cfg[_STALL_FACTOR]
     # Work arrays.
     P = np.empty(3)
     R = np.empty((3, 3))
@@ -604,12 +613,12 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
             if it >= max_iter:
                 break
             _jacobian(P, Z, O, arm_i, rows, scale, J6, J)
-            omega, lam, singular = _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq)
-            if _blocked(q, dq, arm_f, arm_i, blocked):  # active set: joints held at a limit leave J for this step
+            omega, lam, singular = _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq, cfg)
+            if _blocked(q, dq, arm_f, arm_i, blocked, limit_tol):  # active set: joints held at a limit leave J for this step
                 for j in range(N):
                     if blocked[j]:
                         J[:, j] = 0.0
-                _direction(J, e, _FIXED_DAMPING, lam, omega_prev, lambda0, mu, A, L, b, y, dq)
+                _direction(J, e, _FIXED_DAMPING, lam, omega_prev, lambda0, mu, A, L, b, y, dq, cfg)
             big = 0.0
             for j in range(N):
                 big = max(big, abs(dq[j]))
@@ -627,7 +636,7 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
             accepted = False
             f_t = math.inf
             err_t = math.inf
-            for _ in range(MAX_BACKTRACK + 1):
+            for _ in range(max_backtrack + 1):
                 for j in range(N):
                     q_raw[j] = q[j] + alpha * dq_si[j]
                 _limit(q_raw, arm_f, arm_i, q_t)
@@ -635,7 +644,7 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
                 if f_t < f:
                     accepted = True
                     break
-                alpha = min(0.5 * alpha, BACKTRACK_STEP / big_si)
+                alpha = min(0.5 * alpha, backtrack_step / big_si)
             it += 1
             omega_prev = omega
             if not accepted:  # P, Z, O and e still describe q (the trials wrote the _t arrays)
@@ -648,7 +657,7 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
             f = f_t
             err = err_t
             hist[it] = f
-            if err > eps and it >= STALL_WINDOW and f > STALL_FACTOR * hist[it - STALL_WINDOW]:
+            if err > eps and it >= stall_window and f > stall_factor * hist[it - stall_window]:
                 break
         if converged or f < best_f or best_att < 0:
             best_f = f
@@ -668,7 +677,7 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
             rot += best_e[k] * best_e[k]
     _kinematics(best_q, arm_f, arm_i, frames, cfg[_MODIFIED] != 0.0, P, R, Z, O)
     _jacobian(P, Z, O, arm_i, rows, scale, J6, J)
-    omega = _manipulability(J, A, L)
+    omega = _manipulability(J, A, L, cfg)
     out[:N] = best_q
     out[N] = best_it
     out[N + 1] = best_att if converged else restarts
@@ -737,7 +746,7 @@ class _Packed:
         return hit
 
     def config(self, options: IKOptions) -> np.ndarray:
-        """(10,) the kernel's settings of the options."""
+        """(20,) the kernel's settings: the options, the arm's switches and the constants of rmms_cli.ik."""
         hit = self.cfg.get(options)
         if hit is None:
             if options.method == "pinv":
@@ -748,7 +757,7 @@ class _Packed:
                 mode, fixed = _SR, 0.0
             max_step = math.inf if options.max_step is None else float(options.max_step)
             hit = np.array([options.tolerance, int(options.max_iter), mode, fixed, options.lambda_0, float(options.mu),
-                            max_step, self.scale, float(self.modified), float(self.rot_task)])
+                            max_step, self.scale, float(self.modified), float(self.rot_task), *_CONSTANTS], dtype=float)
             if len(self.cfg) > 16:
                 self.cfg.clear()
             self.cfg[options] = hit

@@ -230,6 +230,7 @@ def test_kernel_kinematics_and_svd(compiled, arms):
                     assert math.isclose(err, np.max(np.abs(ref_e[k])), abs_tol=1e-12)
                     compiled._jacobian(P, Z, O, packed.arm_i, packed.rows, s, J6, J)
                     np.testing.assert_allclose(J, ref_J[k], rtol=0, atol=1e-12)
+    cfg = compiled._Packed(arms["rmms_6dof"].dh, ik.task_rows("full")).config(IKOptions())
     for shape in ((6, 7), (6, 6), (3, 4), (6, 4), (2, 3)):
         for rank in range(1, min(shape) + 1):
             A = rng.normal(size=(shape[0], rank)) @ rng.normal(size=(rank, shape[1]))
@@ -239,7 +240,7 @@ def test_kernel_kinematics_and_svd(compiled, arms):
             e = rng.normal(size=shape[0])
             for lam in (0.0, 1e-3):  # the SVD step equals ik.svd_step (numpy's SVD)
                 dq = np.empty(shape[1])
-                omega, lam_used, singular = compiled._svd_direction(A, e, compiled._FIXED_DAMPING, lam, np.nan, 0.0, 0.3, dq)
+                omega, lam_used, singular = compiled._svd_direction(A, e, compiled._FIXED_DAMPING, lam, np.nan, 0.0, 0.3, dq, cfg)
                 U, Sv, Vt = np.linalg.svd(A, full_matrices=False)
                 ref_dq = ik.svd_step(U, Sv, Vt, e, lam)
                 np.testing.assert_allclose(dq, ref_dq, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(ref_dq))))
