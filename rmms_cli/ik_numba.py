@@ -592,7 +592,7 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
     dq = np.empty(N)
     dq_si = np.empty(N)
     blocked = np.zeros(N, dtype=np.bool_)
-    hist = np.empty(max_iter + 1)
+    hist = np.empty(stall_window + 1)  # |e|² of the last stall_window + 1 iterates (ring buffer)
     best_q = np.empty(N)
     best_e = np.empty(M)
     best_f = math.inf
@@ -656,8 +656,8 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
             O[:, :] = O_t
             f = f_t
             err = err_t
-            hist[it] = f
-            if err > eps and it >= stall_window and f > stall_factor * hist[it - stall_window]:
+            hist[it % (stall_window + 1)] = f
+            if err > eps and it >= stall_window and f > stall_factor * hist[(it - stall_window) % (stall_window + 1)]:
                 break
         if converged or f < best_f or best_att < 0:
             best_f = f
