@@ -32,6 +32,7 @@ criterion, solutions inside the limits, the same attempt structure.
 from __future__ import annotations
 
 import math
+import os
 import threading
 import warnings
 import weakref
@@ -788,6 +789,9 @@ PARALLEL_MIN_TARGETS = 64
 #: The compiled batch runs in chunks of this many targets, so that Ctrl-C is seen between chunks.
 CHUNK = 4096
 _PARALLEL_LOCK = threading.Lock()  # one parallel kernel at a time (numba's workqueue layer is not thread-safe)
+# The process that ran the parallel kernel. A child forked after that uses the one-thread kernel: GNU OpenMP
+# (numba's omp layer) aborts a forked child that starts a parallel region.
+_PARALLEL_PID: int | None = None
 _LOADED: set[str] = set()
 
 
@@ -811,11 +815,15 @@ def _run(dh: DHTable, targets: np.ndarray, q_starts: np.ndarray, options: IKOpti
     q_starts = np.ascontiguousarray(q_starts, dtype=float)
     consts = (packed.arm_f, packed.arm_i, packed.frames, packed.rows, cfg, starts)
     B = targets.shape[0]
-    if B < PARALLEL_MIN_TARGETS or numba.get_num_threads() < 2 or not _PARALLEL_LOCK.acquire(blocking=False):
+    global _PARALLEL_PID
+    pid = os.getpid()
+    if (B < PARALLEL_MIN_TARGETS or numba.get_num_threads() < 2 or _PARALLEL_PID not in (None, pid)
+            or not _PARALLEL_LOCK.acquire(blocking=False)):
         if B <= CHUNK:
             return _call(_solve_targets, (targets, q_starts) + consts)
         return np.concatenate([_call(_solve_targets, (targets[k:k + CHUNK], q_starts[k:k + CHUNK]) + consts)
                                for k in range(0, B, CHUNK)])
+    _PARALLEL_PID = pid
     try:
         return np.concatenate([_call(_solve_targets_parallel, (targets[k:k + CHUNK], q_starts[k:k + CHUNK]) + consts)
                                for k in range(0, B, CHUNK)])
@@ -861,7 +869,8 @@ def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IK
     """The compiled solver over targets (B, 4, 4) from starts (B, N) (rad / m).
 
     Batches of :data:`PARALLEL_MIN_TARGETS` or more run on numba's threads
-    (``NUMBA_NUM_THREADS=1`` keeps them on one); every target gets exactly
+    (``NUMBA_NUM_THREADS=1`` keeps them on one; so does a process forked from
+    one that already ran them, see ``_PARALLEL_PID``); every target gets exactly
     what :func:`solve_one` gives it alone, whatever the batch and the threads.
     """
     out = _run(dh, targets, starts, options)

@@ -296,3 +296,21 @@ def test_cli_ik_json_stdout_is_clean(compiled):
     obj = json.loads(out.stdout)
     assert set(obj) >= {"converged", "q"}
     assert out.stderr.split()[-2:] == ["numba", "True"], out
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="fork start method")
+def test_forked_child_after_a_parallel_batch_still_solves(compiled):
+    """GNU OpenMP (numba's omp layer) aborts a forked child that starts a parallel region: such a child
+    must use the one-thread kernel."""
+    code = (
+        "import multiprocessing as mp, os\n"
+        "from rmms_cli import ik_numba\n"
+        "ik_numba.warm_up()\n"
+        "def child(_):\n"
+        "    ik_numba.warm_up()\n"
+        "    return os.getpid() != ik_numba._PARALLEL_PID\n"
+        "with mp.get_context('fork').Pool(2) as pool:\n"
+        "    print(pool.map(child, range(2)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert out.returncode == 0 and out.stdout.strip() == "[True, True]", out
