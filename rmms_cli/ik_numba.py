@@ -7,8 +7,9 @@ environment variable ``RMMS_NO_NUMBA`` is not set (see :func:`rmms_cli.ik.backen
 It runs the same algorithm as the Python-float path of :func:`rmms_cli.ik.solve`
 (see the module docstring of :mod:`rmms_cli.ik`), with the same constants,
 imported from there and passed to the kernel at run time (so that numba's
-on-disk cache, keyed on this file only, cannot keep stale values of them): FK over the DH rows (standard or modified, revolute and
-prismatic joints, base and tool), the scaled geometric Jacobian of the task
+on-disk cache, keyed on this file only, cannot keep stale values of them):
+FK over the DH rows (standard or modified, revolute and prismatic joints,
+base and tool), the scaled geometric Jacobian of the task
 rows, the pose error with the rotation log, the ``sr`` / ``pinv`` direction
 (Cholesky of the shifted normal matrix when well conditioned, an SVD
 otherwise, with the rank cut-off and the singular nudge), the optional step
@@ -725,7 +726,7 @@ class _Packed:
         ).astype(float))
         self.arm_i = np.ascontiguousarray(np.stack([dh.prismatic, np.isfinite(lo) & np.isfinite(hi)], axis=1).astype(np.int64))
         self.frames = np.ascontiguousarray(np.stack([dh.base, dh.tool]).astype(float))
-        self.rows = np.ascontiguousarray(rows, dtype=np.int64)
+        self.rows = np.array(rows, dtype=np.int64)  # a writable copy: one array type for numba whatever the source
         self.scale = scale
         self.modified = dh.convention == "modified"
         self.rot_task = bool(np.any(self.rows >= 3))
@@ -748,7 +749,10 @@ class _Packed:
 
     def config(self, options: IKOptions) -> np.ndarray:
         """(20,) the kernel's settings: the options, the arm's switches and the constants of rmms_cli.ik."""
-        hit = self.cfg.get(options)
+        try:
+            hit = self.cfg.get(options)
+        except TypeError:  # options with an unhashable field (task given as a list): no cache
+            hit = None
         if hit is None:
             if options.method == "pinv":
                 mode, fixed = _PINV, 0.0
@@ -761,7 +765,10 @@ class _Packed:
                             max_step, self.scale, float(self.modified), float(self.rot_task), *_CONSTANTS], dtype=float)
             if len(self.cfg) > 16:
                 self.cfg.clear()
-            self.cfg[options] = hit
+            try:
+                self.cfg[options] = hit
+            except TypeError:
+                pass
         return hit
 
 
