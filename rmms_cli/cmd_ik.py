@@ -8,6 +8,7 @@ printed, marked as such), 2 invalid input.
 from __future__ import annotations
 
 import math
+import os
 
 import click
 import numpy as np
@@ -163,7 +164,7 @@ def ik(
 
     Exit status: 0 converged, 3 not converged (best attempt printed), 2 invalid input.
     """
-    from .ik import IKOptions, check_options, result_to_json, solve, solve_batch
+    from .ik import NO_NUMBA_ENV, IKOptions, check_options, result_to_json, solve, solve_batch
     from .jacobian import task_rows
 
     given = [name for name, v in (("--target", target), ("--target-matrix", target_matrix), ("--targets", targets_path)) if v is not None]
@@ -220,7 +221,9 @@ def ik(
         return
 
     world_T_target = _target_from_options(target, target_matrix, rad)
-    result = solve(arm.dh, world_T_target, q0, options)
+    # One target: the numpy solver takes well under a millisecond, less than loading numba's
+    # compiled code (~0.5 s), so the compiled backend is used only when asked for (RMMS_NO_NUMBA=0).
+    result = solve(arm.dh, world_T_target, q0, options, backend="auto" if os.environ.get(NO_NUMBA_ENV) == "0" else "numpy")
     if as_json:
         obj = result_to_json(result)
         if not result.converged and len(rows) > arm.n:

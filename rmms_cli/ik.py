@@ -1153,6 +1153,8 @@ def solve(
     world_T_target: np.ndarray,
     q0: np.ndarray | None = None,
     options: IKOptions = IKOptions(),
+    *,
+    backend: str = "auto",
 ) -> IKResult:
     """Solve the inverse kinematics for one target pose.
 
@@ -1166,6 +1168,9 @@ def solve(
         (N,) start (rad / m); None -> home (zeros). Brought inside the limits first.
     options
         Solver settings.
+    backend
+        ``"auto"`` (the compiled code when numba is available, see :func:`backend`)
+        or ``"numpy"`` (always the numpy code).
 
     Returns
     -------
@@ -1193,7 +1198,7 @@ def solve(
             raise RmmsInputError(f"expected {N} joint values per start, got shape {start.shape}", source="--q0")
         if not np.all(np.isfinite(start)):
             raise RmmsInputError("start joint values must be finite", source="--q0")
-    fast = _compiled(options, dh)
+    fast = _compiled(options, dh, backend)
     if fast is not None:
         return fast.solve_one(dh, target[0], start, options)
     return _solve_one(dh, target[0], start, options)
@@ -1204,6 +1209,8 @@ def solve_batch(
     world_T_targets: np.ndarray,
     q0: np.ndarray | None = None,
     options: IKOptions = IKOptions(),
+    *,
+    backend: str = "auto",
 ) -> list[IKResult]:
     """Solve many targets at once, vectorized across targets.
 
@@ -1227,6 +1234,9 @@ def solve_batch(
         None (home), (N,) shared start, or (B, N) one start per target (rad / m).
     options
         Solver settings.
+    backend
+        ``"auto"`` (the compiled code when numba is available, see :func:`backend`)
+        or ``"numpy"`` (always the numpy code).
 
     Returns
     -------
@@ -1247,7 +1257,7 @@ def solve_batch(
         start = np.broadcast_to(q0, (B, N)).astype(float)
     if B == 0:
         return []
-    fast = _compiled(options, dh)
+    fast = _compiled(options, dh, backend)
     if fast is not None:
         return fast.solve_many(dh, targets, np.ascontiguousarray(start), options)
     return _solve_many(dh, targets, start, options)
@@ -1276,9 +1286,15 @@ def _compiled_module():  # noqa: ANN202
     return _COMPILED or None
 
 
-def _compiled(options: IKOptions, dh: DHTable):  # noqa: ANN202
+#: Values of the ``backend`` argument of :func:`solve` and :func:`solve_batch`.
+BACKENDS = ("auto", "numpy")
+
+
+def _compiled(options: IKOptions, dh: DHTable, backend: str = "auto"):  # noqa: ANN202
     """The compiled backend for these options and this arm, or None (``trace`` stays on the Python path)."""
-    if options.trace or dh.n_joints == 0:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "numpy" or options.trace or dh.n_joints == 0:
         return None
     return _compiled_module()
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -21,7 +22,7 @@ from rmms_cli import ik, se3  # noqa: E402
 from rmms_cli.assembly import modular_fk  # noqa: E402
 from rmms_cli.cli_common import load_arm  # noqa: E402
 from rmms_cli.dh_table import to_modified  # noqa: E402
-from rmms_cli.fk import dh_frames  # noqa: E402
+from rmms_cli.fk import dh_frames, fk  # noqa: E402
 from rmms_cli.ik import IKOptions, result_to_json, solve, solve_batch  # noqa: E402
 from rmms_cli.jacobian import geometric_jacobian, scaled_jacobian  # noqa: E402
 
@@ -285,17 +286,43 @@ def test_cli_import_does_not_import_numba():
 
 
 def test_cli_ik_json_stdout_is_clean(compiled):
-    """``rmms ik --json`` on the compiled path: stdout is exactly one JSON object (no numba warning)."""
+    """``rmms ik --json`` on the compiled path (asked for with RMMS_NO_NUMBA=0): stdout is exactly one JSON object."""
     code = (
-        "import sys; from rmms_cli.cli import main; from rmms_cli import ik\n"
+        "import sys; from rmms_cli.cli import main\n"
         "try:\n    main(['ik', 'configs/rmms_6dof.yaml', '--target', '0.3 0.1 0.4 180 0 0', '--json'])\n"
         "except SystemExit:\n    pass\n"
-        "print(ik.backend(), 'rmms_cli.ik_numba' in sys.modules, file=sys.stderr)"
+        "print('rmms_cli.ik_numba' in sys.modules, file=sys.stderr)"
     )
-    out = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True, text=True, cwd=REPO)
+    env = {**os.environ, "RMMS_NO_NUMBA": "0"}
+    out = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True, text=True, cwd=REPO, env=env)
     obj = json.loads(out.stdout)
     assert set(obj) >= {"converged", "q"}
-    assert out.stderr.split()[-2:] == ["numba", "True"], out
+    assert out.stderr.split()[-1:] == ["True"], out
+
+
+def test_cli_single_target_stays_on_numpy_by_default(compiled):
+    """One ``rmms ik`` target is solved faster by numpy than numba's code loads: numba is not even imported."""
+    code = (
+        "import sys; from rmms_cli.cli import main\n"
+        "try:\n    main(['ik', 'configs/rmms_6dof.yaml', '--target', '0.3 0.1 0.4 180 0 0', '--json'])\n"
+        "except SystemExit:\n    pass\n"
+        "print('numba' in sys.modules, file=sys.stderr)"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "RMMS_NO_NUMBA"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, env=env)
+    assert json.loads(out.stdout)["converged"] is True
+    assert out.stderr.split()[-1:] == ["False"], out
+
+
+def test_backend_argument(compiled, monkeypatch):
+    arm = load_arm(str(REPO / "configs" / "rmms_6dof.yaml"))
+    target = fk(arm.dh, np.full(arm.n, 0.3))
+    calls = []
+    monkeypatch.setattr(compiled, "solve_one", lambda *a: calls.append(a) or ik._solve_one(*a))
+    assert solve(arm.dh, target, None, IKOptions(), backend="numpy").converged and not calls
+    assert solve(arm.dh, target, None, IKOptions(), backend="auto").converged and len(calls) == 1
+    with pytest.raises(ValueError, match="backend must be one of auto, numpy"):
+        solve(arm.dh, target, None, IKOptions(), backend="fortran")
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="fork start method")
