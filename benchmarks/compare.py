@@ -267,7 +267,7 @@ def bench_ik(arm: Arm, ik: Any, cfg: dict, rng: np.random.Generator) -> dict[str
     options = ik.IKOptions(seed=0)
     out: dict[str, Any] = {"options_rmms": "IKOptions(seed=0) (defaults otherwise)", "backend": ik_backend(ik)}
     ik.solve(arm.dh, targets[0], starts[0], options)  # warm-up: loads (or compiles) the numba kernels
-    ik.solve_batch(arm.dh, targets[:4], starts[:4], options)
+    ik.solve_batch(arm.dh, targets[:64], starts[:64], options)  # 64+ targets: the parallel kernel too
 
     # rmms, one target at a time (the first ik_single targets).
     S = min(cfg["ik_single"], M)
