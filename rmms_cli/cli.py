@@ -7,6 +7,7 @@ are imported only when used, so that ``rmms dh`` starts fast.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
 
 import click

@@ -148,3 +148,34 @@ def test_fk_wrong_q_length_is_exit_2_one_line():
     res = run_cli("fk", CONFIGS / "rmms_7dof.yaml", "--q", "10 20 30")
     assert res.exit_code == 2
     assert res.stderr.strip().splitlines() == ["Error: --q: expected 7 joint values, got 3"]
+
+
+def _bare_interpreter_run(args: list[str]) -> "subprocess.CompletedProcess[str]":
+    """``rmms ARGS`` as the console script runs it: a fresh interpreter that has imported nothing else.
+
+    Site ``.pth`` files are not processed (``-S``), so no editable-install finder or test plugin
+    imports modules (such as ``importlib.util``) that the package must import itself.
+    """
+    import site
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    paths = [str(repo), *site.getsitepackages()]
+    code = f"import sys; sys.path[:0] = {paths!r}; from rmms_cli.cli import main; main({args!r}, prog_name='rmms')"
+    return subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True, cwd=repo, timeout=120)
+
+
+@pytest.mark.parametrize("command", ["dh", "fk", "ik", "experiment", "import-urdf", "urdf", "plot"])
+def test_every_command_loads_in_a_bare_interpreter(command):
+    result = _bare_interpreter_run([command, "--help"])
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(f"Usage: rmms {command}"), result.stdout
+    assert "Traceback" not in result.stderr
+
+
+def test_ik_runs_in_a_bare_interpreter():
+    result = _bare_interpreter_run(["ik", "configs/rmms_6dof.yaml", "--target", "0.3 0.1 0.4 180 0 0", "--json"])
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["converged"] is True
