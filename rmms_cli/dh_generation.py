@@ -54,6 +54,9 @@ REL_TOL = 1e-10
 ANG_TOL = 1e-12
 #: Relative rounding error of a length computed through a few products (a few machine epsilons).
 _ROUNDING = 1e-15
+#: Supported arm sizes (sum of the module lengths, metres). Far outside, squared lengths under- or
+#: overflow and the scale-aware tolerances stop meaning anything; no real arm is there.
+ARM_SIZE_RANGE = (1e-100, 1e100)
 _ANGLE_SNAP = 1e-13
 
 
@@ -192,10 +195,21 @@ def generate_dh(
     DHTable
         ``base · A_1(q_1) ⋯ A_N(q_N) · tool`` equals :func:`rmms_cli.assembly.modular_fk`
         for every q; ``cases`` names the geometric case of every row.
+
+    Raises
+    ------
+    RmmsInputError
+        For a chain without joints, or an arm whose size is outside :data:`ARM_SIZE_RANGE`.
     """
     n = chain.n_joints
     if n == 0:
         raise RmmsInputError("the assembly has no joints: a DH table needs at least one joint module")
+    total = float(np.sum(np.linalg.norm(chain.segments[:, :3, 3], axis=-1)))
+    if total > 0 and not ARM_SIZE_RANGE[0] <= total <= ARM_SIZE_RANGE[1]:
+        raise RmmsInputError(
+            f"the arm's size (sum of its module lengths) is {total:.3g} m, outside the supported range "
+            f"[{ARM_SIZE_RANGE[0]:g}, {ARM_SIZE_RANGE[1]:g}] m (check the length unit)"
+        )
     W = chain.joint_frames_home()
     world_T_tool = W[-1] @ chain.segments[-1]
     scale = chain.length_scale()

@@ -13,6 +13,7 @@ from rmms_cli import se3
 from rmms_cli.assembly import Assembly, JointModule, LinkModule, Stage, modular_fk
 from rmms_cli.dh_generation import generate_dh
 from rmms_cli.dh_table import DHTable, dh_matrices, to_modified
+from rmms_cli.errors import RmmsInputError
 from rmms_cli.fk import fk
 from rmms_cli.transform_spec import parse_transform
 
@@ -97,7 +98,9 @@ _PRIMITIVES = [
 
 def _value(draw, key: str, scale: float) -> float:
     if key in ("h", "h2", "h3"):
-        return draw(st.floats(-0.3, 0.3)) * scale
+        # zero or at least 1e-6 of the scale: tiny offsets are drawn on purpose by {tinyl}, and an arm
+        # made only of sub-normal lengths is outside the supported size range (tested below)
+        return draw(st.one_of(st.just(0.0), st.floats(1e-6, 0.3), st.floats(-0.3, -1e-6))) * scale
     if key == "ang":
         # general angles stay out of (0, 1e-3) deg: near-parallel axes are drawn on purpose by
         # {tiny} (snapped to parallel) and {small} (exact skew) on both sides of the
@@ -377,3 +380,27 @@ def test_chain_without_joints_is_rejected():
 
     with pytest.raises(RmmsInputError, match="no joints"):
         generate_dh(Assembly(name="x", stages=(Stage(LINK),)).chain())
+
+
+@pytest.mark.parametrize("length", [3.8e-162, 1e-120, 1e120])
+def test_arm_size_outside_the_supported_range_is_an_input_error(length):
+    asm = arm(JointModule(name="j", joint="revolute", Jo=se3.trans(0, 0, length), Ju=T("I"), limits=None), tool="I")
+    with pytest.raises(RmmsInputError, match=r"the arm's size \(sum of its module lengths\) is .* outside the supported range \[1e-100, 1e\+100\] m"):
+        generate_dh(asm.chain())
+
+
+@pytest.mark.parametrize("length", [2e-100, 2e-16, 1e-3, 1e99])
+def test_arm_sizes_inside_the_range_are_exact(length):
+    """Skew, intersecting and footnote-4 offsets at the extremes of the supported size range."""
+    L = length
+    asm = Assembly(
+        name="t",
+        stages=(
+            Stage(JointModule(name="j", joint="revolute", Jo=se3.trans(0, 0, L) @ T("Rot(x,90)"), Ju=se3.trans(L, 0, 0), limits=None)),
+            Stage(JointModule(name="k", joint="revolute", Jo=T("Rot(y,30)"), Ju=se3.trans(0, L, 0), limits=None)),
+            Stage(JointModule(name="p", joint="prismatic", Jo=se3.trans(0, 0.5 * L, L), Ju=T("Rot(x,-90)"), limits=(-L, L))),
+        ),
+        base=T("I"),
+        tool=se3.trans(0, 0, L),
+    )
+    assert_dh_matches_modular(asm, np.random.default_rng(0))
