@@ -13,7 +13,8 @@ base and tool), the scaled geometric Jacobian of the task
 rows, the pose error with the rotation log, the ``sr`` / ``pinv`` direction
 (Cholesky of the shifted normal matrix when well conditioned, an SVD
 otherwise, with the rank cut-off and the singular nudge), the optional step
-bound, the joint limits (wrap + clamp), the active set at the limits, the
+bound, the joint limits (wrap + clamp), the active set at the limits (its
+step solved on the free columns of J, see :func:`_free_direction`), the
 backtracking line search, the stall test and the seeded restarts (computed in
 Python by :func:`rmms_cli.ik.random_starts` and passed in). Several targets
 are solved in compiled code (``solve_many``), spread over numba's threads for
@@ -274,8 +275,10 @@ def _jacobian(P, Z, O, arm_i, rows, scale, J6, J):  # noqa: ANN001, ANN202
             J6[1, i] = (a2 * r0 - a0 * r2) * inv_s
             J6[2, i] = (a0 * r1 - a1 * r0) * inv_s
             J6[3, i], J6[4, i], J6[5, i] = a0, a1, a2
-    for k in range(rows.shape[0]):
-        J[k, :] = J6[rows[k], :]
+    for k in range(rows.shape[0]):  # element loops: numba's slice assignment costs more than the copy
+        r = rows[k]
+        for i in range(Z.shape[0]):
+            J[k, i] = J6[r, i]
 
 
 @njit(cache=True)
@@ -550,6 +553,42 @@ def _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq, cfg):
 
 
 @njit(cache=True)
+def _free_direction(J, e, blocked, n_free, lam, omega_prev, lambda0, mu, Jc_buf, Ac_buf, Lc_buf, bc_buf, yc_buf, dqc_buf, dq,
+                    cfg):  # noqa: ANN001, ANN202
+    """The direction of the fixed λ with the blocked joints' columns of J (M, N) zeroed, into dq (N,).
+
+    The same step as :func:`_direction` of J with those columns set to zero
+    (``ik._solve_one``): a zero column adds only zero singular values (cut by
+    the rank cut-off) and a zero element of the step, so the step is that of
+    the M x n_free matrix of the free columns, with zeros at the blocked joints.
+    Solving that smaller problem keeps the Cholesky path where the zeroed J
+    would be exactly singular (always, for N ≤ M) and would need the SVD.
+    The *_buf arguments are flat work arrays (M N, K², K², N, K, N).
+    """
+    M, N = J.shape
+    dq[:] = 0.0
+    if n_free == 0:
+        return
+    Kc = min(M, n_free)
+    Jc = Jc_buf[:M * n_free].reshape(M, n_free)
+    c = 0
+    for j in range(N):
+        if not blocked[j]:
+            for i in range(M):
+                Jc[i, c] = J[i, j]
+            c += 1
+    Ac = Ac_buf[:Kc * Kc].reshape(Kc, Kc)
+    Lc = Lc_buf[:Kc * Kc].reshape(Kc, Kc)
+    dqc = dqc_buf[:n_free]
+    _direction(Jc, e, _FIXED_DAMPING, lam, omega_prev, lambda0, mu, Ac, Lc, bc_buf[:n_free], yc_buf[:Kc], dqc, cfg)
+    c = 0
+    for j in range(N):
+        if not blocked[j]:
+            dq[j] = dqc[c]
+            c += 1
+
+
+@njit(cache=True)
 def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out):  # noqa: ANN001, ANN202
     """``ik._solve_one`` for one target (4, 4) from q_start (N,); writes q, iterations, attempt, converged,
     position error (m), orientation error (rad) and ω into out (N + 6,)."""
@@ -594,6 +633,12 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
     dq = np.empty(N)
     dq_si = np.empty(N)
     blocked = np.zeros(N, dtype=np.bool_)
+    Jc_buf = np.empty(M * N)  # work arrays of _free_direction
+    Ac_buf = np.empty(K * K)
+    Lc_buf = np.empty(K * K)
+    bc_buf = np.empty(N)
+    yc_buf = np.empty(K)
+    dqc_buf = np.empty(N)
     hist = np.empty(stall_window + 1)  # |e|² of the last stall_window + 1 iterates (ring buffer)
     best_q = np.empty(N)
     best_e = np.empty(M)
@@ -616,11 +661,10 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
                 break
             _jacobian(P, Z, O, arm_i, rows, scale, J6, J)
             omega, lam, singular = _direction(J, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq, cfg)
-            if _blocked(q, dq, arm_f, arm_i, blocked, limit_tol):  # active set: joints held at a limit leave J for this step
-                for j in range(N):
-                    if blocked[j]:
-                        J[:, j] = 0.0
-                _direction(J, e, _FIXED_DAMPING, lam, omega_prev, lambda0, mu, A, L, b, y, dq, cfg)
+            n_blocked = _blocked(q, dq, arm_f, arm_i, blocked, limit_tol)
+            if n_blocked:  # active set: joints held at a limit leave J for this step
+                _free_direction(J, e, blocked, N - n_blocked, lam, omega_prev, lambda0, mu, Jc_buf, Ac_buf, Lc_buf, bc_buf,
+                                yc_buf, dqc_buf, dq, cfg)
             big = 0.0
             for j in range(N):
                 big = max(big, abs(dq[j]))
@@ -651,11 +695,11 @@ def _solve_target(target, q_start, arm_f, arm_i, frames, rows, cfg, starts, out)
             omega_prev = omega
             if not accepted:  # P, Z, O and e still describe q (the trials wrote the _t arrays)
                 break
-            q[:] = q_t
-            e[:] = e_t
-            P[:] = P_t
-            Z[:, :] = Z_t
-            O[:, :] = O_t
+            q, q_t = q_t, q  # the trial becomes the iterate: swap the buffers rather than copy them
+            e, e_t = e_t, e
+            P, P_t = P_t, P
+            Z, Z_t = Z_t, Z
+            O, O_t = O_t, O
             f = f_t
             err = err_t
             hist[it % (stall_window + 1)] = f
@@ -884,13 +928,16 @@ def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IK
     n = dh.n_joints
     Q = out[:, :n].copy()  # each result's q is a row of it
     method = options.method
-    results = []
-    for q, (it, att, conv, pos, rot, omega) in zip(Q, out[:, n:].tolist()):
-        converged = conv != 0.0
-        message = "" if converged else ik._failure_message(options, int(att), pos, rot)
-        results.append(IKResult(converged=converged, q=q, iterations=int(it), restarts_used=int(att), position_error=pos,
-                                orientation_error=rot, manipulability=omega, method=method, trace=None, message=message))
-    return results
+    # Whole columns to Python objects at once, then IKResult's fields positionally (converged, q, iterations,
+    # restarts_used, position_error, orientation_error, manipulability, method, trace, message): the per-target
+    # Python work was ~15 % of a batch's time on a 6-joint arm.
+    its = out[:, n].astype(np.int64).tolist()
+    atts = out[:, n + 1].astype(np.int64).tolist()
+    convs = (out[:, n + 2] != 0.0).tolist()
+    pos, rot, omega = out[:, n + 3].tolist(), out[:, n + 4].tolist(), out[:, n + 5].tolist()
+    failure = ik._failure_message
+    return [IKResult(c, q, it, att, p, r, w, method, None, "" if c else failure(options, att, p, r))
+            for c, q, it, att, p, r, w in zip(convs, Q, its, atts, pos, rot, omega)]
 
 
 def warm_up() -> float:

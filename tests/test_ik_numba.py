@@ -249,6 +249,37 @@ def test_kernel_kinematics_and_svd(compiled, arms):
                 assert math.isclose(omega, np.prod(Sv), rel_tol=1e-9, abs_tol=1e-14 * ref[0] ** min(shape))
 
 
+def test_free_direction_is_the_step_of_the_zeroed_jacobian(compiled, arms):
+    """The active-set step on the free columns equals ik.svd_step of J with the blocked columns zeroed (numpy's SVD),
+    for full-rank and rank-deficient J, λ = 0 (pinv) and λ > 0, every count of blocked joints."""
+    rng = np.random.default_rng(7)
+    cfg = compiled._Packed(arms["rmms_6dof"].dh, ik.task_rows("full")).config(IKOptions())
+    for M, N in ((6, 6), (6, 7), (3, 4), (6, 4), (3, 6)):
+        K = min(M, N)
+        bufs = (np.empty(M * N), np.empty(K * K), np.empty(K * K), np.empty(N), np.empty(K), np.empty(N))
+        for trial in range(40):
+            rank = int(rng.integers(1, min(M, N) + 1)) if trial % 4 == 0 else min(M, N)
+            J = rng.normal(size=(M, rank)) @ rng.normal(size=(rank, N)) * 10.0 ** rng.uniform(-1, 0.5, size=N)
+            e = rng.normal(size=M)
+            blocked = rng.random(N) < 0.3
+            if trial == 0:
+                blocked[:] = True
+            lam = 0.0 if trial % 2 else 10.0 ** rng.uniform(-4, -1)
+            dq = np.full(N, np.nan)
+            compiled._free_direction(J, e, blocked, int(N - blocked.sum()), lam, np.nan, 0.0, 0.3, *bufs, dq, cfg)
+            Jz = J.copy()
+            Jz[:, blocked] = 0.0
+            U, Sv, Vt = np.linalg.svd(Jz, full_matrices=False)
+            ref = ik.svd_step(U, Sv, Vt, e, lam)
+            live = Sv[Sv > 1e-9 * Sv[0]] if Sv[0] > 0.0 else Sv[:1]
+            cond2 = (live[0] / live[-1]) ** 2 if live[-1] > 0.0 else 1.0
+            # The Cholesky path shifts J J^T by CHOL_SHIFT times its largest diagonal element: a relative change of the
+            # step up to about CHOL_SHIFT cond(J)² (the same as the kernel's step of an unblocked J).
+            tol = (1e-9 + 100.0 * ik.CHOL_SHIFT * cond2) * max(1.0, np.max(np.abs(ref)))
+            np.testing.assert_allclose(dq, ref, rtol=0, atol=tol)
+            assert np.all(dq[blocked] == 0.0)
+
+
 def test_no_numba_env_selects_the_numpy_path(compiled, arms, monkeypatch):
     arm = arms["rmms_6dof"]
     target = modular_fk(arm.chain, np.full(arm.n, 0.2))
