@@ -76,9 +76,9 @@ POS_TOL, ROT_TOL, LIMIT_SLACK = 1e-6, 1e-6, 1e-12
 SEED = 2024
 
 MODES = {
-    #        single FK calls, batch FK poses, batch repeats, IK targets (batch), IK targets (single), start-up runs
-    "full": dict(fk_single=20000, fk_batch=100_000, fk_repeats=15, ik_batch=1000, ik_single=200, startup_runs=10),
-    "quick": dict(fk_single=2000, fk_batch=10_000, fk_repeats=5, ik_batch=20, ik_single=5, startup_runs=3),
+    #        single FK calls, batch FK poses, batch repeats, IK targets (batch), batch IK repeats, IK targets (single), start-up runs
+    "full": dict(fk_single=20000, fk_batch=100_000, fk_repeats=15, ik_batch=1000, ik_batch_repeats=5, ik_single=200, startup_runs=10),
+    "quick": dict(fk_single=2000, fk_batch=10_000, fk_repeats=5, ik_batch=20, ik_batch_repeats=1, ik_single=5, startup_runs=3),
 }
 
 
@@ -279,10 +279,13 @@ def bench_ik(arm: Arm, ik: Any, cfg: dict, rng: np.random.Generator) -> dict[str
         qs.append(res.q)
     out["rmms_single"] = summary(times, verify(arm, np.array(qs), targets[:S]))
 
-    # rmms, all targets in one batch.
-    t0 = time.perf_counter()
-    results = ik.solve_batch(arm.dh, targets, starts, options)
-    elapsed = time.perf_counter() - t0
+    # rmms, all targets in one batch (median of a few runs: the same answers every time).
+    runs = []
+    for _ in range(cfg.get("ik_batch_repeats", 1)):
+        t0 = time.perf_counter()
+        results = ik.solve_batch(arm.dh, targets, starts, options)
+        runs.append(time.perf_counter() - t0)
+    elapsed = statistics.median(runs)
     ok = verify(arm, np.array([r.q for r in results]), targets)
     out["rmms_batch"] = {
         "targets": M,
