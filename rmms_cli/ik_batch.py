@@ -321,6 +321,18 @@ class _Slots:
             setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
 
 
+def _first_per_target(rows: NDArray[np.intp], targets: NDArray[np.int64], keys: tuple[FloatArray, ...]) -> tuple[NDArray[np.intp], NDArray[np.int64]]:
+    """For every target among ``targets`` (R,), its row of ``rows`` (R,) that sorts first by ``keys``.
+
+    ``keys`` are (R,) arrays in ``np.lexsort`` order (the last one is the primary key).
+    Returns the selected rows and their targets, one each per distinct target.
+    """
+    order = np.lexsort((*keys, targets))
+    tb = targets[order]
+    first = np.flatnonzero(np.r_[True, tb[1:] != tb[:-1]])
+    return rows[order[first]], tb[first]
+
+
 def _record_ends(
     slots: "_Slots",
     ended: NDArray[np.bool_],
@@ -344,11 +356,7 @@ def _record_ends(
     k = np.flatnonzero(ended & ~resolved[slots.tgt])
     fk = k[failed[k] & (conv_att[slots.tgt[k]] == _NONE)]
     if fk.size:
-        order = np.lexsort((slots.att[fk], slots.f[fk], slots.tgt[fk]))  # per target: smallest f, then lowest attempt
-        tb = slots.tgt[fk][order]
-        first = np.flatnonzero(np.r_[True, tb[1:] != tb[:-1]])
-        sel = fk[order[first]]
-        b = tb[first]
+        sel, b = _first_per_target(fk, slots.tgt[fk], (slots.att[fk], slots.f[fk]))  # smallest f, then lowest attempt
         better = slots.f[sel] < best_f[b]
         sel, b = sel[better], b[better]
         best_f[b] = slots.f[sel]
@@ -357,11 +365,7 @@ def _record_ends(
         res_att[b] = slots.att[sel]
     dk = k[done[k]]
     if dk.size:
-        order = np.lexsort((slots.att[dk], slots.tgt[dk]))  # per target: lowest attempt
-        tb = slots.tgt[dk][order]
-        first = np.flatnonzero(np.r_[True, tb[1:] != tb[:-1]])
-        sel = dk[order[first]]
-        b = tb[first]
+        sel, b = _first_per_target(dk, slots.tgt[dk], (slots.att[dk],))  # lowest attempt
         better = slots.att[sel] < conv_att[b]
         sel, b = sel[better], b[better]
         conv_att[b] = slots.att[sel]
