@@ -43,7 +43,7 @@ from rmms_cli.kinematics import fk
 
 def _fingerprint() -> str:
     digest = hashlib.sha256()
-    for module in (kernel, kernel_linalg, fk, options_module, builds):
+    for module in (kernel, kernel_linalg, fk, options_module, builds, sys.modules[__name__]):  # this one: the flags
         digest.update(inspect.getsource(module).encode())
     digest.update(numba.__version__.encode())
     return digest.hexdigest()[:16]
@@ -68,9 +68,18 @@ def _enable_cache(dispatcher: object) -> object:
     return dispatcher
 
 
+#: The kernel functions that own arrays: they allocate work buffers or return arrays to their callers, and are
+#: compiled with numba's reference counting (NRT). The others only borrow the arrays that their callers own and
+#: are compiled without it: with it, every call increfs and decrefs each array argument (an atomic operation,
+#: contended when threads share the arm's tables), which was a third of the kernel's time.
+OWNERS = frozenset({"new_floats", "new_matrix", "svd_of", "svd_direction", "manipulability", "run_attempt", "solve_target",
+                    "solve_targets"})
+
+
 def _njit(name: str, fn: object) -> object:
-    del name
-    return _enable_cache(numba.njit(nogil=True)(fn))
+    # Every flag explicit: numba gives a callee the flags its first caller had for those it leaves unset.
+    owner = name in OWNERS
+    return _enable_cache(numba.njit(nogil=True, _nrt=owner, forceinline=not owner)(fn))
 
 
 def _new_floats(n):  # noqa: ANN001, ANN202

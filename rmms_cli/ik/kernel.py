@@ -202,13 +202,14 @@ def kinematics(q, arm, axes):  # noqa: ANN001, ANN201
             di = d0
         c = cos(th)
         s = sin(th)
+        ax = axes[i]  # written element by element: a whole-row store from a tuple is slow in numba (~20 ns)
         if not modified:  # standard: the axis of joint i is z of frame i-1
-            axes[i] = (z0, z1, z2, p0, p1, p2)
+            ax[0], ax[1], ax[2], ax[3], ax[4], ax[5] = z0, z1, z2, p0, p1, p2
         x0, y0, z0, p0 = column_step(x0, y0, z0, p0, c, s, di, ai, cai, sai, modified)
         x1, y1, z1, p1 = column_step(x1, y1, z1, p1, c, s, di, ai, cai, sai, modified)
         x2, y2, z2, p2 = column_step(x2, y2, z2, p2, c, s, di, ai, cai, sai, modified)
         if modified:  # modified: z of frame i
-            axes[i] = (z0, z1, z2, p0, p1, p2)
+            ax[0], ax[1], ax[2], ax[3], ax[4], ax[5] = z0, z1, z2, p0, p1, p2
     t00, t01, t02, t03, t10, t11, t12, t13, t20, t21, t22, t23 = arm[9]
     return (p0 + x0 * t03 + y0 * t13 + z0 * t23, p1 + x1 * t03 + y1 * t13 + z1 * t23, p2 + x2 * t03 + y2 * t13 + z2 * t23,
             x0 * t00 + y0 * t10 + z0 * t20, x0 * t01 + y0 * t11 + z0 * t21, x0 * t02 + y0 * t12 + z0 * t22,
@@ -326,11 +327,11 @@ def jacobian(pose, axes, arm, Jt):  # noqa: ANN001, ANN201
         if euler:
             u = (r00 * w0 + r10 * w1) * inv_c2
             w0, w1, w2 = u, (r00 * w1 - r10 * w0) * inv_c, w2 - r20 * u
-        col6 = (j0, j1, j2, w0, w1, w2)
+        row = Jt[i]
         if m == 6:  # the full task: the rows are 0..5 in order
-            Jt[i] = col6
+            row[0], row[1], row[2], row[3], row[4], row[5] = j0, j1, j2, w0, w1, w2
         else:
-            row = Jt[i]
+            col6 = (j0, j1, j2, w0, w1, w2)
             for k in range(m):
                 row[k] = col6[rows[k]]
 

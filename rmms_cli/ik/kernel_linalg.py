@@ -324,7 +324,10 @@ def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):  # noqa: ANN001, 
     c = 0
     for j in range(n):
         if not blocked[j]:
-            Jc[c] = Jt[j]
+            src = Jt[j]
+            dst = Jc[c]
+            for k in range(m):
+                dst[k] = src[k]
             c += 1
     direction(Jc, m, n_free, e, MODE_FIXED, lam, 0.0, 0.0, 1.0, Ac, Lc, bc, yc, dqc)
     c = 0

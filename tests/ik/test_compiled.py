@@ -336,3 +336,58 @@ def test_warm_up_flag_compiles_and_exits_0(compiled):
                          timeout=600)
     assert out.returncode == 0 and out.stdout == "", out
     assert "the IK kernel is compiled and cached" in out.stderr
+
+
+def test_functions_compiled_without_reference_counting_only_borrow_arrays(compiled):
+    """A kernel function outside compiled.OWNERS (compiled without numba's reference counting) neither allocates nor
+    calls a function that returns an array: such a reference would never be released (or released once too often)."""
+    from rmms_cli.ik import builds
+
+    array_makers = {"new_floats", "new_matrix", "svd_of", "run_attempt"}  # the functions that return arrays
+    assert array_makers <= compiled.OWNERS
+    for module, names in builds.KERNEL:
+        for name in names:
+            if name in compiled.OWNERS:
+                continue
+            used = set(getattr(module, name).__code__.co_names)
+            assert not used & array_makers, f"{name} uses {sorted(used & array_makers)} but is not in compiled.OWNERS"
+
+
+LEAK_SCRIPT = r"""
+import numpy as np
+from numba.core.runtime import rtsys
+from rmms_cli import ik
+from rmms_cli.cli.common import load_arm
+from rmms_cli.modular.assembly import modular_fk
+from rmms_cli.ik import IKOptions, solve, solve_batch
+arm = load_arm({path!r})
+rng = np.random.default_rng(3)
+lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
+targets = modular_fk(arm.chain, lo + (hi - lo) * rng.random((80, arm.n)))
+home = np.zeros(arm.n)  # exactly singular (stretched): the SVD path
+runs = [(IKOptions(seed=0), None), (IKOptions(seed=0, trace=True), home), (IKOptions(method="pinv", restarts=3), home),
+        (IKOptions(damping=0.01, max_step=0.2), lo + 1e-9)]  # starts at the limits: the active set
+def once():
+    for options, q0 in runs:
+        solve_batch(arm.dh, targets, q0, options, backend="numba")
+        for k in range(5):
+            solve(arm.dh, targets[k], q0, options, backend="numba")
+once()  # compile or load, and numba's own first-call allocations
+before = rtsys.get_allocation_stats()
+once()
+after = rtsys.get_allocation_stats()
+print(after.alloc - before.alloc, after.free - before.free, after.mi_alloc - before.mi_alloc, after.mi_free - before.mi_free)
+"""
+
+
+def test_compiled_kernel_releases_every_array_it_allocates(compiled, tmp_path):
+    """numba's allocation counters (NUMBA_NRT_STATS) balance over solves that take every path of the kernel: a
+    missing or extra reference count in the functions compiled without it would show as a leak or a double free."""
+    script = tmp_path / "leak.py"
+    script.write_text(LEAK_SCRIPT.format(path=str(ARM_PATHS["rmms_6dof"])))
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    env.pop(ik.BACKEND_ENV, None)
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=600, check=True)
+    alloc, free, mi_alloc, mi_free = (int(v) for v in out.stdout.split())
+    assert alloc > 1000, "the solves should allocate their work buffers"
+    assert (alloc, mi_alloc) == (free, mi_free)
