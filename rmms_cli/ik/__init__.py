@@ -230,7 +230,7 @@ from rmms_cli.ik.steps import (
     svd_step,
     task_error,
 )
-from rmms_cli.kinematics.jacobian import task_rows
+from rmms_cli.kinematics.jacobian import task_rows, task_tuple
 
 __all__ = [
     "solve", "solve_batch", "backend", "result_to_json", "default_start", "task_singularity", "IKOptions", "IKResult",
@@ -255,13 +255,14 @@ def _start(dh: DHTable, q0: object, count: int | None) -> np.ndarray:
     if q0 is None:
         start = default_start(dh)
         return start if count is None else np.broadcast_to(start, (count, N)).copy()
-    start = np.asarray(q0, dtype=float)
+    start = np.array(q0, dtype=float)  # a copy
     shapes = ((N,),) if count is None else ((N,), (count, N))
     if start.shape not in shapes:
         raise RmmsInputError(f"expected {N} joint values per start, got shape {start.shape}", source="q0")
-    if not np.all(np.isfinite(start)):
+    # A finite sum is the quick test (an overflow to inf only sends finite values to the exact one).
+    if not math.isfinite(sum(start.tolist()) if start.ndim == 1 else float(start.sum())) and not np.all(np.isfinite(start)):
         raise RmmsInputError("start joint values must be finite", source="q0")
-    return start.copy() if count is None else np.broadcast_to(start, (count, N)).astype(float)
+    return start if count is None or start.ndim == 2 else np.broadcast_to(start, (count, N)).copy()
 
 
 def solve(
@@ -305,7 +306,7 @@ def solve(
     if np.shape(world_T_target) != (4, 4):
         raise RmmsInputError(f"expected a target pose of shape (4, 4), got {np.shape(world_T_target)}", source="target")
     target = check_targets(world_T_target)
-    check_gimbal(target, task_rows(options.task))
+    check_gimbal(target, task_tuple(options.task))
     start = _start(dh, q0, None)
     fast = _compiled(dh, backend)
     if fast is not None:
@@ -358,7 +359,7 @@ def solve_batch(
     """
     check_options(options)
     targets = check_targets(world_T_targets)
-    check_gimbal(targets, task_rows(options.task))
+    check_gimbal(targets, task_tuple(options.task))
     B = targets.shape[0]
     start = _start(dh, q0, B)
     if B == 0:
@@ -375,7 +376,7 @@ def solve_batch(
 
 def _explain(dh: DHTable, options: IKOptions, results: list[IKResult]) -> list[IKResult]:
     """Say "singular for this task" in the message of a failure when the task rows lose rank everywhere."""
-    if all(r.converged for r in results):
+    if (results[0].converged if len(results) == 1 else all(r.converged for r in results)):
         return results
     reason = task_singularity(dh, options.task)
     if reason is not None:
@@ -409,12 +410,15 @@ def requested_backend() -> tuple[str, bool]:
     RmmsInputError
         For another value of RMMS_IK_BACKEND (source: the variable's name).
     """
-    value = os.environ.get(BACKEND_ENV, "").strip().lower()
+    raw = os.environ.get(BACKEND_ENV)
+    legacy = os.environ.get(NO_NUMBA_ENV)
+    if not raw and not legacy:
+        return "auto", False
+    value = (raw or "").strip().lower()
     if value:
         if value not in BACKENDS:
             raise RmmsInputError(f"expected auto, numpy or numba, got {value!r}", source=BACKEND_ENV)
         return value, True
-    legacy = os.environ.get(NO_NUMBA_ENV)
     if legacy is None or legacy == "":
         return "auto", False
     if NO_NUMBA_ENV not in _WARNED:

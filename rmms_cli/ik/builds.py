@@ -136,8 +136,22 @@ def pack_arm(dh: DHTable, rows: np.ndarray, arrays: bool) -> tuple:
     return head + as_lists + (base, tool, [int(r) for r in rows], nudge)
 
 
+_OPTS: dict[int, tuple[IKOptions, tuple]] = {}
+
+
 def pack_options(options: IKOptions) -> tuple:
-    """The kernel's ``opts`` tuple: (eps, max_iter, mode, fixed λ, λ0, μ, max_step, restarts)."""
+    """The kernel's ``opts`` tuple: (eps, max_iter, mode, fixed λ, λ0, μ, max_step, restarts); cached per (frozen) object."""
+    hit = _OPTS.get(id(options))
+    if hit is not None and hit[0] is options:
+        return hit[1]
+    packed = _pack_options(options)
+    if len(_OPTS) > 256:
+        _OPTS.clear()
+    _OPTS[id(options)] = (options, packed)
+    return packed
+
+
+def _pack_options(options: IKOptions) -> tuple:
     if options.method == "pinv":
         mode, fixed = kernel_linalg.MODE_PINV, 0.0
     elif options.damping is not None:

@@ -174,9 +174,14 @@ def run(dh: DHTable, targets: np.ndarray, q_starts: np.ndarray, options: IKOptio
 
 
 def solve_one(dh: DHTable, target: np.ndarray, start: np.ndarray, options: IKOptions) -> IKResult:
-    """One target (4, 4) from start (N,) (checked inputs), compiled."""
-    outs, traces = run(dh, np.asarray(target)[None], np.asarray(start, dtype=float)[None], options)
-    return builds.result_from_row(outs[0], dh.n_joints, options, traces[0])
+    """One target (4, 4) from start (N,) (checked inputs), compiled: :func:`run` of one target, without its slicing."""
+    packed = builds.packed_for(dh, options.task)
+    n = packed.n
+    traces, outs = _buffers(options, n, 1)
+    _call(COMPILED.solve_targets, (np.ascontiguousarray(target, dtype=float).reshape(1, 16),
+                                   np.ascontiguousarray(start, dtype=float).reshape(1, n), packed.arrays,
+                                   builds.pack_options(options), packed.shift(seed_of(options)), traces, outs))
+    return builds.result_from_row(outs[0], n, options, traces[0])
 
 
 def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IKOptions) -> list[IKResult]:

@@ -52,9 +52,22 @@ def _private_cholesky(gufunc: Callable) -> Callable:
 
 
 
+def _public_solve_stack(A: FloatArray, b: FloatArray) -> FloatArray:
+    """x (..., K) with A x = b for A (..., K, K) and b (..., K), by ``np.linalg.solve`` (b as column vectors)."""
+    return np.linalg.solve(A, b[..., None])[..., 0]
+
+
+def _private_solve_stack(gufunc: Callable) -> Callable:
+    def solve_stack(A: FloatArray, b: FloatArray) -> FloatArray:
+        with np.errstate(invalid="ignore"):
+            return gufunc(A, b)
+
+    return solve_stack
+
+
 def select(private: bool = True) -> str:
     """Use numpy's private gufuncs (when they exist and ``private``) or the public functions; returns which."""
-    global cholesky_lower, cholesky_one, solve_vector
+    global cholesky_lower, cholesky_one, solve_vector, solve_stack
     umath = None
     if private:
         try:
@@ -65,8 +78,10 @@ def select(private: bool = True) -> str:
     if umath is None:
         cholesky_lower = cholesky_one = _public_cholesky
         solve_vector = np.linalg.solve
+        solve_stack = _public_solve_stack
         return "public"
     cholesky_lower, cholesky_one, solve_vector = _private_cholesky(umath.cholesky_lo), umath.cholesky_lo, umath.solve1
+    solve_stack = _private_solve_stack(umath.solve1)
     return "private"
 
 
@@ -74,6 +89,8 @@ cholesky_lower: Callable[[FloatArray], FloatArray]
 #: The factor of one shifted normal matrix (positive definite unless J holds NaN, which the kernel never makes).
 cholesky_one: Callable[[FloatArray], FloatArray]
 solve_vector: Callable[[FloatArray, FloatArray], FloatArray]
+#: x (S, K) with A x = b for stacks A (S, K, K) and b (S, K) (LU; positive definite A in the solver).
+solve_stack: Callable[[FloatArray, FloatArray], FloatArray]
 API = select()
 
 

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.limits import EPS_RANGE, MAX_ITER, MAX_LAMBDA
-from rmms_cli.kinematics.jacobian import GIMBAL_FLOOR, task_rows  # noqa: F401 (GIMBAL_FLOOR: one of the constants)
+from rmms_cli.kinematics.jacobian import GIMBAL_FLOOR, task_rows, task_tuple  # noqa: F401 (GIMBAL_FLOOR: one of the constants)
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -184,9 +184,22 @@ def _is_int(value: object) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
+#: Options objects already checked (by id, holding the object): IKOptions is frozen, so a check stays valid.
+_CHECKED: dict[int, IKOptions] = {}
+
+
 def check_options(options: IKOptions) -> None:
     """Raise :class:`RmmsInputError` (source: the name of the argument, e.g. ``restarts``) for an invalid setting."""
+    if _CHECKED.get(id(options)) is options:
+        return
+    _check_options(options)
+    if isinstance(options, IKOptions) and isinstance(options.task, (str, tuple)):  # not a mutable task list
+        if len(_CHECKED) > 256:
+            _CHECKED.clear()
+        _CHECKED[id(options)] = options
 
+
+def _check_options(options: IKOptions) -> None:
     def bad(name: str, message: str) -> RmmsInputError:
         return RmmsInputError(message, source=name)
 
@@ -253,7 +266,7 @@ def check_targets(world_T_targets: ArrayLike) -> FloatArray:
     return T
 
 
-def check_gimbal(targets: FloatArray, rows: np.ndarray) -> None:
+def check_gimbal(targets: FloatArray, rows: np.ndarray | tuple[int, ...]) -> None:
     """Refuse targets whose roll or yaw is asked for alone but undefined (the target's pitch is ±90°).
 
     With one or two of roll, pitch and yaw in the task, those rows are the URDF
@@ -261,7 +274,7 @@ def check_gimbal(targets: FloatArray, rows: np.ndarray) -> None:
     tool's x axis vertical) only ``yaw ∓ roll`` is defined, so a task asking for
     roll or yaw without the whole orientation has no target value.
     """
-    rot = [int(r) for r in rows if r >= 3]
+    rot = [r for r in (rows if isinstance(rows, tuple) else task_tuple(rows)) if r >= 3]
     if len(rot) in (0, 3) or not (3 in rot or 5 in rot):
         return
     cos_pitch = np.hypot(targets[:, 0, 0], targets[:, 1, 0])
@@ -275,17 +288,15 @@ def check_gimbal(targets: FloatArray, rows: np.ndarray) -> None:
 
 def _plainly_fine(T: list[list[float]]) -> bool:
     """True when one pose (nested lists) passes every test of :func:`check_targets` (Python floats, no message)."""
-    (a, b, c, x), (d, e, f, y), (g, h, i, z), last = T
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), (l0, l1, l2, l3) = T
     tol = se3.RIGID_TOL
-    if not all(math.isfinite(v) for v in (a, b, c, x, d, e, f, y, g, h, i, z)):
+    # A finite sum means finite elements (an overflow only sends a finite pose to the exact test).
+    if not math.isfinite(a + b + c + x + d + e + f + y + g + h + i + z):
         return False
-    if max(abs(last[0]), abs(last[1]), abs(last[2]), abs(last[3] - 1.0)) > tol:
+    if max(abs(l0), abs(l1), abs(l2), abs(l3 - 1.0)) > tol:
         return False
-    gram = (
-        a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, c * c + f * f + i * i - 1.0,
-        a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i,
-    )
-    if max(abs(v) for v in gram) > tol:
+    if max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0), abs(c * c + f * f + i * i - 1.0),
+           abs(a * b + d * e + g * h), abs(a * c + d * f + g * i), abs(b * c + e * f + h * i)) > tol:
         return False
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     return abs(det - 1.0) <= tol and math.sqrt(x * x + y * y + z * z) <= MAX_TARGET_DISTANCE

@@ -60,20 +60,6 @@ _NONE = np.iinfo(np.int64).max  # "no attempt" in the per-target attempt numbers
 # --------------------------------------------------------------------------- the direction over a stack
 
 
-def _cho_solve_stack(L: FloatArray, b: FloatArray) -> FloatArray:
-    """x with L L^T x = b for a stack of lower Cholesky factors L (S, K, K) and b (S, K): K forward and K back steps."""
-    K = L.shape[-1]
-    y = np.empty_like(b)
-    for i in range(K):
-        acc = b[:, i] - np.sum(L[:, i, :i] * y[:, :i], axis=1) if i else b[:, 0]
-        y[:, i] = acc / L[:, i, i]
-    x = np.empty_like(b)
-    for i in range(K - 1, -1, -1):
-        acc = y[:, i] - np.sum(L[:, i + 1 :, i] * x[:, i + 1 :], axis=1) if i < K - 1 else y[:, i]
-        x[:, i] = acc / L[:, i, i]
-    return x
-
-
 def directions(Jr: FloatArray, e: FloatArray, mode: int, fixed: float, omega_prev: FloatArray, lambda0: float, mu: float,
                ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
     """The array form of :func:`rmms_cli.ik.kernel_linalg.direction` for a stack of problems.
@@ -123,16 +109,15 @@ def directions(Jr: FloatArray, e: FloatArray, mode: int, fixed: float, omega_pre
     if bad.size:
         dq[bad] = svd_step(U, Sv, Vt, e[bad], lam[bad])
     good = slice(None) if ok.all() else np.flatnonzero(ok)
-    Lg, Ag, Jg, eg, lg = L[good], A[good], Jr[good], e[good], lam[good]
-    if Lg.shape[0]:
-        damped = np.flatnonzero(lg > 0.0)
-        if damped.size:  # J J^T + λI: factorise again (rare: eq. (10) damps only on a sudden drop of ω)
-            Lg = Lg.copy()
-            Lg[damped] = lapack.cholesky_lower(Ag[damped] + lg[damped, None, None] * eye)
+    Ag, Jg, eg, lg = A[good], Jr[good], e[good], lam[good]
+    if Ag.shape[0]:
+        if np.any(lg > 0.0):  # J J^T + λI (rare: eq. (10) damps only on a sudden drop of ω)
+            Ag = Ag + lg[:, None, None] * eye
+        # One LAPACK solve of the stack (as the plain build's twin); the kernel solves with the Cholesky factor.
         if M <= N:
-            dq[good] = (_cho_solve_stack(Lg, eg)[:, None, :] @ Jg)[:, 0]
+            dq[good] = (lapack.solve_stack(Ag, eg)[:, None, :] @ Jg)[:, 0]
         else:
-            dq[good] = _cho_solve_stack(Lg, (eg[:, None, :] @ Jg)[:, 0])
+            dq[good] = lapack.solve_stack(Ag, (eg[:, None, :] @ Jg)[:, 0])
     return dq, omega, lam, singular
 
 
@@ -178,13 +163,8 @@ def _tall_free_directions(Jz: FloatArray, e: FloatArray, blocked: NDArray[np.boo
         out[bad] = svd_step(U, Sv, Vt, e[bad], lam[bad])
     good = np.flatnonzero(ok)
     if good.size:
-        Lg = L[good]
-        damped = np.flatnonzero(lam[good] > 0.0)
-        if damped.size:
-            Ad = A[good[damped]] + (lam[good[damped], None] * ~blocked[good[damped]])[:, None, :] * eye
-            Lg[damped] = lapack.cholesky_lower(Ad)
-        b = (e[good][:, None, :] @ Jz[good])[:, 0]
-        out[good] = _cho_solve_stack(Lg, b)
+        Ag = A[good] + (lam[good, None] * ~blocked[good])[:, None, :] * eye
+        out[good] = lapack.solve_stack(Ag, (e[good][:, None, :] @ Jz[good])[:, 0])
     return out
 
 
@@ -371,6 +351,7 @@ class _Run:
         self.nudge_on = task_singularity(dh, tuple(int(r) for r in self.rows)) is None  # see kernel.ARM_FIELDS
         self.restarts = int(options.restarts)
         self.seed = seed_of(options)
+        self.restart_table = np.zeros((0, N))
         self.eps, self.max_iter = options.tolerance, int(options.max_iter)
         if options.method == "pinv":
             self.mode, self.fixed = MODE_PINV, 0.0
@@ -505,8 +486,17 @@ class _Run:
         t_arr = np.concatenate(new_t)
         if t_arr.size:
             a_arr = np.concatenate(new_a)
-            q = limits(restart_starts(self.dh.limits, a_arr, self.seed), self.dh.limits, self.dh.prismatic)
-            s.add(t_arr, a_arr, q)
+            s.add(t_arr, a_arr, self.restart_q(a_arr))
+
+    def restart_q(self, attempts: NDArray[np.int64]) -> FloatArray:
+        """The starts (K, N) of restart attempts (K,) ≥ 1, inside the limits, from a table of the first ones that
+        grows when needed (the same numbers as computing them one by one: every operation is element-wise)."""
+        need = int(attempts.max())
+        if need > self.restart_table.shape[0]:
+            count = min(self.restarts, max(need, 2 * self.restart_table.shape[0], 16))
+            raw = restart_starts(self.dh.limits, np.arange(1, count + 1), self.seed)
+            self.restart_table = limits(raw, self.dh.limits, self.dh.prismatic)
+        return self.restart_table[attempts - 1]
 
 
 def solve_many(dh: DHTable, targets: FloatArray, start: FloatArray, options: IKOptions) -> list[IKResult]:

@@ -182,10 +182,25 @@ def parse_task(task: str) -> tuple[int, ...]:
     return tuple(sorted(rows))
 
 
+_PARSED: dict[str, tuple[int, ...]] = {}
+
+
+def task_tuple(task: str | tuple[int, ...]) -> tuple[int, ...]:
+    """Row indices (a tuple) for a task given by name/mask or already as indices; a name is parsed once."""
+    if not isinstance(task, str):
+        return tuple(int(r) for r in task)
+    hit = _PARSED.get(task)
+    if hit is None:
+        hit = parse_task(task)
+        if len(_PARSED) > 256:
+            _PARSED.clear()
+        _PARSED[task] = hit
+    return hit
+
+
 def task_rows(task: str | tuple[int, ...]) -> NDArray[np.intp]:
-    """Row indices for a task given by name/mask or already as indices."""
-    rows = parse_task(task) if isinstance(task, str) else tuple(task)
-    return np.asarray(rows, dtype=np.intp)
+    """Row indices (a new array) for a task given by name/mask or already as indices."""
+    return np.array(task_tuple(task), dtype=np.intp)
 
 
 def euler_task(rows: ArrayLike) -> bool:

@@ -167,6 +167,12 @@ def test_public_fallback_of_the_private_gufuncs_gives_the_same_numbers():
             L = lapack.cholesky_lower(A)
             np.testing.assert_allclose(L[0], np.sqrt(2.0) * np.eye(3))
             assert np.isnan(L[1]).any()
+            G = rng.normal(size=(5, 4, 4))
+            P = G @ np.swapaxes(G, -1, -2) + 0.1 * np.eye(4)  # a stack of positive definite matrices
+            b = rng.normal(size=(5, 4))
+            x = lapack.solve_stack(P, b)
+            assert x.shape == (5, 4)
+            np.testing.assert_allclose(np.einsum("sij,sj->si", P, x), b, rtol=0, atol=1e-10)
         for a, b in zip(got["private"], got["public"]):
             np.testing.assert_allclose(a[0], b[0], rtol=0, atol=1e-9)
             assert a[2] == b[2] and a[3] == b[3]
