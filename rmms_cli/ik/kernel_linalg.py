@@ -66,8 +66,8 @@ def lam_of(omega, mode, fixed, omega_prev, lambda0, mu):  # noqa: ANN001, ANN201
     return lambda0 * (1.0 - ratio) if ratio < mu else 0.0
 
 
-def normal_matrix(Jt, m, n, A):  # noqa: ANN001, ANN201
-    """A (K x K) <- J J^T (m ≤ n) or J^T J (m > n) of J (m x n, given as Jt), shifted by CHOL_SHIFT · max diag;
+def normal_matrix(Jt, m, n, A, shift_factor):  # noqa: ANN001, ANN201
+    """A (K x K) <- J J^T (m ≤ n) or J^T J (m > n) of J (m x n, given as Jt), shifted by shift_factor · max diag;
     returns max diag."""
     K = min(m, n)
     if m <= n:
@@ -92,7 +92,7 @@ def normal_matrix(Jt, m, n, A):  # noqa: ANN001, ANN201
         for j in range(i):
             A[j * K + i] = A[i * K + j]
         dmax = max(dmax, A[i * K + i])
-    shift = CHOL_SHIFT * dmax
+    shift = shift_factor * dmax
     for i in range(K):
         A[i * K + i] += shift
     return dmax
@@ -276,7 +276,7 @@ def direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq)
     A, L (K², K = min(m, n)), b (n) and y (K) are work buffers.
     """
     K = min(m, n)
-    dmax = normal_matrix(Jt, m, n, A)
+    dmax = normal_matrix(Jt, m, n, A, CHOL_SHIFT)
     if not cholesky(A, K, L) > CHOL_RCOND * dmax:
         return svd_direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, dq)
     omega = 1.0
@@ -339,9 +339,20 @@ def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):  # noqa: ANN001, 
 
 def manipulability(Jt, m, n, A, L):  # noqa: ANN001, ANN201
     """ω of J (m x n, given as Jt): the product of its singular values (sqrt(det(J J^T)) for m ≤ n), as
-    :func:`rmms_cli.kinematics.jacobian.manipulability_from_jacobian`. (A and L are not used: the signature of the
-    twin.)"""
-    S = svd_of(Jt, m, n, new_floats(min(m, n)), False)[2]
+    :func:`rmms_cli.kinematics.jacobian.manipulability_from_jacobian`.
+
+    When the unshifted normal matrix passes the Cholesky test of :func:`direction` (well conditioned), ω is the
+    product of its Cholesky pivots (the same number up to rounding, a fraction of the cost); else the product of
+    the singular values of the Jacobi SVD. A and L (K², K = min(m, n)) are work buffers.
+    """
+    K = min(m, n)
+    dmax = normal_matrix(Jt, m, n, A, 0.0)
+    if cholesky(A, K, L) > CHOL_RCOND * dmax:
+        omega = 1.0
+        for i in range(K):
+            omega *= L[i * K + i]
+        return omega
+    S = svd_of(Jt, m, n, new_floats(K), False)[2]
     omega = 1.0
     for j in range(len(S)):
         omega *= S[j]

@@ -142,8 +142,15 @@ def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):  # noqa: ANN001, 
 
 
 def manipulability(Jt, m, n, A, L):  # noqa: ANN001, ANN201
-    """:func:`rmms_cli.ik.kernel_linalg.manipulability` with LAPACK: the product of the singular values."""
+    """:func:`rmms_cli.ik.kernel_linalg.manipulability` with LAPACK: the product of the Cholesky pivots of the
+    unshifted normal matrix when it passes the kernel's test, else the product of the singular values."""
     Jr = np.array(Jt if len(Jt) == n else Jt[:n], dtype=float).T
+    N = Jr @ Jr.T if m <= n else Jr.T @ Jr
+    dmax = max(N.diagonal().tolist())
+    piv = cholesky_lower(N).diagonal().tolist()  # NaN when not positive definite (rank deficient)
+    smallest = min(piv)
+    if smallest * smallest > CHOL_RCOND * dmax:  # False for NaN (not positive definite)
+        return math.prod(piv)
     return math.prod(np.linalg.svd(Jr, compute_uv=False).tolist())
 
 
