@@ -10,10 +10,10 @@ The kernel's own linear algebra (Cholesky, the one-sided Jacobi SVD of
 SciPy/LAPACK for numba.
 
 Several targets are solved in compiled code (:func:`solve_many`); batches of
-:data:`PARALLEL_MIN_TARGETS` or more are cut into slices solved on
-``numba.get_num_threads()`` Python threads (the compiled code releases the
-GIL); each target gets exactly what it gets alone (the targets are
-independent).
+:data:`PARALLEL_MIN_TARGETS` or more are cut into pieces that the calling
+thread and ``numba.get_num_threads() - 1`` worker threads take one at a time
+(the compiled code releases the GIL); each target gets exactly what it gets
+alone (the targets are independent).
 
 numba's on-disk cache keys a function on its own source file; the kernel
 spans several files (and the constants of :mod:`rmms_cli.ik.options` are
@@ -27,10 +27,13 @@ from __future__ import annotations
 import concurrent.futures
 import hashlib
 import inspect
+import itertools
+import os
 import sys
 import threading
 import time
 import warnings
+from collections.abc import Callable
 
 import numba
 import numpy as np
@@ -98,8 +101,12 @@ COMPILED = builds.build(
 
 #: Batches of at least this many targets run on several threads (when numba.get_num_threads() > 1).
 PARALLEL_MIN_TARGETS = 64
-#: The compiled batch runs in chunks of this many targets, so that Ctrl-C is seen between chunks.
-CHUNK = 4096
+#: A parallel batch is cut into pieces of at most this many targets, which the threads take one at a time (the
+#: pieces balance targets of unequal cost; Ctrl-C is seen between two pieces of the calling thread).
+PIECE_MAX = 64
+_POOL: concurrent.futures.ThreadPoolExecutor | None = None
+_POOL_KEY: tuple[int, int] | None = None  # (process id, workers): a forked child makes its own pool
+_POOL_LOCK = threading.Lock()
 _LOADED: set[str] = set()
 _LOAD_LOCK = threading.Lock()
 #: Said on stderr before the first compile of a process (once); None keeps quiet.
@@ -142,11 +149,47 @@ def _buffers(options: IKOptions, n: int, B: int) -> tuple[np.ndarray, np.ndarray
     return traces, np.zeros((B, n + kernel.N_OUT))
 
 
+def _pool(workers: int) -> concurrent.futures.ThreadPoolExecutor:
+    """The process's worker threads (made on first use, and again in a forked child)."""
+    global _POOL, _POOL_KEY
+    key = (os.getpid(), workers)
+    with _POOL_LOCK:
+        if _POOL is None or _POOL_KEY != key:
+            if _POOL is not None and _POOL_KEY is not None and _POOL_KEY[0] == key[0]:
+                _POOL.shutdown(wait=False)  # another thread count in this process
+            _POOL = concurrent.futures.ThreadPoolExecutor(workers, thread_name_prefix="rmms-ik")
+            _POOL_KEY = key
+        return _POOL
+
+
+def _parallel(solve: Callable[[int, int], None], B: int, threads: int) -> None:
+    """solve(a, b) over pieces [a, b) of range(B), taken one at a time by the calling thread and threads - 1 workers."""
+    size = max(1, min(PIECE_MAX, B // (8 * threads)))
+    starts = range(0, B, size)
+    taken = itertools.count()  # its next() is atomic under the GIL
+    stop = threading.Event()
+
+    def work() -> None:
+        for i in iter(taken.__next__, None):
+            if i >= len(starts) or stop.is_set():
+                return
+            solve(starts[i], min(starts[i] + size, B))
+
+    jobs = [_pool(threads - 1).submit(work) for _ in range(threads - 1)]
+    try:
+        work()
+    finally:
+        stop.set()  # after Ctrl-C in this thread, the workers finish their current piece and stop
+        for job in jobs:
+            job.result()
+
+
 def run(dh: DHTable, targets: np.ndarray, q_starts: np.ndarray, options: IKOptions, quiet: bool = False,
         ) -> tuple[np.ndarray, np.ndarray]:
     """The compiled kernel on targets (B, 4, 4) from q_starts (B, N): the result rows (B, N + N_OUT) and the traces.
 
-    Chunked; parallel when the batch is worth it and numba has threads.
+    On several threads when the batch is worth it and numba has them (:func:`_parallel`); every target gets what it
+    gets alone.
     """
     packed = builds.packed_for(dh, options.task)
     arm = packed.arrays
@@ -157,19 +200,18 @@ def run(dh: DHTable, targets: np.ndarray, q_starts: np.ndarray, options: IKOptio
     q_starts = np.ascontiguousarray(q_starts, dtype=float)
     traces, outs = _buffers(options, n, B)
     fn = COMPILED.solve_targets
+
+    def solve(a: int, b: int) -> None:
+        fn(flat[a:b], q_starts[a:b], arm, opts, shift, traces[a:b], outs[a:b])
+
     threads = min(numba.get_num_threads(), B // (PARALLEL_MIN_TARGETS // 2)) if B >= PARALLEL_MIN_TARGETS else 1
-    for k in range(0, B, CHUNK):
-        stop = min(k + CHUNK, B)
-        if threads < 2:
-            _call(fn, (flat[k:stop], q_starts[k:stop], arm, opts, shift, traces[k:stop], outs[k:stop]), quiet)
-            continue
-        _call(fn, (flat[k:k + 1], q_starts[k:k + 1], arm, opts, shift, traces[k:k + 1], outs[k:k + 1]), quiet)
-        bounds = np.linspace(k + 1, stop, threads + 1).astype(int)
-        with concurrent.futures.ThreadPoolExecutor(threads) as pool:
-            jobs = [pool.submit(fn, flat[a:b], q_starts[a:b], arm, opts, shift, traces[a:b], outs[a:b])
-                    for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-            for job in jobs:
-                job.result()
+    first = 0 if fn.__name__ in _LOADED else 1  # the first call compiles or loads, once, in this thread
+    if first or threads < 2:
+        stop = B if threads < 2 else 1
+        _call(fn, (flat[:stop], q_starts[:stop], arm, opts, shift, traces[:stop], outs[:stop]), quiet)
+        first = stop
+    if first < B:
+        _parallel(lambda a, b: solve(first + a, first + b), B - first, threads)
     return outs, traces
 
 

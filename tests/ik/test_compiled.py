@@ -391,3 +391,35 @@ def test_compiled_kernel_releases_every_array_it_allocates(compiled, tmp_path):
     alloc, free, mi_alloc, mi_free = (int(v) for v in out.stdout.split())
     assert alloc > 1000, "the solves should allocate their work buffers"
     assert (alloc, mi_alloc) == (free, mi_free)
+
+
+def test_parallel_pieces_cover_every_target_once_and_stop_on_an_error(compiled):
+    """The pieces of a parallel batch cover range(B) exactly once; an exception in one piece (Ctrl-C in the calling
+    thread) reaches the caller, and the other threads take no new piece after it."""
+    import threading
+
+    for B, threads in ((1, 2), (7, 2), (300, 2), (1000, 3), (4097, 4)):
+        seen = np.zeros(B, dtype=int)
+        lock = threading.Lock()
+
+        def solve(a, b, seen=seen, lock=lock):
+            assert 0 <= a < b <= B and b - a <= compiled.PIECE_MAX
+            with lock:
+                seen[a:b] += 1
+
+        compiled._parallel(solve, B, threads)
+        assert np.all(seen == 1), (B, threads)
+
+    calls = []
+    main = threading.get_ident()
+
+    def failing(a, b):
+        calls.append(a)
+        if threading.get_ident() == main:
+            raise KeyboardInterrupt
+        import time
+        time.sleep(0.001)
+
+    with pytest.raises(KeyboardInterrupt):
+        compiled._parallel(failing, 10_000, 2)
+    assert len(calls) < 50, "the worker went on after the calling thread stopped"
