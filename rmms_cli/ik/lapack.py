@@ -113,7 +113,9 @@ def direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq)
     K = N.shape[0]
     dmax = max(N.diagonal().tolist())
     N += (CHOL_SHIFT * dmax) * _EYE[K]
-    piv = cholesky_one(N).diagonal().tolist()
+    # The shift makes N positive definite unless J is 0 (then the kernel's Cholesky fails too): not factorised, so
+    # that numpy warns of no failure (on the user's terminal).
+    piv = cholesky_one(N).diagonal().tolist() if dmax > 0.0 else [math.nan]
     smallest = min(piv)
     if smallest * smallest > CHOL_RCOND * dmax:  # False for NaN (not positive definite)
         omega = math.prod(piv)

@@ -113,7 +113,10 @@ def test_names_are_printed_as_text_with_control_characters_escaped(tmp_path: Pat
         assert result.exit_code in (0, 3), (what, result)
         _assert_terminal_safe(result)
         assert shown_name in result.stdout, (what, shown_name, result.stdout[:300])
-        assert "[bold" not in result.stdout.replace(shown_name, "").replace(shown_module, ""), (what, result.stdout[:300])
+        rest = result.stdout
+        for shown in sorted((shown_name, shown_module), key=len, reverse=True):  # one may hold the other (']')
+            rest = rest.replace(shown, "")
+        assert "[bold" not in rest, (what, result.stdout[:300])
     for what in ("dh", "dh modified", "ik sr", "ik analytic"):
         assert shown_module in runs[what].stdout, (what, shown_module)
 
