@@ -226,16 +226,38 @@ def ik(
 
     Exit status: 0 converged, 3 not converged (best attempt printed), 2 invalid input.
     """
-    from rmms_cli.ik import (
-        IKOptions,
-        requested_backend,
-        check_options,
-        result_to_json,
-        solve,
-        solve_batch,
-    )
     from rmms_cli.kinematics.jacobian import task_rows
 
+    _check_target_sources(target, target_matrix, targets_path, output, on_error, resume, chunk_size, trace)
+    options, numeric_given = _ik_options(method, eps, max_iter, mu, lambda0, damping, task, restarts, seed, trace)
+    rows = task_rows(options.task)
+    arm = load_arm(config, urdf_base, urdf_tip)
+    q0 = None
+    if q0_text is not None:
+        q0 = joint_values_from_user(arm, parse_numbers(q0_text, "--q0", arm.n, "joint values (deg | m)"), rad)
+        for line in limit_violations(arm, q0):
+            warn(f"--q0: {line}; the start is brought inside the limits")
+
+    from rmms_cli.cli import ik_analytic
+
+    fix = ik_analytic.parse_fix(arm, fix_text, rad)
+    _, analytic = ik_analytic.choose_method(arm, method, task, numeric_given, fix, want_all)
+    if targets_path is not None:
+        code = _solve_targets_file(arm, targets_path, output, on_error, resume, chunk_size, q0, options, analytic,
+                                   want_all)
+    elif analytic is not None:
+        code = ik_analytic.run_one(arm, analytic, _target_from_options(target, target_matrix, rad), q0, as_json,
+                                   want_all)
+    else:
+        code = _solve_one_target(arm, _target_from_options(target, target_matrix, rad), target is not None, q0,
+                                 options, rows, as_json, trace)
+    if code:
+        click.get_current_context().exit(code)
+
+
+def _check_target_sources(target: str | None, target_matrix: str | None, targets_path: str | None,
+                          output: str | None, on_error: str, resume: bool, chunk_size: int | None, trace: bool) -> None:
+    """Exactly one of --target, --target-matrix, --targets; the batch options only with --targets."""
     given = [name for name, v in (("--target", target), ("--target-matrix", target_matrix), ("--targets", targets_path)) if v is not None]
     if len(given) != 1:
         raise UserError(
@@ -251,13 +273,19 @@ def ik(
     elif trace:
         raise UserError("--trace shows one target; it does not go with --targets")
 
+
+def _ik_options(method: str, eps: float | None, max_iter: int | None, mu: float | None, lambda0: float | None,
+                damping: float | None, task: str, restarts: int | None, seed: int | None, trace: bool,
+                ) -> tuple[object, list[str]]:
+    """The checked IKOptions of the flags (those of sr for the analytic methods) and the numeric flags given."""
+    from rmms_cli.ik import IKOptions, check_options
+
     numeric_given = [
         name
         for name, v in (("--eps", eps), ("--max-iter", max_iter), ("--mu", mu), ("--lambda0", lambda0), ("--damping", damping),
                         ("--restarts", restarts), ("--seed", seed), ("--trace", trace or None))
         if v is not None
     ]
-    requested = method
     method = method if method in ("sr", "pinv") else "sr"  # the numeric options are checked as for sr
     kwargs = {"method": method, "eps": eps, "task": task, "seed": seed, "trace": trace, "lambda0": lambda0, "damping": damping}
     if max_iter is not None:
@@ -269,71 +297,62 @@ def ik(
     options = IKOptions(**kwargs)
     with flag_errors():
         check_options(options)
-        rows = task_rows(options.task)
+    return options, numeric_given
 
-    arm = load_arm(config, urdf_base, urdf_tip)
-    q0 = None
-    if q0_text is not None:
-        q0 = joint_values_from_user(arm, parse_numbers(q0_text, "--q0", arm.n, "joint values (deg | m)"), rad)
-        for line in limit_violations(arm, q0):
-            warn(f"--q0: {line}; the start is brought inside the limits")
 
+def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_error: str, resume: bool,
+                        chunk_size: int | None, q0: np.ndarray | None, options: object, analytic: object,
+                        want_all: bool) -> int:
+    """--targets: the batch run (numeric or analytic); its exit status."""
     from rmms_cli.cli import ik_analytic
+    from rmms_cli.cli.batch import run_ik_targets
+    from rmms_cli.ik import solve_batch
 
-    fix = ik_analytic.parse_fix(arm, fix_text, rad)
-    _, analytic = ik_analytic.choose_method(arm, requested, task, numeric_given, fix, want_all)
+    backend = batch_backend(targets_path)
 
-    if targets_path is not None:
-        from rmms_cli.cli.batch import DEFAULT_CHUNK_SIZE, run_ik_targets
+    def solve_chunk(world_T_targets: np.ndarray) -> list:
+        return solve_batch(arm.dh, world_T_targets, q0, options, backend=backend)  # type: ignore[attr-defined]
 
-        backend = batch_backend(targets_path)
-
-        def solve_chunk(world_T_targets: np.ndarray) -> list:
-            return solve_batch(arm.dh, world_T_targets, q0, options, backend=backend)
-
-        if analytic is not None:
-            solve_chunk = ik_analytic.batch_chunk(arm, analytic, q0, want_all)
-
-        code = run_ik_targets(
-            arm,
-            targets_path,
-            output,
-            solve_chunk,
-            on_error=on_error,
-            resume=resume,
-            chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
-            progress=True,
-            **({"all_solutions": True} if want_all else {}),
-        )
-        if code:
-            click.get_current_context().exit(code)
-        return
-
-    world_T_target = _target_from_options(target, target_matrix, rad)
     if analytic is not None:
-        code = ik_analytic.run_one(arm, analytic, world_T_target, q0, as_json, want_all)
-        if code:
-            click.get_current_context().exit(code)
-        return
+        solve_chunk = ik_analytic.batch_chunk(arm, analytic, q0, want_all)
+    return run_ik_targets(
+        arm,
+        targets_path,
+        output,
+        solve_chunk,
+        on_error=on_error,
+        resume=resume,
+        chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
+        progress=True,
+        **({"all_solutions": True} if want_all else {}),
+    )
+
+
+def _solve_one_target(arm: object, world_T_target: np.ndarray, from_target: bool, q0: np.ndarray | None,
+                      options: object, rows: np.ndarray, as_json: bool, trace: bool) -> int:
+    """One target, numeric: the result printed (a table, or --json); its exit status."""
+    from rmms_cli.ik import requested_backend, result_to_json, solve
+
     # One target: the plain build takes about a millisecond, less than loading numba's compiled code
     # (~0.5-1 s), so the compiled backend is used only when asked for (RMMS_IK_BACKEND=numba).
     choice, strict = requested_backend()
     backend = ("numba" if strict else "auto") if choice == "numba" else "numpy"
-    with flag_errors({**IK_FLAGS, "target": "--target" if target is not None else "--target-matrix"}):
-        result = solve(arm.dh, world_T_target, q0, options, backend=backend)
+    with flag_errors({**IK_FLAGS, "target": "--target" if from_target else "--target-matrix"}):
+        result = solve(arm.dh, world_T_target, q0, options, backend=backend)  # type: ignore[attr-defined]
     if as_json:
         obj = result_to_json(result)
-        if not result.converged and len(rows) > arm.n:
+        if not result.converged and len(rows) > arm.n:  # type: ignore[attr-defined]
             obj["message"] = f"{obj.get('message', '')}; {_cannot_meet_sentence(arm, len(rows))}".lstrip("; ")
         if trace:
             obj["trace"] = result.trace
         echo_json(obj)
     else:
         _print_result(arm, result, options, rows)
-    if not result.converged:
-        if as_json:
-            note(f"Not converged: {result.message}")
-        click.get_current_context().exit(EXIT_NOT_CONVERGED)
+    if result.converged:
+        return 0
+    if as_json:
+        note(f"Not converged: {result.message}")
+    return EXIT_NOT_CONVERGED
 
 
 ik.interrupt_report = _interrupt_report
