@@ -66,10 +66,6 @@ class CandidateLayout:
 
         return "".join(dumps(to_record(self.problem, arm.code, res, arm.duplicates)) + "\n" for arm, res in results)
 
-    def partial_ok(self, text: str) -> bool:
-        """A last line without its line end is a record cut by an interrupt: ``--resume`` drops it."""
-        return text.lstrip().startswith("{")
-
     def scan(self, text: str) -> CandidateLine:
         from rmms_cli.design.records import from_record
 
@@ -284,9 +280,42 @@ def search(
     shows the best), 2 invalid input, 130 interrupted (the output file keeps every
     finished candidate; continue with --resume).
     """
-    from rmms_cli.design.records import dumps, to_record
-    from rmms_cli.design.search import DEFAULT_BUDGET, MAX_BUDGET, MAX_MAX_CANDIDATES, Search
+    from rmms_cli.design.search import DEFAULT_BUDGET, Search
     from rmms_cli.design.space import load_search
+
+    _check_search_options(search_file, top, output, resume, write_top, workers, scheduler, connect_timeout,
+                          max_candidates, budget, seed)
+    problem = load_search(search_file).with_seed(seed)
+    k = max(top, write_top[0] if write_top else 0)
+    layout = CandidateLayout(problem)
+    done = _kept(output, layout) if output is not None and resume and os.path.exists(output) else None
+    progress = _Progress(enabled=True)
+    executor = _executor(workers, scheduler, connect_timeout)
+    run = Search(
+        problem,
+        executor,
+        k=k,
+        strategy=strategy,
+        max_candidates=max_candidates,
+        budget=DEFAULT_BUDGET if budget is None else budget,
+        done=done,
+        done_source=output,
+        progress=progress,
+    )
+    progress.search = run
+    interrupted = _run_search(run, executor, progress, layout, search_file, output, resume)
+    _report(run, problem, top, as_json, output, write_top, interrupted)
+    if interrupted is not None:
+        click.get_current_context().exit(EXIT_INTERRUPTED)
+    if not run.any_reaches_all():
+        click.get_current_context().exit(EXIT_NOT_CONVERGED)
+
+
+def _check_search_options(search_file: str, top: int, output: str | None, resume: bool,
+                          write_top: tuple[int, str] | None, workers: int | None, scheduler: str | None,
+                          connect_timeout: float, max_candidates: int, budget: int | None, seed: int) -> None:
+    """Every option within its bounds, and the combinations that make sense (in the order of the help text)."""
+    from rmms_cli.design.search import MAX_BUDGET, MAX_MAX_CANDIDATES
 
     _check_range("--top", top, 1, MAX_TOP)
     _check_range("--workers", workers, 1, MAX_WORKERS)
@@ -306,29 +335,16 @@ def search(
     if output is not None and os.path.exists(output) and os.path.exists(search_file) and os.path.samefile(output, search_file):
         raise UserError(f"{output}: the output file is the search file")
 
-    problem = load_search(search_file).with_seed(seed)
-    k = max(top, write_top[0] if write_top else 0)
-    layout = CandidateLayout(problem)
-    done = _kept(output, layout) if output is not None and resume and os.path.exists(output) else None
-    progress = _Progress(enabled=True)
+
+def _run_search(run: object, executor: object, progress: object, layout: object, search_file: str,
+                output: str | None, resume: bool) -> int | None:
+    """Evaluate the candidates (into the output file through the batch runner, if any); the signal number that
+    interrupted the run (0: named by the runner's summary), or None."""
     interrupted: int | None = None
-    executor = _executor(workers, scheduler, connect_timeout)
-    run = Search(
-        problem,
-        executor,
-        k=k,
-        strategy=strategy,
-        max_candidates=max_candidates,
-        budget=DEFAULT_BUDGET if budget is None else budget,
-        done=done,
-        done_source=output,
-        progress=progress,
-    )
-    progress.search = run
 
     def chunks() -> Iterator[Chunk]:
         position = 0
-        for pairs in run.records():
+        for pairs in run.records():  # type: ignore[attr-defined]
             position += len(pairs)
             yield Chunk([arm.code for arm, _ in pairs], [None] * len(pairs), pairs, [], position)
 
@@ -347,8 +363,7 @@ def search(
                 progress=False,
                 key_label="candidates",
             )
-            status = run_batch(spec)
-            if status == EXIT_INTERRUPTED:
+            if run_batch(spec) == EXIT_INTERRUPTED:
                 interrupted = 0  # the runner's summary line names the signal
         else:
             with _SignalGuard():
@@ -359,30 +374,34 @@ def search(
                     interrupted = exc.signum
         cancel = interrupted is not None
     finally:
-        progress.close()
+        progress.close()  # type: ignore[attr-defined]
         with contextlib.suppress(BatchInterrupted):
-            executor.close(cancel=cancel)
+            executor.close(cancel=cancel)  # type: ignore[attr-defined]
+    return interrupted
 
-    if output is not None and run.done and interrupted is None:
+
+def _report(run: object, problem: object, top: int, as_json: bool, output: str | None,
+            write_top: tuple[int, str] | None, interrupted: int | None) -> None:
+    """The ranking (a table, or JSON Lines), the --write-top files and the summary lines on stderr."""
+    from rmms_cli.design.records import dumps, to_record
+
+    if output is not None and run.done and interrupted is None:  # type: ignore[attr-defined]
         note(
-            f"Warning: {len(run.done)} candidate(s) of {output} were not proposed by this search (another --seed or "
+            f"Warning: {len(run.done)} candidate(s) of {output} were not proposed by this search (another --seed or "  # type: ignore[attr-defined]
             "--budget?); they stay in the file and are left out of the ranking"
         )
-    ranking = run.ranking(top)
+    ranking = run.ranking(top)  # type: ignore[attr-defined]
     if as_json:
         for rank, arm in enumerate(ranking, 1):
             record = to_record(problem, arm.code, arm.result, arm.duplicates)
             click.echo(dumps({"rank": rank, **record}))
     else:
-        what = "arms" if run.stats.strategy == "exhaustive" else "arms evaluated"
-        title = f"{problem.name}: best {len(ranking)} of {run.stats.distinct:,} {what} (objective: {', '.join(problem.objective)})"
+        what = "arms" if run.stats.strategy == "exhaustive" else "arms evaluated"  # type: ignore[attr-defined]
+        title = (f"{problem.name}: best {len(ranking)} of {run.stats.distinct:,} {what} "  # type: ignore[attr-defined]
+                 f"(objective: {', '.join(problem.objective)})")  # type: ignore[attr-defined]
         console().print(_table(run, ranking, title))
     if write_top is not None and interrupted is None:
         paths = _write_top(run, write_top[0], write_top[1])
         note(f"wrote {len(paths)} assembly file{'s' if len(paths) != 1 else ''} to {write_top[1]}")
     for line in _summary(run, interrupted):
         note(line)
-    if interrupted is not None:
-        click.get_current_context().exit(EXIT_INTERRUPTED)
-    if not run.any_reaches_all():
-        click.get_current_context().exit(EXIT_NOT_CONVERGED)

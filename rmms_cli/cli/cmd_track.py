@@ -181,8 +181,56 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     waypoint not reached, bad path row; every earlier row is written), 2 invalid
     input, 130 interrupted (every row written so far is kept).
     """
+    from rmms_cli.ik.tracking import Tracker, Waypoint
+
+    options = _track_options(path_file, line, output, as_json, compare, plot_path, step, angle_step, max_joint_step,
+                             null_space, null_gain, method, eps, max_iter, mu, lambda0, damping, task, restarts, seed)
+    arm = load_arm(config, urdf_base, urdf_tip)
+    q0 = None
+    if q0_text is not None:
+        q0 = joint_values_from_user(arm, parse_numbers(q0_text, "--q0", arm.n, "joint values (deg | m)"), rad)
+        for msg in limit_violations(arm, q0):
+            warn(f"--q0: {msg}; the start is brought inside the limits")
+    if line is not None:
+        timed = False
+        waypoints = [Waypoint(_pose_from_text(line[0], "--line START", rad), None, "--line START"),
+                     Waypoint(_pose_from_text(line[1], "--line END", rad), None, "--line END")]
+    else:
+        timed, waypoints = read_path(path_file)
+    tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=arm.chain.velocity)
+    history, stats, interrupted = _follow(tracker, arm, output, timed, keep_rows=plot_path is not None)
+    for v in tracker.violations[:20]:
+        unit = "m/s" if arm.chain.prismatic[v.joint] else "°/s"
+        conv = 1.0 if arm.chain.prismatic[v.joint] else 180.0 / math.pi
+        warn(f"row {v.index}: joint {v.joint + 1} ({arm.chain.joint_names[v.joint]}) moves at {v.speed * conv:.4g} {unit}, over its velocity limit of {v.limit * conv:.4g} {unit}")
+    if len(tracker.violations) > 20:
+        warn(f"{len(tracker.violations) - 20} more velocity violations")
+    if plot_path is not None and not interrupted:
+        runs = {method: history}
+        if compare:
+            other = "pinv" if method == "sr" else "sr"
+            again = Tracker(arm.dh, _replay(line, path_file, rad), q0, _with_method(options, other), joint_names=arm.chain.joint_names)
+            runs[other] = list(again.rows())
+        _plot(runs, plot_path, arm)
+    if output is not None:
+        report_written(output, f"{stats.count} rows")
+    if tracker.stop is not None and not interrupted:
+        note(f"Stopped: {tracker.stop.message}")
+    note(_summary(arm, tracker, stats, interrupted))
+    if interrupted:
+        click.get_current_context().exit(EXIT_INTERRUPTED)
+    if tracker.stop is not None:
+        click.get_current_context().exit(EXIT_NOT_CONVERGED)
+
+
+def _track_options(path_file: str | None, line: tuple[str, str] | None, output: str | None, as_json: bool,
+                   compare: bool, plot_path: str | None, step: float, angle_step: float, max_joint_step: float,
+                   null_space: str | None, null_gain: float, method: str, eps: float | None, max_iter: int | None,
+                   mu: float | None, lambda0: float | None, damping: float | None, task: str, restarts: int | None,
+                   seed: int | None) -> object:
+    """The checked TrackOptions of the flags (an error names the flag), after the checks of their combinations."""
     from rmms_cli.ik import IKOptions
-    from rmms_cli.ik.tracking import TrackOptions, Tracker, Waypoint, check_track_options
+    from rmms_cli.ik.tracking import TrackOptions, check_track_options
 
     if (path_file is None) == (line is None):
         raise UserError("give exactly one of --path FILE or --line START END")
@@ -213,26 +261,19 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
         null_space=null_space,
         null_gain=null_gain,
     )
-    _names = {"step": "--step", "angle_step": "--angle-step", "max_joint_step": "--max-joint-step", "max_joint_step_prismatic": "--max-joint-step",
-              "null_gain": "--null-gain", "null_space": "--null-space"}
+    names = {"step": "--step", "angle_step": "--angle-step", "max_joint_step": "--max-joint-step", "max_joint_step_prismatic": "--max-joint-step",
+             "null_gain": "--null-gain", "null_space": "--null-space"}
     try:
         check_track_options(options)
     except RmmsInputError as exc:
-        raise UserError(f"{_names.get(exc.source or '', '--' + str(exc.source).replace('_', '-'))}: {exc.message}") from None
+        raise UserError(f"{names.get(exc.source or '', '--' + str(exc.source).replace('_', '-'))}: {exc.message}") from None
+    return options
 
-    arm = load_arm(config, urdf_base, urdf_tip)
-    q0 = None
-    if q0_text is not None:
-        q0 = joint_values_from_user(arm, parse_numbers(q0_text, "--q0", arm.n, "joint values (deg | m)"), rad)
-        for msg in limit_violations(arm, q0):
-            warn(f"--q0: {msg}; the start is brought inside the limits")
-    if line is not None:
-        timed = False
-        waypoints = [Waypoint(_pose_from_text(line[0], "--line START", rad), None, "--line START"),
-                     Waypoint(_pose_from_text(line[1], "--line END", rad), None, "--line END")]
-    else:
-        timed, waypoints = read_path(path_file)
 
+def _follow(tracker: object, arm: object, output: str | None, timed: bool, keep_rows: bool,
+            ) -> tuple[list, "_Stats", bool]:
+    """Run the tracker, writing each row whole (to -o FILE or stdout); the rows kept for a plot, the statistics and
+    whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
     fh: IO[str]
     if output is not None:
         try:
@@ -242,18 +283,16 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     else:
         fh = sys.stdout
     writer = _Writer(fh, output is not None and output.lower().endswith(".csv"), arm, timed)
-    tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=arm.chain.velocity)
     history: list = []
     stats = _Stats()
     interrupted = False
-    # Ctrl-C (SIGINT) sets a flag; the loop ends after the row it is computing is written whole.
     signals: list[int] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
     try:
-        for row in tracker.rows():
+        for row in tracker.rows():  # type: ignore[attr-defined]
             writer.write(row)
             stats.add(row)
-            if plot_path is not None:
+            if keep_rows:
                 history.append(row)
             if signals:
                 interrupted = True
@@ -268,28 +307,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
             signal.signal(signal.SIGINT, previous)
         if output is not None:
             fh.close()
-    for v in tracker.violations[:20]:
-        unit = "m/s" if arm.chain.prismatic[v.joint] else "°/s"
-        conv = 1.0 if arm.chain.prismatic[v.joint] else 180.0 / math.pi
-        warn(f"row {v.index}: joint {v.joint + 1} ({arm.chain.joint_names[v.joint]}) moves at {v.speed * conv:.4g} {unit}, over its velocity limit of {v.limit * conv:.4g} {unit}")
-    if len(tracker.violations) > 20:
-        warn(f"{len(tracker.violations) - 20} more velocity violations")
-    if plot_path is not None and not interrupted:
-        runs = {method: history}
-        if compare:
-            other = "pinv" if method == "sr" else "sr"
-            again = Tracker(arm.dh, _replay(line, path_file, rad), q0, _with_method(options, other), joint_names=arm.chain.joint_names)
-            runs[other] = list(again.rows())
-        _plot(runs, plot_path, arm)
-    if output is not None:
-        report_written(output, f"{stats.count} rows")
-    if tracker.stop is not None and not interrupted:
-        note(f"Stopped: {tracker.stop.message}")
-    note(_summary(arm, tracker, stats, interrupted))
-    if interrupted:
-        click.get_current_context().exit(EXIT_INTERRUPTED)
-    if tracker.stop is not None:
-        click.get_current_context().exit(EXIT_NOT_CONVERGED)
+    return history, stats, interrupted
 
 
 def _main_thread() -> bool:

@@ -32,7 +32,7 @@ import numpy as np
 from rmms_cli.design.objectives import DEFAULT_OBJECTIVE, DIRECTION, OBJECTIVES
 from rmms_cli.errors import RmmsInputError, suggest
 from rmms_cli.formats.yaml_reader import load_yaml_document
-from rmms_cli.formats.yaml_schema import _Ctx, _describe, _join, _kind_of, _parse_modules, _units, load_catalog
+from rmms_cli.formats.yaml_schema import _Ctx, _describe, _kind_of, _parse_modules, _units, load_catalog
 from rmms_cli.modular.assembly import Assembly, CatalogEntry, JointModule, Module, ParametricModule, Stage
 from rmms_cli.typing import FloatArray
 

@@ -25,7 +25,9 @@ def test_rpy_round_trip(rpy):
     R = se3.rpy_to_matrix(*rpy)
     assert se3.rotation_error(R) < 1e-12
     np.testing.assert_allclose(se3.rpy_to_matrix(*se3.matrix_to_rpy(R)), R, atol=1e-12)
-    np.testing.assert_allclose(se3.rpy_to_matrix_batch(np.array(rpy)), R, atol=1e-15)
+    # The closed form of the batch against the product of the single form: the same up to rounding of a few
+    # products of unit-size numbers (hypothesis found 1.04e-15 at roll = yaw = π - 4e-16).
+    np.testing.assert_allclose(se3.rpy_to_matrix_batch(np.array(rpy)), R, rtol=0, atol=4e-15)
 
 
 def test_rpy_is_urdf_convention():

@@ -316,7 +316,6 @@ class AnalyticSolver:
         best_q: FloatArray, best_p2: FloatArray, best_f2: FloatArray,
     ) -> Solutions:
         """Wrap the exact candidates (M, N) of targets tidx (M,) into the limits, expand the copies, sort."""
-        N = self.n
         lo, hi, two_pi = self.lo, self.hi, _TWO_PI
         slack = LIMIT_SLACK * self.col_scale
         revolute = ~self.prismatic
