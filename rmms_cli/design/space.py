@@ -32,7 +32,7 @@ import numpy as np
 from rmms_cli.design.objectives import DEFAULT_OBJECTIVE, DIRECTION, OBJECTIVES
 from rmms_cli.errors import RmmsInputError, suggest
 from rmms_cli.formats.yaml_reader import load_yaml_document
-from rmms_cli.formats.yaml_schema import _Ctx, _describe, _kind_of, _parse_modules, _units, load_catalog
+from rmms_cli.formats.yaml_schema import SchemaContext, describe_value, kind_of, parse_modules, parse_units, load_catalog
 from rmms_cli.modular.assembly import Assembly, CatalogEntry, JointModule, Module, ParametricModule, Stage
 from rmms_cli.typing import FloatArray
 
@@ -364,25 +364,25 @@ def _fmt(x: float) -> str:
 # Reading the search file
 
 
-def _int(ctx: _Ctx, value: Any, path: str, lo: int, hi: int, what: str) -> int:
+def _int(ctx: SchemaContext, value: Any, path: str, lo: int, hi: int, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         else:
-            raise ctx.error(path, f"expected an integer ({what}), got {_describe(value)}")
+            raise ctx.error(path, f"expected an integer ({what}), got {describe_value(value)}")
     if not lo <= value <= hi:
         raise ctx.error(path, f"expected an integer from {lo} to {hi} ({what}), got {value}")
     return int(value)
 
 
-def _name_list(ctx: _Ctx, value: Any, path: str, known: Sequence[str], where: str) -> list[str]:
+def _name_list(ctx: SchemaContext, value: Any, path: str, known: Sequence[str], where: str) -> list[str]:
     if not isinstance(value, list) or not value:
-        raise ctx.error(path, f"expected a non-empty list of module names, got {_describe(value)}")
+        raise ctx.error(path, f"expected a non-empty list of module names, got {describe_value(value)}")
     out: list[str] = []
     for k, name in enumerate(value):
         p = f"{path}[{k}]"
         if not isinstance(name, str) or not name:
-            raise ctx.error(p, f"expected a module name (a string), got {_describe(name)}")
+            raise ctx.error(p, f"expected a module name (a string), got {describe_value(name)}")
         if name not in known:
             raise ctx.error(p, f"unknown module {name!r}{suggest(name, known)} ({where})")
         if name in out:
@@ -421,7 +421,7 @@ def read_targets(path: str) -> tuple[FloatArray, tuple[int, ...]]:
     return T, tuple(rows)
 
 
-def _read_ik(ctx: _Ctx, value: Any) -> dict:
+def _read_ik(ctx: SchemaContext, value: Any) -> dict:
     ik = dict(DEFAULT_IK)
     if value is None:
         return ik
@@ -439,23 +439,23 @@ def _read_ik(ctx: _Ctx, value: Any) -> dict:
         ik["eps"] = eps
     if value.get("analytic") is not None:
         if not isinstance(value["analytic"], bool):
-            raise ctx.error("ik.analytic", f"expected true or false, got {_describe(value['analytic'])}")
+            raise ctx.error("ik.analytic", f"expected true or false, got {describe_value(value['analytic'])}")
         ik["analytic"] = value["analytic"]
     if value.get("method") is not None:
         method = value["method"]
         if method not in ("sr", "pinv"):
-            raise ctx.error("ik.method", f"expected 'sr' or 'pinv', got {_describe(method)}{suggest(method, ['sr', 'pinv'])}")
+            raise ctx.error("ik.method", f"expected 'sr' or 'pinv', got {describe_value(method)}{suggest(method, ['sr', 'pinv'])}")
         ik["method"] = method
     return ik
 
 
-def _read_objective(ctx: _Ctx, value: Any, options: Sequence[ModuleOption]) -> tuple[str, ...]:
+def _read_objective(ctx: SchemaContext, value: Any, options: Sequence[ModuleOption]) -> tuple[str, ...]:
     if value is None:
         return DEFAULT_OBJECTIVE
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not value:
-        raise ctx.error("objective", f"expected a list of objective keys ({', '.join(OBJECTIVES)}), got {_describe(value)}")
+        raise ctx.error("objective", f"expected a list of objective keys ({', '.join(OBJECTIVES)}), got {describe_value(value)}")
     out: list[str] = []
     for k, key in enumerate(value):
         p = f"objective[{k}]"
@@ -471,11 +471,11 @@ def _read_objective(ctx: _Ctx, value: Any, options: Sequence[ModuleOption]) -> t
     return tuple(out)
 
 
-def _read_sigmas(ctx: _Ctx, value: Any, angle_scale: float) -> tuple[float, ...]:
+def _read_sigmas(ctx: SchemaContext, value: Any, angle_scale: float) -> tuple[float, ...]:
     if value is None:
         return (0.0,)
     if not isinstance(value, list) or not value:
-        raise ctx.error("space.sigmas", f"expected a non-empty list of twist angles, got {_describe(value)}")
+        raise ctx.error("space.sigmas", f"expected a non-empty list of twist angles, got {describe_value(value)}")
     if len(value) > MAX_SIGMAS:
         raise ctx.error("space.sigmas", f"{len(value)} twists is more than the limit of {MAX_SIGMAS}")
     out: list[float] = []
@@ -489,7 +489,7 @@ def _read_sigmas(ctx: _Ctx, value: Any, angle_scale: float) -> tuple[float, ...]
     return tuple(out)
 
 
-def _read_params(ctx: _Ctx, value: Any, modules: dict[str, CatalogEntry], used: Sequence[str]) -> dict[str, dict[str, list[float]]]:
+def _read_params(ctx: SchemaContext, value: Any, modules: dict[str, CatalogEntry], used: Sequence[str]) -> dict[str, dict[str, list[float]]]:
     """``space.params``: the values each use of a parametric module may take.
 
     ``{MODULE.PARAMETER: [values]}``, the values in the search file's units (a
@@ -523,7 +523,7 @@ def _read_params(ctx: _Ctx, value: Any, modules: dict[str, CatalogEntry], used: 
         if name not in used:
             raise ctx.error(p, f"module {name!r} is not in space.modules")
         if not isinstance(raw, list) or not raw:
-            raise ctx.error(p, f"expected a non-empty list of values, got {_describe(raw)}")
+            raise ctx.error(p, f"expected a non-empty list of values, got {describe_value(raw)}")
         if len(raw) > MAX_PARAM_VALUES:
             raise ctx.error(p, f"{len(raw)} values is more than the limit of {MAX_PARAM_VALUES}")
         values: list[float] = []
@@ -543,7 +543,7 @@ def _read_params(ctx: _Ctx, value: Any, modules: dict[str, CatalogEntry], used: 
     return out
 
 
-def _options(ctx: _Ctx, name: str, entry: CatalogEntry, swept: dict[str, list[float]] | None) -> list[ModuleOption]:
+def _options(ctx: SchemaContext, name: str, entry: CatalogEntry, swept: dict[str, list[float]] | None) -> list[ModuleOption]:
     """The options of one module of ``space.modules``: itself, or one per combination of its swept parameters."""
     if not isinstance(entry, ParametricModule):
         return [ModuleOption(name=name, module=entry, length=_module_length(entry), mass=getattr(entry, "mass", None))]
@@ -572,14 +572,14 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
     source = str(path)
     doc = load_yaml_document(path)
     data = doc.data
-    ctx = _Ctx(source, doc=doc)
+    ctx = SchemaContext(source, doc=doc)
     if data is None:
         raise ctx.error("", "the file is empty: expected a search (a mapping with 'task' and 'space')")
     if not isinstance(data, dict):  # maybe not YAML at all: say what it is, never quote it
-        raise ctx.error("", f"not a YAML search file: expected a mapping with 'task' and 'space', got {_kind_of(data)}")
+        raise ctx.error("", f"not a YAML search file: expected a mapping with 'task' and 'space', got {kind_of(data)}")
     ctx.mapping(data, "", _SEARCH_KEYS, "a search with 'task', 'space' and 'objective'")
-    length_scale, angle_scale = _units(ctx, data.get("units"))
-    ctx = _Ctx(source, length_scale, angle_scale, doc)
+    length_scale, angle_scale = parse_units(ctx, data.get("units"))
+    ctx = SchemaContext(source, length_scale, angle_scale, doc)
     base_dir = Path(source).parent
 
     modules: dict[str, Module] = {}
@@ -592,7 +592,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         modules.update(load_catalog(cat))
         catalog_path = str(cat)
     if data.get("modules") is not None:
-        modules.update(_parse_modules(ctx, data["modules"], "modules"))
+        modules.update(parse_modules(ctx, data["modules"], "modules"))
     if not modules:
         raise ctx.error("catalog", "no modules: give a 'catalog' file or an inline 'modules' mapping")
     names = list(modules)
@@ -607,7 +607,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         raise ctx.error("task.targets", f"{what}: {targets_path}")
     task = task_section.get("task", "full")
     if not isinstance(task, str):
-        raise ctx.error("task.task", f"expected full, position, planar or a mask like xyz+yaw, got {_describe(task)}")
+        raise ctx.error("task.task", f"expected full, position, planar or a mask like xyz+yaw, got {describe_value(task)}")
     from rmms_cli.kinematics.jacobian import parse_task
 
     try:
@@ -622,7 +622,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
     if isinstance(joints_raw, int) and not isinstance(joints_raw, bool):
         joints_raw = [joints_raw, joints_raw]
     if not isinstance(joints_raw, list) or len(joints_raw) != 2:
-        raise ctx.error("space.joints", f"expected [min, max] number of joint modules, got {_describe(joints_raw)}")
+        raise ctx.error("space.joints", f"expected [min, max] number of joint modules, got {describe_value(joints_raw)}")
     jmin = _int(ctx, joints_raw[0], "space.joints[0]", 1, MAX_SPACE_JOINTS, "fewest joint modules")
     jmax = _int(ctx, joints_raw[1], "space.joints[1]", 1, MAX_SPACE_JOINTS, "most joint modules")
     if jmin > jmax:

@@ -44,7 +44,7 @@ _JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "description",
 _SEQUENCE_ITEM = re.compile(r"sequence\[(\d+)\]")
 
 
-class _Ctx:
+class SchemaContext:
     """Where we are in a file: its name, its units, and helpers that raise located errors.
 
     With the loaded ``doc``, every key path in a message also gives the line it
@@ -75,10 +75,10 @@ class _Ctx:
 
     def mapping(self, value: Any, path: str, allowed: set[str], what: str) -> dict:
         if not isinstance(value, dict):
-            raise self.error(path, f"expected a mapping ({what}), got {_describe(value)}")
+            raise self.error(path, f"expected a mapping ({what}), got {describe_value(value)}")
         for key in value:
             if not isinstance(key, str):
-                raise self.error(path, f"keys must be strings, got {_describe(key)}")
+                raise self.error(path, f"keys must be strings, got {describe_value(key)}")
             if key not in allowed:
                 raise self.error(_join(path, key), f"unknown key {quote(key)}{suggest(key, allowed)}; allowed: {', '.join(sorted(allowed))}")
         return value
@@ -90,18 +90,18 @@ class _Ctx:
 
     def string(self, value: Any, path: str) -> str:
         if not isinstance(value, str) or not value.strip():
-            raise self.error(path, f"expected a non-empty string, got {_describe(value)}")
+            raise self.error(path, f"expected a non-empty string, got {describe_value(value)}")
         return value
 
     def number(self, value: Any, path: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(path, f"expected a number, got {_describe(value)}")
+            raise self.error(path, f"expected a number, got {describe_value(value)}")
         try:
             x = float(value)
         except OverflowError:
             x = math.inf
         if not math.isfinite(x) or abs(x) > MAX_ABS_VALUE:
-            raise self.error(path, f"expected a finite number of magnitude at most {MAX_ABS_VALUE:g}, got {_describe(value)}")
+            raise self.error(path, f"expected a finite number of magnitude at most {MAX_ABS_VALUE:g}, got {describe_value(value)}")
         return x
 
     def transform(self, value: Any, path: str) -> np.ndarray:
@@ -145,7 +145,8 @@ def _split_path(path: str, doc: YamlDocument) -> tuple[str | int, ...]:
     return tuple(parts)
 
 
-def _describe(value: Any) -> str:
+def describe_value(value: Any) -> str:
+    """A value from a user's file as an error message quotes it: its type and repr (shortened), or ``nothing (null)``."""
     if value is None:
         return "nothing (null)"
     text = repr(value)
@@ -154,7 +155,7 @@ def _describe(value: Any) -> str:
     return f"{type(value).__name__} {text}"
 
 
-def _kind_of(value: Any) -> str:
+def kind_of(value: Any) -> str:
     """What a whole document is, without quoting its content (it may be a file that is not YAML at all)."""
     if isinstance(value, str):
         return f"plain text ({len(value)} characters)"
@@ -165,7 +166,8 @@ def _kind_of(value: Any) -> str:
 
 
 
-def _units(ctx: _Ctx, value: Any) -> tuple[float, float]:
+def parse_units(ctx: SchemaContext, value: Any) -> tuple[float, float]:
+    """The ``units:`` section: (metres per length unit, radians per angle unit); metres and degrees by default."""
     if value is None:
         return 1.0, ANGLE_UNITS["deg"]
     units = ctx.mapping(value, "units", {"length", "angle"}, "length and angle units")
@@ -178,7 +180,7 @@ def _units(ctx: _Ctx, value: Any) -> tuple[float, float]:
     return LENGTH_UNITS[length], ANGLE_UNITS[angle]
 
 
-def _parse_mass(ctx: _Ctx, spec: dict, path: str, params: dict[str, float] | None = None) -> Any:
+def _parse_mass(ctx: SchemaContext, spec: dict, path: str, params: dict[str, float] | None = None) -> Any:
     """``mass`` (kg): None, a number, or (parametric modules) a formula over the parameters."""
     value = spec.get("mass")
     mpath = _join(path, "mass")
@@ -206,7 +208,7 @@ def _parse_mass(ctx: _Ctx, spec: dict, path: str, params: dict[str, float] | Non
 _TRANSFORM_KEYS = {"link": ("L",), "joint": ("Jo", "Ju")}
 
 
-def _parse_parametric(ctx: _Ctx, name: str, spec: dict, path: str, kind: str) -> ParametricModule:
+def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind: str) -> ParametricModule:
     """A module with ``params: {name: default}`` and ``{name}`` placeholders in its transforms."""
     # Everything but the transforms, the parameters and the mass is validated as for a plain module.
     plain = _parse_module(ctx, name, {**spec, "params": None, "mass": None, **{k: "I" for k in _TRANSFORM_KEYS[kind] if k in spec}}, path)
@@ -255,9 +257,9 @@ def _parse_parametric(ctx: _Ctx, name: str, spec: dict, path: str, kind: str) ->
     return module
 
 
-def _parse_module(ctx: _Ctx, name: str, spec: Any, path: str) -> CatalogEntry:
+def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> CatalogEntry:
     if not isinstance(spec, dict):
-        raise ctx.error(path, f"expected a mapping describing the module, got {_describe(spec)}")
+        raise ctx.error(path, f"expected a mapping describing the module, got {describe_value(spec)}")
     kind = ctx.require(spec, "kind", path, "'link' or 'joint'")
     if kind in ("link", "joint") and spec.get("params") is not None:
         return _parse_parametric(ctx, name, spec, path, kind)
@@ -266,11 +268,11 @@ def _parse_module(ctx: _Ctx, name: str, spec: Any, path: str) -> CatalogEntry:
         L = ctx.transform(ctx.require(spec, "L", path, "the link transform, lower -> upper connector"), _join(path, "L"))
         return LinkModule(name=name, L=L, mass=_parse_mass(ctx, spec, path))
     if kind != "joint":
-        raise ctx.error(_join(path, "kind"), f"expected 'link' or 'joint', got {_describe(kind)}{suggest(kind, ['link', 'joint'])}")
+        raise ctx.error(_join(path, "kind"), f"expected 'link' or 'joint', got {describe_value(kind)}{suggest(kind, ['link', 'joint'])}")
     ctx.mapping(spec, path, _JOINT_KEYS, "a joint module")
     joint = ctx.require(spec, "joint", path, "'revolute' or 'prismatic'")
     if joint not in ("revolute", "prismatic"):
-        raise ctx.error(_join(path, "joint"), f"expected 'revolute' or 'prismatic', got {_describe(joint)}{suggest(joint, ['revolute', 'prismatic'])}")
+        raise ctx.error(_join(path, "joint"), f"expected 'revolute' or 'prismatic', got {describe_value(joint)}{suggest(joint, ['revolute', 'prismatic'])}")
     try:
         Jo = ctx.transform(ctx.require(spec, "Jo", path, "lower connector -> joint origin"), _join(path, "Jo"))
     except RmmsInputError as exc:
@@ -283,7 +285,7 @@ def _parse_module(ctx: _Ctx, name: str, spec: Any, path: str) -> CatalogEntry:
     if spec.get("limits") is not None:
         raw = spec["limits"]
         if not isinstance(raw, list) or len(raw) != 2:
-            raise ctx.error(lpath, f"expected [lower, upper], got {_describe(raw)}")
+            raise ctx.error(lpath, f"expected [lower, upper], got {describe_value(raw)}")
         scale = ctx.length_scale if joint == "prismatic" else ctx.angle_scale
         lo = ctx.number(raw[0], f"{lpath}[0]") * scale
         hi = ctx.number(raw[1], f"{lpath}[1]") * scale
@@ -301,13 +303,14 @@ def _parse_module(ctx: _Ctx, name: str, spec: Any, path: str) -> CatalogEntry:
     return JointModule(name=name, joint=joint, Jo=Jo, Ju=Ju, limits=limits, velocity=velocity, mass=_parse_mass(ctx, spec, path))
 
 
-def _parse_modules(ctx: _Ctx, value: Any, path: str) -> dict[str, CatalogEntry]:
+def parse_modules(ctx: SchemaContext, value: Any, path: str) -> dict[str, CatalogEntry]:
+    """The ``modules:`` mapping of a catalog (at key path ``path``): name -> module (SI units)."""
     if not isinstance(value, dict):
-        raise ctx.error(path, f"expected a mapping of module names to modules, got {_describe(value)}")
+        raise ctx.error(path, f"expected a mapping of module names to modules, got {describe_value(value)}")
     modules = {}
     for name, spec in value.items():
         if not isinstance(name, str) or not name:
-            raise ctx.error(path, f"module names must be strings, got {_describe(name)}")
+            raise ctx.error(path, f"module names must be strings, got {describe_value(name)}")
         modules[name] = _parse_module(ctx, name, spec, _join(path, name))
     return modules
 
@@ -321,19 +324,19 @@ def load_catalog(path: str | os.PathLike) -> dict[str, CatalogEntry]:
     source = str(path)
     doc = load_yaml_document(path)
     data = doc.data
-    ctx = _Ctx(source, doc=doc)
+    ctx = SchemaContext(source, doc=doc)
     if data is None:
         raise ctx.error("", "the file is empty: expected a module catalog (a mapping with 'modules')")
     if not isinstance(data, dict):
-        raise ctx.error("", f"not a YAML catalog: expected a mapping with 'modules', got {_kind_of(data)}")
+        raise ctx.error("", f"not a YAML catalog: expected a mapping with 'modules', got {kind_of(data)}")
     if "sequence" in data and "modules" not in data:
         raise ctx.error("", "this is an assembly (it has a 'sequence'), not a catalog: a catalog has a 'modules' mapping")
     if "modules" not in data:  # some other mapping (a config file, an .env): its keys are not shown
         raise ctx.error("", f"not a YAML catalog: expected a mapping with 'modules', got a mapping of {len(data)} other keys")
     ctx.mapping(data, "", _CATALOG_KEYS, "a module catalog with 'modules'")
-    length_scale, angle_scale = _units(ctx, data.get("units"))
-    ctx = _Ctx(source, length_scale, angle_scale, doc)
-    return _parse_modules(ctx, ctx.require(data, "modules", "", "the mapping of modules"), "modules")
+    length_scale, angle_scale = parse_units(ctx, data.get("units"))
+    ctx = SchemaContext(source, length_scale, angle_scale, doc)
+    return parse_modules(ctx, ctx.require(data, "modules", "", "the mapping of modules"), "modules")
 
 
 def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", doc: YamlDocument | None = None) -> Assembly:
@@ -350,11 +353,11 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
     doc
         The loaded document, for the lines in error messages (optional).
     """
-    ctx = _Ctx(source, doc=doc)
+    ctx = SchemaContext(source, doc=doc)
     if data is None:
         raise ctx.error("", "the file is empty: expected an assembly (a mapping with 'sequence')")
     if not isinstance(data, dict):
-        raise ctx.error("", f"not a YAML assembly: expected a mapping with 'sequence', got {_kind_of(data)}")
+        raise ctx.error("", f"not a YAML assembly: expected a mapping with 'sequence', got {kind_of(data)}")
     if "modules" in data and "sequence" not in data and "catalog" not in data and set(data) <= _CATALOG_KEYS:
         raise ctx.error(
             "",
@@ -362,8 +365,8 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
             "and names its catalog with 'catalog: <this file>' (see configs/)",
         )
     ctx.mapping(data, "", _ASSEMBLY_KEYS, "an assembly with 'sequence'")
-    length_scale, angle_scale = _units(ctx, data.get("units"))
-    ctx = _Ctx(source, length_scale, angle_scale, doc)
+    length_scale, angle_scale = parse_units(ctx, data.get("units"))
+    ctx = SchemaContext(source, length_scale, angle_scale, doc)
 
     modules: dict[str, CatalogEntry] = {}
     if data.get("catalog") is not None:
@@ -375,13 +378,13 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
             raise ctx.error("catalog", f"catalog file {why}: {cat_path}{relative}")
         modules.update(load_catalog(cat_path))
     if data.get("modules") is not None:
-        modules.update(_parse_modules(ctx, data["modules"], "modules"))
+        modules.update(parse_modules(ctx, data["modules"], "modules"))
     if not modules:
         raise ctx.error("catalog", "no modules: give a 'catalog' file or an inline 'modules' mapping")
 
     seq = ctx.require(data, "sequence", "", "the list of modules from base to tool")
     if not isinstance(seq, list):
-        raise ctx.error("sequence", f"expected a list of modules, got {_describe(seq)}")
+        raise ctx.error("sequence", f"expected a list of modules, got {describe_value(seq)}")
     if not seq:
         raise ctx.error("sequence", "the sequence is empty: list at least one joint module")
     check_arm_size(len(seq), 0, source, ctx.where("sequence"))
@@ -393,7 +396,7 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
         ctx.mapping(item, path, _STAGE_KEYS, "{module: NAME, sigma: ANGLE, params: {NAME: VALUE}}")
         name = ctx.require(item, "module", path, "the name of a module in the catalog")
         if not isinstance(name, str):
-            raise ctx.error(f"{path}.module", f"expected the name of a module (a string), got {_describe(name)}")
+            raise ctx.error(f"{path}.module", f"expected the name of a module (a string), got {describe_value(name)}")
         if name not in modules:
             raise ctx.error(f"{path}.module", f"unknown module {quote(name)}{suggest(name, modules)}")
         sigma = ctx.number(item["sigma"], f"{path}.sigma") * angle_scale if item.get("sigma") is not None else 0.0
@@ -414,7 +417,7 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
     )
 
 
-def _stage_module(ctx: _Ctx, entry: CatalogEntry, params: Any, path: str) -> Module:
+def _stage_module(ctx: SchemaContext, entry: CatalogEntry, params: Any, path: str) -> Module:
     """The module of one stage: a parametric module gets its defaults and the stage's ``params`` (file units)."""
     ppath = f"{path}.params"
     if not isinstance(entry, ParametricModule):
