@@ -1,8 +1,11 @@
-"""Every size and value bound on input, in one place (the README's limits table lists them all).
+"""The bounds on input shared by every format: sizes, nesting, module and joint counts, magnitudes, IK settings.
 
 The readers of every file format (YAML catalogs and assemblies, URDF, HRDF, the
-design-search file) and the command-line options take their bounds from here,
-so that one limit means the same thing whatever the input came in. A value
+design-search file) and the command-line options take these bounds from here,
+so that one limit means the same thing whatever the input came in. Bounds that
+belong to one feature (the search file and ``rmms search``, ``rmms track``, the
+formula language, HRDF includes) live next to its code; docs/security.md lists
+every bound with the constant that holds it. A value
 over a bound is a user's mistake (:class:`rmms_cli.errors.RmmsInputError`,
 exit status 2), never a long run or a crash.
 """
