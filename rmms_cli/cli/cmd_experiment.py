@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import click
 import numpy as np
 
@@ -54,13 +56,18 @@ def _method_json(r: dict) -> dict:
     return {k: v for k, v in r.items() if k not in ("omega", "q", "lambda")} | {"omega_path": r["omega"], "lambda_path": r["lambda"]}
 
 
+def _method_options(fn: Callable) -> Callable:
+    """The options both experiments take after --plot: --lambda0, --mu, --json and the config's."""
+    fn = config_options(fn)
+    fn = click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")(fn)
+    fn = click.option("--mu", type=float, default=None, help="μ of eq. 10 instead of the config's (default 1/√10, the paper's choice).")(fn)
+    return click.option("--lambda0", type=float, default=None, help="λ0 for sr instead of the config's (default 0.1·eps, the paper's choice).")(fn)
+
+
 @experiment.command("singularity")
 @click.argument("config", type=click.Path(dir_okay=False))
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Draw ω along the path for both methods into this image (needs matplotlib: pip install '.[plot]').")
-@click.option("--lambda0", type=float, default=None, help="λ0 for sr instead of the config's (default 0.1·eps, the paper's choice).")
-@click.option("--mu", type=float, default=None, help="μ of eq. 10 instead of the config's (default 1/√10, the paper's choice).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-@config_options
+@_method_options
 @user_errors
 def singularity(config: str, plot_path: str | None, lambda0: float | None, mu: float | None, as_json: bool, urdf_base: str | None, urdf_tip: str | None) -> None:
     """The paper's Table 1: from a nearly singular start toward the singularity, with pinv and with sr.
@@ -129,10 +136,7 @@ def _fraction_label(run: dict) -> str:
 @experiment.command("roundtrip")
 @click.argument("config", type=click.Path(dir_okay=False))
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Draw ω along the round trip for both methods into this image (needs matplotlib).")
-@click.option("--lambda0", type=float, default=None, help="λ0 for sr instead of the config's (default 0.1·eps, the paper's choice).")
-@click.option("--mu", type=float, default=None, help="μ of eq. 10 instead of the config's (default 1/√10, the paper's choice).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-@config_options
+@_method_options
 @user_errors
 def roundtrip(config: str, plot_path: str | None, lambda0: float | None, mu: float | None, as_json: bool, urdf_base: str | None, urdf_tip: str | None) -> None:
     """The paper's Figures 6-7: from a nearly singular start to a distant point and back, with pinv and with sr.

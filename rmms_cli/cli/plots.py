@@ -170,6 +170,18 @@ _KIND_STYLE = {
 _LABEL_FONT_PT = 8.5
 
 
+
+#: Dots per inch of every figure: a size in pixels is size / DPI inches.
+DPI = 100
+
+
+def _figure(size_px: tuple[int, int]) -> tuple[object, object]:
+    """A matplotlib figure of size_px (width, height) pixels at :data:`DPI`, and its Agg canvas."""
+    _, Figure, FigureCanvasAgg = _import_matplotlib()
+    fig = Figure(figsize=(size_px[0] / DPI, size_px[1] / DPI), dpi=DPI)
+    return fig, FigureCanvasAgg(fig)
+
+
 def place_labels(
     anchors: ArrayLike,
     sizes: ArrayLike,
@@ -284,7 +296,7 @@ def render_arm(
 
     if frames not in FRAME_CHOICES:
         raise ValueError(f"frames must be one of {FRAME_CHOICES}, got {frames!r}")
-    _, Figure, FigureCanvasAgg = _import_matplotlib()
+    _import_matplotlib()  # MatplotlibMissing before the 3-D toolkit is imported
     from mpl_toolkits.mplot3d import proj3d
 
     q = np.asarray(q, dtype=float)
@@ -300,9 +312,8 @@ def render_arm(
     triad = max(0.09 * arm_span, 0.035 * span)
     axis_half = 1.3 * triad
 
-    dpi = 100
-    fig = Figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
-    canvas = FigureCanvasAgg(fig)
+    dpi = DPI
+    fig, canvas = _figure(size_px)
     ax = fig.add_subplot(projection="3d")
     ax.computed_zorder = False  # draw in the order below: cloud, modules, axes, frames, labels
     ax.view_init(elev=view[0], azim=view[1])
@@ -411,10 +422,8 @@ def render_series(
     MatplotlibMissing
         When matplotlib is not installed.
     """
-    _, Figure, FigureCanvasAgg = _import_matplotlib()
-    dpi = 100
-    fig = Figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
-    FigureCanvasAgg(fig)
+    dpi = DPI
+    fig, _ = _figure(size_px)
     ax = fig.add_subplot()
     for name, values in series.items():
         v = np.asarray(values, dtype=float)
@@ -447,10 +456,8 @@ def render_track(
     MatplotlibMissing
         When matplotlib is not installed.
     """
-    _, Figure, FigureCanvasAgg = _import_matplotlib()
-    dpi = 100
-    fig = Figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
-    FigureCanvasAgg(fig)
+    dpi = DPI
+    fig, _ = _figure(size_px)
     axes = fig.subplots(3, 1, sharex=True)
     labels = {"omega": ("manipulability ω (scaled arm)", True), "lambda": ("λ (largest per sub-step)", False),
               "step": ("largest joint step (rad | m)", False)}
