@@ -22,16 +22,14 @@ from rmms_cli.cli.common import (
     echo_json,
     flag_errors,
     fmt_number,
-    joint_values_from_user,
     joint_values_to_user,
-    limit_violations,
     load_arm,
     new_table,
     note,
     parse_numbers,
+    start_option,
     styled,
     user_errors,
-    warn,
 )
 from rmms_cli.cli.batch import DEFAULT_CHUNK_SIZE
 from rmms_cli.errors import RmmsInputError
@@ -232,11 +230,7 @@ def ik(
     options, numeric_given = _ik_options(method, eps, max_iter, mu, lambda0, damping, task, restarts, seed, trace)
     rows = task_rows(options.task)
     arm = load_arm(config, urdf_base, urdf_tip)
-    q0 = None
-    if q0_text is not None:
-        q0 = joint_values_from_user(arm, parse_numbers(q0_text, "--q0", arm.n, "joint values (deg | m)"), rad)
-        for line in limit_violations(arm, q0):
-            warn(f"--q0: {line}; the start is brought inside the limits")
+    q0 = start_option(arm, q0_text, rad)
 
     from rmms_cli.cli import ik_analytic
 

@@ -27,12 +27,11 @@ from rmms_cli.cli.common import (
     Arm,
     UserError,
     config_options,
-    joint_values_from_user,
-    limit_violations,
     load_arm,
     note,
     parse_numbers,
     report_written,
+    start_option,
     stdout_is_broken,
     user_errors,
     warn,
@@ -186,11 +185,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     options = _track_options(path_file, line, output, as_json, compare, plot_path, step, angle_step, max_joint_step,
                              null_space, null_gain, method, eps, max_iter, mu, lambda0, damping, task, restarts, seed)
     arm = load_arm(config, urdf_base, urdf_tip)
-    q0 = None
-    if q0_text is not None:
-        q0 = joint_values_from_user(arm, parse_numbers(q0_text, "--q0", arm.n, "joint values (deg | m)"), rad)
-        for msg in limit_violations(arm, q0):
-            warn(f"--q0: {msg}; the start is brought inside the limits")
+    q0 = start_option(arm, q0_text, rad)
     if line is not None:
         timed = False
         waypoints = [Waypoint(_pose_from_text(line[0], "--line START", rad), None, "--line START"),

@@ -211,6 +211,17 @@ def limit_violations(arm: Arm, q: np.ndarray, tol: float = 1e-12) -> list[str]:
     return out
 
 
+def start_option(arm: Arm, text: str | None, radians: bool) -> np.ndarray | None:
+    """``--q0`` of ``rmms ik`` and ``rmms track``: SI joint values (N,), or None when not given. A value outside
+    its joint's limits is a warning (the solver brings the start inside them)."""
+    if text is None:
+        return None
+    q0 = joint_values_from_user(arm, parse_numbers(text, "--q0", arm.n, "joint values (deg | m)"), radians)
+    for line in limit_violations(arm, q0):
+        warn(f"--q0: {line}; the start is brought inside the limits")
+    return q0
+
+
 def clean(x: Any) -> Any:
     """Arrays and numpy scalars -> plain lists/floats for JSON; -0.0 becomes 0.0."""
     if isinstance(x, np.ndarray):
