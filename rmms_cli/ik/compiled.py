@@ -104,6 +104,8 @@ PARALLEL_MIN_TARGETS = 64
 #: A parallel batch is cut into pieces of at most this many targets, which the threads take one at a time (the
 #: pieces balance targets of unequal cost; Ctrl-C is seen between two pieces of the calling thread).
 PIECE_MAX = 64
+#: A batch on one thread runs in pieces of this many targets, so that Ctrl-C is seen between two of them.
+SERIAL_PIECE = 4096
 _POOL: concurrent.futures.ThreadPoolExecutor | None = None
 _POOL_KEY: tuple[int, int] | None = None  # (process id, workers): a forked child makes its own pool
 _POOL_LOCK = threading.Lock()
@@ -202,16 +204,17 @@ def run(dh: DHTable, targets: np.ndarray, q_starts: np.ndarray, options: IKOptio
     fn = COMPILED.solve_targets
 
     def solve(a: int, b: int) -> None:
-        fn(flat[a:b], q_starts[a:b], arm, opts, shift, traces[a:b], outs[a:b])
+        _call(fn, (flat[a:b], q_starts[a:b], arm, opts, shift, traces[a:b], outs[a:b]), quiet)
 
     threads = min(numba.get_num_threads(), B // (PARALLEL_MIN_TARGETS // 2)) if B >= PARALLEL_MIN_TARGETS else 1
+    if threads < 2:
+        for a in range(0, B, SERIAL_PIECE):
+            solve(a, min(a + SERIAL_PIECE, B))
+        return outs, traces
     first = 0 if fn.__name__ in _LOADED else 1  # the first call compiles or loads, once, in this thread
-    if first or threads < 2:
-        stop = B if threads < 2 else 1
-        _call(fn, (flat[:stop], q_starts[:stop], arm, opts, shift, traces[:stop], outs[:stop]), quiet)
-        first = stop
-    if first < B:
-        _parallel(lambda a, b: solve(first + a, first + b), B - first, threads)
+    if first:
+        solve(0, 1)
+    _parallel(lambda a, b: solve(first + a, first + b), B - first, threads)
     return outs, traces
 
 
