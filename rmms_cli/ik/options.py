@@ -291,7 +291,7 @@ def _plainly_fine(T: list[list[float]]) -> bool:
     (a, b, c, x), (d, e, f, y), (g, h, i, z), (l0, l1, l2, l3) = T
     tol = se3.RIGID_TOL
     # A finite sum means finite elements (an overflow only sends a finite pose to the exact test).
-    if not math.isfinite(a + b + c + x + d + e + f + y + g + h + i + z):
+    if not math.isfinite(a + b + c + x + d + e + f + y + g + h + i + z + l0 + l1 + l2 + l3):
         return False
     if max(abs(l0), abs(l1), abs(l2), abs(l3 - 1.0)) > tol:
         return False

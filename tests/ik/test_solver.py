@@ -301,6 +301,19 @@ def test_bad_targets_and_q0(arms):
         solve(dh, np.eye(4), np.full(6, np.nan))
 
 
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_element_anywhere_in_a_target_is_refused(arms, value):
+    """Every one of the 16 elements, the last row too (the one-target screen once let a NaN there through)."""
+    dh = arms["rmms_6dof"].dh
+    for k in range(16):
+        bad = np.eye(4)
+        bad.flat[k] = value
+        with pytest.raises(RmmsInputError, match="not a rigid transform"):
+            solve(dh, bad)
+        with pytest.raises(RmmsInputError, match="target 2: not a rigid transform"):
+            solve_batch(dh, np.stack([np.eye(4), bad]))
+
+
 def test_result_to_json_contract(arms):
     arm = arms["rmms_7dof"]
     T = modular_fk(arm.chain, np.radians([10, 20, 30, 40, 50, 60, 70]))
