@@ -312,7 +312,6 @@ def render_arm(
     triad = max(0.09 * arm_span, 0.035 * span)
     axis_half = 1.3 * triad
 
-    dpi = DPI
     fig, canvas = _figure(size_px)
     ax = fig.add_subplot(projection="3d")
     ax.computed_zorder = False  # draw in the order below: cloud, modules, axes, frames, labels
@@ -382,7 +381,7 @@ def render_arm(
 
     if labels:
         anchors_3d = np.array([lab[0] for lab in labels])
-        font_px = _LABEL_FONT_PT * dpi / 72.0
+        font_px = _LABEL_FONT_PT * DPI / 72.0
         sizes = np.array([[0.62 * font_px * len(lab[1]) + 2, 1.25 * font_px] for lab in labels])
         anchors = to_px(anchors_3d)
         obstacles = to_px(geo.points)
@@ -402,7 +401,7 @@ def render_arm(
                 bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none", "alpha": 0.7},
                 arrowprops={"arrowstyle": "-", "lw": 0.6, "color": colour, "alpha": 0.7, "shrinkA": 0, "shrinkB": 1},
             )
-    fig.savefig(output, dpi=dpi)
+    fig.savefig(output, dpi=DPI)
 
 
 def render_series(
@@ -422,7 +421,6 @@ def render_series(
     MatplotlibMissing
         When matplotlib is not installed.
     """
-    dpi = DPI
     fig, _ = _figure(size_px)
     ax = fig.add_subplot()
     for name, values in series.items():
@@ -436,7 +434,7 @@ def render_series(
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(output, dpi=dpi)
+    fig.savefig(output, dpi=DPI)
 
 
 def render_track(
@@ -456,7 +454,6 @@ def render_track(
     MatplotlibMissing
         When matplotlib is not installed.
     """
-    dpi = DPI
     fig, _ = _figure(size_px)
     axes = fig.subplots(3, 1, sharex=True)
     labels = {"omega": ("manipulability ω (scaled arm)", True), "lambda": ("λ (largest per sub-step)", False),
@@ -473,4 +470,4 @@ def render_track(
     axes[0].legend()
     axes[-1].set_xlabel("sub-step")
     fig.tight_layout()
-    fig.savefig(output, dpi=dpi)
+    fig.savefig(output, dpi=DPI)
