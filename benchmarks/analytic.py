@@ -51,7 +51,7 @@ REPO = HERE.parent
 if importlib.util.find_spec("rmms_cli") is None:  # running from a checkout without installing
     sys.path.insert(0, str(REPO))
 
-from rmms_cli.cli.common import load_arm  # noqa: E402
+from rmms_cli.arm import load_arm  # noqa: E402
 from rmms_cli.ik import solve_all  # noqa: E402
 from rmms_cli.ik.analytic import AnalyticSolver  # noqa: E402
 from rmms_cli.ik.analytic.model import ScrewChain  # noqa: E402

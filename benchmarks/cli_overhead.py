@@ -111,7 +111,7 @@ def startup(repeat: int) -> dict[str, tuple[float, float]]:
 
 
 def per_target(tmp: Path, sizes: list[int], repeat: int, base: float) -> list[dict]:
-    from rmms_cli.cli.common import load_arm
+    from rmms_cli.arm import load_arm
     from rmms_cli.ik import IKOptions, solve_batch
 
     rows = []
@@ -150,7 +150,7 @@ def per_target(tmp: Path, sizes: list[int], repeat: int, base: float) -> list[di
 
 
 def resume_scan(tmp: Path, count: int, repeat: int) -> dict[str, float]:
-    from rmms_cli.cli.common import load_arm
+    from rmms_cli.arm import load_arm
 
     arm = load_arm(str(ARM6))
     rng = np.random.default_rng(1)

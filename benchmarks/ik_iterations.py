@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from rmms_cli.modular.assembly import modular_fk
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.ik import IKOptions, apply_limits, solve_batch
 
 REPO = Path(__file__).resolve().parent.parent

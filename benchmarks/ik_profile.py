@@ -48,7 +48,7 @@ if importlib.util.find_spec("rmms_cli") is None:
 
 from rmms_cli.spatial import se3  # noqa: E402
 from rmms_cli.modular.assembly import modular_fk  # noqa: E402
-from rmms_cli.cli.common import load_arm  # noqa: E402
+from rmms_cli.arm import load_arm  # noqa: E402
 from rmms_cli import ik  # noqa: E402
 from rmms_cli.ik import IKOptions, solve, solve_batch  # noqa: E402
 

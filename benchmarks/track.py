@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from rmms_cli.cli.cmd_track import read_path
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.ik import IKOptions, solve
 from rmms_cli.ik.tracking import TrackOptions, Tracker
 

@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGE = REPO / "rmms_cli"
+PACKAGE = REPO / "src" / "rmms_cli"
 MAX_MODULE_LINES = 500
 MAX_FUNCTION_LINES = 80
 #: One exception per line of the README's list: "* `rmms_cli/x/y.py` ..." or "* `rmms_cli/x/y.py:function` ...".
@@ -38,7 +38,7 @@ def oversize() -> set[str]:
     """Every module and function over the limits, as ``path`` or ``path:qualified.name``."""
     found: set[str] = set()
     for path in sorted(PACKAGE.rglob("*.py")):
-        rel = path.relative_to(REPO).as_posix()
+        rel = path.relative_to(PACKAGE.parent).as_posix()
         if _code_lines(path) > MAX_MODULE_LINES:
             found.add(rel)
         tree = ast.parse(path.read_text(encoding="utf-8"))

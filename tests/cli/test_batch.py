@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rmms_cli.cli import batch
+from rmms_cli.batch import jobs as batch
 from rmms_cli.spatial import se3
 from rmms_cli.modular.assembly import modular_fk
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.kinematics.fk import fk
 
 from tests.conftest import CONFIGS, REPO, run_cli
@@ -469,8 +469,8 @@ def test_interrupt_while_waiting_for_input(tmp_path: Path) -> None:
 MEMORY_SCRIPT = textwrap.dedent(
     """
     import os, resource, sys, tempfile, threading
-    from rmms_cli.cli.batch import run_ik_targets
-    from rmms_cli.cli.common import load_arm
+    from rmms_cli.batch.jobs import run_ik_targets
+    from rmms_cli.arm import load_arm
 
     arm = load_arm(sys.argv[1])
 

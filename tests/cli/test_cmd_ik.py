@@ -9,7 +9,7 @@ import pytest
 
 from rmms_cli.spatial import se3
 from rmms_cli.modular.assembly import modular_fk
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 
 from tests.conftest import CONFIGS, run_cli
 

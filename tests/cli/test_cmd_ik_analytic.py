@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
 from tests.conftest import CONFIGS, DATA, run_cli

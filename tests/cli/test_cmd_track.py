@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
@@ -180,7 +180,7 @@ def test_plot_compare_writes_a_png(tmp_path):
 def test_sigint_keeps_every_written_row(tmp_path):
     out = tmp_path / "out.jsonl"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    cmd = [sys.executable, "-m", "rmms_cli.cli.main", "track", str(SEVEN), "--path", str(PATH), "--q0", "0 30 0 60 0 45 0", "--step", "0.0002", "-o", str(out)]
+    cmd = [sys.executable, "-m", "rmms_cli", "track", str(SEVEN), "--path", str(PATH), "--q0", "0 30 0 60 0 45 0", "--step", "0.0002", "-o", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=REPO)
     deadline = time.time() + 60
     while time.time() < deadline and (not out.exists() or out.read_text().count("\n") < 5):

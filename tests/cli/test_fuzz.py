@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 from rmms_cli.modular.assembly import modular_fk
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.kinematics.fk import fk
 
 from tests.conftest import CATALOG, CONFIGS, run_cli

@@ -569,7 +569,7 @@ def test_dh_in_a_narrow_terminal_cuts_no_value(config: str, columns: int) -> Non
     assert "…" not in text, text
     assert max(len(line) for line in text.splitlines()) <= columns, text
     data = json.loads(run_cli("dh", path, "--json").stdout)
-    from rmms_cli.cli.common import load_arm
+    from rmms_cli.arm import load_arm
 
     names = load_arm(str(path)).chain.joint_names
     words = set(re.findall(r"[^\s│┃|]+", text))
@@ -627,7 +627,7 @@ def test_help_texts() -> None:
     text = " ".join(run_cli("import-urdf", "-h").stdout.split())
     assert "revolute and continuous joints become revolute joint modules" in text, text
     ik_help = " ".join(run_cli("ik", "-h").stdout.split())
-    from rmms_cli.cli.batch import DEFAULT_CHUNK_SIZE
+    from rmms_cli.batch.jobs import DEFAULT_CHUNK_SIZE
 
     assert re.search(rf"--chunk-size N .*?\(default {DEFAULT_CHUNK_SIZE}\)", ik_help), ik_help
 

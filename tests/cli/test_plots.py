@@ -15,7 +15,7 @@ from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.formats.yaml_schema import load_assembly
-from rmms_cli.cli.plots import (
+from rmms_cli.plotting.figures import (
     MATPLOTLIB_HINT,
     arm_geometry,
     cube_limits,
@@ -198,7 +198,7 @@ def test_core_commands_do_not_import_matplotlib():
     code = (
         "import sys; from click.testing import CliRunner; from rmms_cli.cli import main; "
         "r = CliRunner().invoke(main, ['dh', sys.argv[1]]); assert r.exit_code == 0, r.output; "
-        "import rmms_cli.cli.plots, rmms_cli.cli.cmd_plot; "
+        "import rmms_cli.plotting.figures, rmms_cli.cli.cmd_plot; "
         "print(any(m.startswith('matplotlib') for m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code, str(CONFIGS / "fig3_3dof.yaml")], capture_output=True, text=True, check=True)
@@ -206,7 +206,7 @@ def test_core_commands_do_not_import_matplotlib():
 
 
 def test_render_series_writes_png(tmp_path, mpl):
-    from rmms_cli.cli.plots import render_series
+    from rmms_cli.plotting.figures import render_series
 
     out = tmp_path / "omega.png"
     render_series({"pinv": np.geomspace(1e-1, 1e-3, 50), "sr": np.geomspace(1e-1, 1e-2, 50)}, str(out), title="ω over the path")

@@ -8,7 +8,7 @@ from typing import Any, Sequence
 import numpy as np
 import yaml
 
-from rmms_cli.cli.batch import MATRIX_COLUMNS
+from rmms_cli.batch.jobs import MATRIX_COLUMNS
 from rmms_cli.modular.assembly import modular_fk
 from tests.conftest import CATALOG
 

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.experiments.singularity import closed_loop, parse_experiment, singularity_experiment
 from rmms_cli.ik import pose_error, step

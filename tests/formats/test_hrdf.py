@@ -685,7 +685,7 @@ def test_urdf_of_kit_has_the_independent_fk(tmp_path, kit):
 
 @pytest.mark.parametrize("kit", KITS, ids=lambda p: p.stem)
 def test_plot_geometry_of_kit_ends_at_the_independent_fk(kit):
-    from rmms_cli.cli.plots import arm_geometry
+    from rmms_cli.plotting.figures import arm_geometry
 
     asm = load_hrdf_assembly(kit)
     rng = np.random.default_rng(10)

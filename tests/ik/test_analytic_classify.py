@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.ik.analytic import classify, family, lockable_joints, summary_line
 from rmms_cli.ik.analytic.model import ScrewChain
 from rmms_cli.kinematics.fk import fk

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik import IKOptions, solve, solve_all
 from rmms_cli.ik.analytic import AnalyticSolver

@@ -21,7 +21,7 @@ pytest.importorskip("numba")
 from rmms_cli import ik
 from rmms_cli.spatial import se3
 from rmms_cli.modular.assembly import modular_fk  # noqa: E402
-from rmms_cli.cli.common import load_arm  # noqa: E402
+from rmms_cli.arm import load_arm  # noqa: E402
 from rmms_cli.dh.table import to_modified  # noqa: E402
 from rmms_cli.kinematics.fk import dh_frames, fk  # noqa: E402
 from rmms_cli.ik import IKOptions, result_to_json, solve, solve_batch  # noqa: E402
@@ -244,7 +244,7 @@ def test_backend_environment_variable(compiled, arms, monkeypatch):
 
 def test_cli_import_does_not_import_numba():
     code = (
-        "import sys; import rmms_cli.cli, rmms_cli.ik, rmms_cli.kinematics.fk, rmms_cli.cli.batch; "
+        "import sys; import rmms_cli.cli, rmms_cli.ik, rmms_cli.kinematics.fk, rmms_cli.batch.jobs; "
         "print('numba' in sys.modules, 'rmms_cli.ik.compiled' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
@@ -357,7 +357,7 @@ LEAK_SCRIPT = r"""
 import numpy as np
 from numba.core.runtime import rtsys
 from rmms_cli import ik
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.ik import IKOptions, solve, solve_batch
 arm = load_arm({path!r})

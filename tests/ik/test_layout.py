@@ -6,7 +6,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2] / "rmms_cli"
+ROOT = Path(__file__).resolve().parents[2] / "src" / "rmms_cli"
 PACKAGES = ("ik", "kinematics")
 
 
@@ -75,6 +75,4 @@ def test_dead_helpers_are_gone():
     for path in ROOT.rglob("*.py"):
         text = path.read_text(encoding="utf-8")
         for name in ("_cholesky_py", "_cho_solve_py", "ik_single", "_free_direction_py"):
-            if name == "ik_single" and path.name == "_compat.py":
-                continue  # the deprecated module alias
             assert name not in text, f"{path}: {name}"

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.ik import IKOptions, solve, solve_batch, steps
 from rmms_cli.kinematics.jacobian import task_rows
 from rmms_cli.modular.assembly import modular_fk

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from rmms_cli.spatial import se3
 from rmms_cli.modular.assembly import modular_fk
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik import (
     IKOptions,

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.ik import IKOptions
 from rmms_cli.ik.tracking import TrackOptions, Tracker, Waypoint, null_space_projection, tracking_step
 from rmms_cli.kinematics.fk import fk

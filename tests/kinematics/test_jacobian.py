@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.dh.table import to_modified
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.kinematics.fk import fk

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.cli.common import load_arm
+from rmms_cli.arm import load_arm
 from rmms_cli.kinematics.jacobian import geometric_jacobian, manipulability
 from rmms_cli.kinematics.objectives import (
     jacobian_derivative,

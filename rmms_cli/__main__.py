@@ -1,5 +1,0 @@
-"""``python -m rmms_cli``: the ``rmms`` command."""
-
-from rmms_cli.cli.entry import run
-
-run()

@@ -1,1 +1,0 @@
-../../modules_db/hebi.yaml

@@ -1,0 +1,62 @@
+"""rmms: kinematics of reconfigurable modular manipulators (Kelmar & Khosla).
+
+The library in a nutshell::
+
+    from rmms_cli import load_assembly, generate_dh, fk, modular_fk
+    asm = load_assembly("configs/rmms_7dof.yaml")
+    chain = asm.chain()                 # modular FK as constant segments
+    dh = generate_dh(chain, asm.name)   # DH table + base and tool transforms
+    T = fk(dh, q)                       # (N,) -> (4, 4), or (B, N) -> (B, 4, 4)
+
+The package is laid out in the order of the paper:
+
+``spatial``      SE(3) maths and the ``Trans(...) Rot(...)`` notation
+``modular``      modules, assemblies and the modular FK (the ground truth)
+``dh``           DH generation (section 3.1) and DH tables
+``kinematics``   forward kinematics and the Jacobian from the DH table
+``ik``           inverse kinematics (section 4)
+``formats``      YAML catalogs and assemblies, URDF, HEBI's HRDF
+``experiments``  the paper's experiments
+``cli``          the ``rmms`` command line
+"""
+
+__version__ = "0.1.0"
+
+import importlib as _importlib
+
+#: Public name -> the module that defines it. Imported on first use (PEP 562), so that
+#: ``import rmms_cli`` is cheap: the command line installs its signal handlers before numpy loads.
+_EXPORTS = {
+    "Assembly": "rmms_cli.modular.assembly",
+    "DHTable": "rmms_cli.dh.table",
+    "JointModule": "rmms_cli.modular.assembly",
+    "LinkModule": "rmms_cli.modular.assembly",
+    "ModularChain": "rmms_cli.modular.assembly",
+    "ParametricModule": "rmms_cli.modular.assembly",
+    "RmmsInputError": "rmms_cli.errors",
+    "Stage": "rmms_cli.modular.assembly",
+    "dh_frames": "rmms_cli.kinematics.fk",
+    "fk": "rmms_cli.kinematics.fk",
+    "generate_dh": "rmms_cli.dh.generation",
+    "load_assembly": "rmms_cli.formats.yaml_schema",
+    "load_catalog": "rmms_cli.formats.yaml_schema",
+    "modular_fk": "rmms_cli.modular.assembly",
+    "to_modified": "rmms_cli.dh.table",
+}
+_SUBPACKAGES = ("spatial", "modular", "dh", "kinematics", "ik", "formats", "experiments", "cli")
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):  # noqa: ANN202
+    if name in _EXPORTS:
+        value = getattr(_importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    if name in _SUBPACKAGES:
+        return _importlib.import_module(f"rmms_cli.{name}")
+    raise AttributeError(f"module 'rmms_cli' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS) | set(_SUBPACKAGES))

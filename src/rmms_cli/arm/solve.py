@@ -1,0 +1,165 @@
+"""The choice between the closed form and the numeric solver, and the analytic results as the library's result type.
+
+Method choice
+-------------
+``method="analytic"`` needs an arm with a closed form (a 7-joint arm with one joint locked,
+``fix``), the full pose as the task and none of the numeric solver's options; otherwise it
+is an input error that says why. ``method="auto"`` (the default of the command line) takes
+the closed form under the same conditions and the singularity-robust Newton iteration
+(``sr``) otherwise; every solution (``want_all``) and ``fix`` need the closed form.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rmms_cli.arm.model import Arm, limit_violations
+from rmms_cli.errors import RmmsInputError
+from rmms_cli.typing import FloatArray
+
+#: Options of the Newton iteration only; with one of them ``auto`` means ``sr``.
+NUMERIC_OPTIONS = ("--eps", "--max-iter", "--mu", "--lambda0", "--damping", "--restarts", "--seed", "--trace")
+
+def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fix, want_all: bool):
+    """The method to run (``"analytic"``, ``"sr"`` or ``"pinv"``) and the analytic solver (or None).
+
+    Raises
+    ------
+    RmmsInputError
+        ``--method analytic`` (or ``--all`` / ``--fix``) where the closed form cannot be used, saying why.
+    """
+    from rmms_cli.ik.analytic import AnalyticSolver
+
+    if method in ("sr", "pinv"):
+        for opt, given in (("--all", want_all), ("--fix", fix is not None)):
+            if given:
+                raise RmmsInputError(f"goes with the closed form (--method auto or analytic), not --method {method}", source=opt)
+        return method, None
+    solver = AnalyticSolver(arm.dh, fix)
+    why = None
+    if task != "full":
+        why = f"the closed form solves full 6-D poses; --task {task} needs --method sr or pinv"
+    elif numeric_given:
+        why = f"{numeric_given[0]} is an option of the numeric methods (--method sr or pinv)"
+    elif solver.classification.decomposition is None:
+        locked = f" with joint {fix[0] + 1} locked" if fix is not None else ""
+        why = f"analytic IK is not available for {arm.assembly.name}{locked}: {solver.classification.reason}"
+    if why is None:
+        return "analytic", solver
+    if method == "analytic":
+        raise RmmsInputError(why, source="--method analytic")
+    for opt, given in (("--all", want_all), ("--fix", fix is not None)):
+        if given:
+            raise RmmsInputError(f"needs the closed form, but {why}", source=opt)
+    return "sr", None
+
+
+def analytic_result(arm: Arm, solver: Any, sol: Any, b: int, q0: FloatArray | None):  # -> IKResult
+    """The IKResult of target b of a Solutions: the solution in the limits closest to q0, else the best attempt."""
+    from rmms_cli.ik import IKResult
+
+    k0, k1 = sol.offsets[b], sol.offsets[b + 1]
+    if k1 > k0:
+        q, pos, rot, message = sol.q[k0], float(sol.position_error[k0]), float(sol.orientation_error[k0]), ""
+    else:
+        o0, o1 = sol.outside_offsets[b], sol.outside_offsets[b + 1]
+        if o1 > o0:
+            q, pos, rot = sol.outside_q[o0], float(sol.outside_position_error[o0]), float(sol.outside_orientation_error[o0])
+            why = limit_violations(arm, q)
+            message = (
+                f"the target is reached only outside the joint limits ({o1 - o0} exact solution{'s' if o1 - o0 != 1 else ''}, "
+                f"none inside; the nearest to q0: {why[0] if why else 'at a limit'})"
+            )
+        else:
+            q, pos, rot = sol.best_q[b], float(sol.best_position_error[b]), float(sol.best_orientation_error[b])
+            # an error below 1e-12 is rounding, not a miss: not printed as a number that differs between machines
+            misses = [f"{v:.3g} {unit}" for v, unit in ((pos, "m"), (rot, "rad")) if v > 1e-12]
+            message = (
+                "the target is out of reach: no exact solution (the closest candidate of the closed form misses it by "
+                + " and ".join(misses or ["less than 1e-12"]) + ")"
+            )
+    from rmms_cli.kinematics.jacobian import manipulability
+
+    return IKResult(
+        converged=k1 > k0,
+        q=np.asarray(q, dtype=float),
+        iterations=0,
+        restarts_used=0,
+        position_error=pos,
+        orientation_error=rot,
+        manipulability=float(manipulability(arm.dh, q)),
+        method="analytic",
+        message=message,
+    )
+
+
+def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray) -> list[dict]:
+    """Every exact solution of target b, inside the limits and outside, sorted by distance from q0 (SI)."""
+    rows = []
+    for qs, ps, rs, off, inside in (
+        (sol.q, sol.position_error, sol.orientation_error, sol.offsets, True),
+        (sol.outside_q, sol.outside_position_error, sol.outside_orientation_error, sol.outside_offsets, False),
+    ):
+        for k in range(off[b], off[b + 1]):
+            rows.append({"q": qs[k], "position_error": float(ps[k]), "orientation_error": float(rs[k]), "in_limits": inside})
+    ref = np.zeros(len(scale)) if q0 is None else np.asarray(q0, dtype=float)
+    rows.sort(key=lambda r: float(np.sum(((r["q"] - ref) / scale) ** 2)))
+    for r in rows:
+        r["q"] = [float(v) + 0.0 for v in r["q"]]
+    return rows
+
+
+def all_json(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray) -> dict:
+    """The ``--all --json`` object of target b."""
+    obj = {
+        "converged": bool(sol.offsets[b + 1] > sol.offsets[b]),
+        "solutions": all_solutions(sol, b, q0, scale),
+        "method": "analytic",
+        "family": sol.family,
+    }
+    return obj
+
+def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool):
+    """``solve_chunk`` for the batch runner: (B, 4, 4) SI targets -> B result dicts."""
+    from rmms_cli.ik import result_to_json
+    from rmms_cli.kinematics.jacobian import manipulability
+
+    scale = solver.col_scale
+
+    def chunk(world_T_targets: FloatArray) -> list[dict]:
+        sol = solver.solve(world_T_targets, q0)
+        B = world_T_targets.shape[0]
+        if want_all:
+            return [all_json(sol, b, q0, scale) for b in range(B)]
+        out = []
+        has = sol.counts > 0
+        first = sol.offsets[:-1]
+        need = np.flatnonzero(has)
+        omega = np.zeros(B)
+        if need.size:
+            Qn = sol.q[first[need]]
+            omega[need] = manipulability(arm.dh, Qn) if need.size > 1 else manipulability(arm.dh, Qn[0])
+        for b in range(B):
+            if has[b]:
+                k = first[b]
+                out.append(
+                    {
+                        "converged": True,
+                        "q": [float(v) + 0.0 for v in sol.q[k]],
+                        "iterations": 0,
+                        "restarts_used": 0,
+                        "position_error": float(sol.position_error[k]),
+                        "orientation_error": float(sol.orientation_error[k]),
+                        "manipulability": float(omega[b]),
+                        "method": "analytic",
+                    }
+                )
+            else:
+                obj = result_to_json(analytic_result(arm, solver, sol, b, q0))
+                obj.pop("message", None)
+                out.append(obj)
+        return out
+
+    return chunk

@@ -1,0 +1,352 @@
+"""``rmms ik``: inverse kinematics of one target (or a file of targets) with pinv or sr.
+
+The math is in :mod:`rmms_cli.ik`; this module parses options, prints and
+sets the exit status: 0 converged, 3 not converged (the best attempt is still
+printed, marked as such), 2 invalid input.
+"""
+
+from __future__ import annotations
+
+import math
+
+import click
+import numpy as np
+
+from rmms_cli.cli.common import (
+    EXIT_NOT_CONVERGED,
+    IK_FLAGS,
+    Arm,
+    UserError,
+    config_options,
+    console,
+    echo_json,
+    flag_errors,
+    fmt_number,
+    joint_values_to_user,
+    load_arm,
+    new_table,
+    note,
+    parse_numbers,
+    start_option,
+    styled,
+    user_errors,
+)
+from rmms_cli.batch.jobs import DEFAULT_CHUNK_SIZE
+from rmms_cli.errors import RmmsInputError
+
+
+def _target_from_options(target: str | None, target_matrix: str | None, rad: bool) -> np.ndarray:
+    """The (4, 4) target pose from --target (x y z m, roll pitch yaw deg/rad) or --target-matrix."""
+    from rmms_cli.spatial import se3
+
+    if target is not None:
+        v = parse_numbers(target, "--target", 6, "numbers: x y z (m) roll pitch yaw (deg, or rad with --rad)")
+        rpy = v[3:] if rad else np.radians(v[3:])
+        return se3.pose_from_xyz_rpy(v[:3], rpy)
+    assert target_matrix is not None
+    M = parse_numbers(target_matrix, "--target-matrix", 16, "numbers (a 4x4 matrix, row-major)").reshape(4, 4)
+    defect = se3.rigid_defect(M)
+    if defect is not None:
+        raise RmmsInputError(f"not a rigid transform: {defect}", source="--target-matrix")
+    return M
+
+
+def _cannot_meet_sentence(arm: Arm, n_rows: int) -> str:
+    return (
+        f"{arm.assembly.name} has {arm.n} joint{'s' if arm.n != 1 else ''} and cannot meet a {n_rows}-row task "
+        f"(a full 6-D pose needs at least 6 joints) except at special poses; choose the rows that matter with "
+        f"--task position, --task planar or a mask like --task xyz+yaw."
+    )
+
+
+def _print_result(arm: Arm, result, options, rows: np.ndarray) -> None:
+    out = console()
+    status = ("converged", "bold green") if result.converged else ("NOT converged", "bold red")
+    out.print(styled((arm.assembly.name, "bold"), f": inverse kinematics ({result.method}, task {options.task}): ", status))
+    title = "joint solution" if result.converged else "best attempt (NOT a solution)"
+    table = new_table(title, [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")])
+    user_q = joint_values_to_user(arm, result.q)
+    for j in range(arm.n):
+        prismatic = bool(arm.chain.prismatic[j])
+        table.add_row(
+            str(j + 1),
+            arm.chain.joint_names[j],
+            "P" if prismatic else "R",
+            f"{fmt_number(user_q[j], 6)} m" if prismatic else f"{fmt_number(user_q[j], 4)}°",
+        )
+    out.print(table)
+    out.print(f"iterations:        {result.iterations}")
+    out.print(f"restarts used:     {result.restarts_used}")
+    out.print(f"position error:    {result.position_error:.3e} m")
+    out.print(f"orientation error: {result.orientation_error:.3e} rad ({math.degrees(result.orientation_error):.3e}°)")
+    out.print(f"manipulability ω:  {result.manipulability:.4e} (scaled arm, task rows)")
+    if result.trace:
+        _print_trace(result.trace)
+    if not result.converged:
+        out.print(
+            styled(
+                ("No solution:", "bold red"),
+                f" the target was not reached within eps = {options.tolerance:g} "
+                f"after {options.max_iter} iterations per attempt and {result.restarts_used} restart(s); "
+                "it may lie outside the workspace or the joint limits. The values above are the best attempt.",
+            )
+        )
+        if len(rows) > arm.n:
+            out.print(_cannot_meet_sentence(arm, len(rows)))
+
+
+def _print_trace(trace: list[dict]) -> None:
+    table = new_table("iterations (errors on the scaled arm)", ["attempt", "k", "max |error|", "ω", "λ", "max |dq| (rad | m)"])
+    for t in trace:
+        table.add_row(
+            str(t["attempt"]),
+            str(t["iteration"]),
+            f"{t['max_error']:.3e}",
+            f"{t['manipulability']:.3e}",
+            f"{t['lambda']:.3e}",
+            f"{t['step']:.3e}",
+        )
+    console().print(table)
+
+
+def _warm_up(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
+    """``--warm-up``: compile the IK kernel with numba now (or load it from numba's cache) and exit."""
+    if not value or ctx.resilient_parsing:
+        return
+    try:
+        from rmms_cli.ik import compiled
+    except ImportError:
+        raise UserError("--warm-up: numba is not installed (pip install 'rmms_cli[fast]'); the numpy backend needs no "
+                        "compiling") from None
+    if not compiled.is_cached():
+        click.echo(f"rmms: {compiled.NOTICE}", err=True)
+    seconds = compiled.warm_up()
+    click.echo(f"rmms: the IK kernel is compiled and cached ({seconds:.1f} s)", err=True)
+    ctx.exit(0)
+
+
+#: ``rmms ik --targets`` with fewer targets than this stays on the numpy solver: loading numba's
+#: compiled kernel costs about 0.5 s, more than the numpy solver needs for them (benchmarks/cli_overhead.py).
+NUMBA_MIN_TARGETS = 1000
+
+
+def batch_backend(targets_path: str) -> str:
+    """The IK backend for a targets file: ``"numpy"`` for a small regular file, else ``"auto"`` (numba when installed).
+
+    The rows are counted (up to :data:`NUMBA_MIN_TARGETS` line ends) only in a regular file; a pipe
+    is taken to be long. ``RMMS_IK_BACKEND=numba`` (or the deprecated ``RMMS_NO_NUMBA=0``) asks for the compiled
+    backend whatever the size; ``RMMS_IK_BACKEND=numpy`` keeps every batch on numpy.
+    """
+    from rmms_cli.batch.inputs import count_lines
+    from rmms_cli.ik import requested_backend
+
+    choice, strict = requested_backend()
+    if choice == "numba":
+        return "numba" if strict else "auto"
+    if choice == "numpy":
+        return "numpy"
+    lines = count_lines(targets_path, NUMBA_MIN_TARGETS + 1)
+    return "numpy" if lines is not None and lines <= NUMBA_MIN_TARGETS else "auto"
+
+
+def _interrupt_report(params: dict):  # noqa: ANN202
+    """The words of an interruption before the run starts: a batch run's summary line, else the plain line."""
+    if params.get("targets_path") is None:
+        return None
+    from rmms_cli.batch.jobs import ik_interrupt_reporter
+
+    return ik_interrupt_reporter(params.get("output"))
+
+
+@click.command("ik")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--warm-up", is_flag=True, is_eager=True, expose_value=False, callback=_warm_up,
+              help="Compile the numba kernel now (fast extra; once per installation, e.g. in a Docker build) and exit.")
+@click.option("--target", metavar='"x y z roll pitch yaw"', help="Target pose: position (m) and URDF roll-pitch-yaw (deg; rad with --rad).")
+@click.option("--target-matrix", metavar='"16 numbers"', help="Target pose as a 4x4 matrix, row-major (m).")
+@click.option("--targets", "targets_path", type=click.Path(dir_okay=False), help="CSV of targets (header x,y,z,roll,pitch,yaw in m/deg, or m00..m33): one result per row.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="With --targets: write results here (CSV if it ends in .csv, else JSON Lines).")
+@click.option("--on-error", type=click.Choice(["fail", "skip"]), default="fail", show_default=True, help="With --targets: stop at a bad row, or skip it.")
+@click.option("--resume", is_flag=True, help="With --targets and -o: continue an interrupted run.")
+@click.option("--chunk-size", type=int, default=None, metavar="N", help=f"With --targets: targets solved and written together (default {DEFAULT_CHUNK_SIZE}).")
+@click.option("--rad", is_flag=True, help="Angles in --target and revolute values in --q0 are radians.")
+@click.option("--q0", "q0_text", metavar='"q1 q2 ..."', help="Start joint values (deg | m). Default: home (all 0).")
+@click.option(
+    "--method",
+    type=click.Choice(["auto", "analytic", "sr", "pinv"]),
+    default="auto",
+    show_default=True,
+    help="analytic: every solution in closed form (arms whose DH table allows it); sr: singularity-robust Newton "
+    "(paper eq. 8-10); pinv: pseudoinverse Newton; auto: analytic when the arm has a closed form, else sr.",
+)
+@click.option("--all", "want_all", is_flag=True, help="Closed form: list every solution (inside the limits and outside), closest to --q0 first.")
+@click.option("--fix", "fix_text", metavar="JOINT=VALUE", help="7-joint arm: lock a joint (number or name; deg | m) and solve the other 6 in closed form.")
+@click.option("--eps", type=float, default=None, help="Tolerance on every element of the scaled pose error. Default 5e-7.")
+@click.option("--max-iter", type=int, default=None, help="Newton steps per attempt (an attempt also ends early when it stalls). Default 50.")
+@click.option("--mu", type=float, default=None, help="Threshold μ on ω_{k+1}/ω_k (paper eq. 10). Default 1/√10.")
+@click.option("--lambda0", type=float, default=None, help="λ0 of eq. 10. Default 0.1·eps.")
+@click.option("--damping", type=float, default=None, help="Fixed λ instead of eq. 10 (sr only).")
+@click.option("--task", default="full", show_default=True, help="Rows to meet: full, position, planar (x y yaw), or a mask like xyz+yaw.")
+@click.option("--restarts", type=int, default=None, help="Random restarts after a failed attempt. Default 50; 0 = one attempt.")
+@click.option("--seed", type=int, default=None, help="Seed of the random restarts. Default 0: every run, and every row of --targets, gets the same restarts.")
+@click.option("--trace", is_flag=True, help="Show every iteration's error, ω and λ.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SI units).")
+@config_options
+@user_errors
+def ik(
+    config: str,
+    target: str | None,
+    target_matrix: str | None,
+    targets_path: str | None,
+    output: str | None,
+    on_error: str,
+    resume: bool,
+    chunk_size: int | None,
+    rad: bool,
+    q0_text: str | None,
+    method: str,
+    eps: float | None,
+    max_iter: int | None,
+    mu: float | None,
+    lambda0: float | None,
+    damping: float | None,
+    task: str,
+    restarts: int | None,
+    seed: int | None,
+    trace: bool,
+    as_json: bool,
+    urdf_base: str | None,
+    urdf_tip: str | None,
+    want_all: bool = False,
+    fix_text: str | None = None,
+) -> None:
+    """Joint values that put the tool of CONFIG at a target pose (Newton-Raphson, paper section 4).
+
+    Exit status: 0 converged, 3 not converged (best attempt printed), 2 invalid input.
+    """
+    from rmms_cli.kinematics.jacobian import task_rows
+
+    _check_target_sources(target, target_matrix, targets_path, output, on_error, resume, chunk_size, trace)
+    options, numeric_given = _ik_options(method, eps, max_iter, mu, lambda0, damping, task, restarts, seed, trace)
+    rows = task_rows(options.task)
+    arm = load_arm(config, urdf_base, urdf_tip)
+    q0 = start_option(arm, q0_text, rad)
+
+    from rmms_cli.cli import ik_analytic
+
+    fix = ik_analytic.parse_fix(arm, fix_text, rad)
+    _, analytic = ik_analytic.choose_method(arm, method, task, numeric_given, fix, want_all)
+    if targets_path is not None:
+        code = _solve_targets_file(arm, targets_path, output, on_error, resume, chunk_size, q0, options, analytic,
+                                   want_all)
+    elif analytic is not None:
+        code = ik_analytic.run_one(arm, analytic, _target_from_options(target, target_matrix, rad), q0, as_json,
+                                   want_all)
+    else:
+        code = _solve_one_target(arm, _target_from_options(target, target_matrix, rad), target is not None, q0,
+                                 options, rows, as_json, trace)
+    if code:
+        click.get_current_context().exit(code)
+
+
+def _check_target_sources(target: str | None, target_matrix: str | None, targets_path: str | None,
+                          output: str | None, on_error: str, resume: bool, chunk_size: int | None, trace: bool) -> None:
+    """Exactly one of --target, --target-matrix, --targets; the batch options only with --targets."""
+    given = [name for name, v in (("--target", target), ("--target-matrix", target_matrix), ("--targets", targets_path)) if v is not None]
+    if len(given) != 1:
+        raise UserError(
+            "give exactly one of --target, --target-matrix or --targets"
+            + (f" (got {', '.join(given)})" if given else "")
+        )
+    if targets_path is None:
+        for opt, val in (("-o/--output", output), ("--resume", resume or None), ("--chunk-size", chunk_size)):
+            if val is not None:
+                raise UserError(f"{opt} goes with --targets")
+        if on_error != "fail":
+            raise UserError("--on-error goes with --targets")
+    elif trace:
+        raise UserError("--trace shows one target; it does not go with --targets")
+
+
+def _ik_options(method: str, eps: float | None, max_iter: int | None, mu: float | None, lambda0: float | None,
+                damping: float | None, task: str, restarts: int | None, seed: int | None, trace: bool,
+                ) -> tuple[object, list[str]]:
+    """The checked IKOptions of the flags (those of sr for the analytic methods) and the numeric flags given."""
+    from rmms_cli.ik import IKOptions, check_options
+
+    numeric_given = [
+        name
+        for name, v in (("--eps", eps), ("--max-iter", max_iter), ("--mu", mu), ("--lambda0", lambda0), ("--damping", damping),
+                        ("--restarts", restarts), ("--seed", seed), ("--trace", trace or None))
+        if v is not None
+    ]
+    method = method if method in ("sr", "pinv") else "sr"  # the numeric options are checked as for sr
+    kwargs = {"method": method, "eps": eps, "task": task, "seed": seed, "trace": trace, "lambda0": lambda0, "damping": damping}
+    if max_iter is not None:
+        kwargs["max_iter"] = max_iter
+    if mu is not None:
+        kwargs["mu"] = mu
+    if restarts is not None:
+        kwargs["restarts"] = restarts
+    options = IKOptions(**kwargs)
+    with flag_errors():
+        check_options(options)
+    return options, numeric_given
+
+
+def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_error: str, resume: bool,
+                        chunk_size: int | None, q0: np.ndarray | None, options: object, analytic: object,
+                        want_all: bool) -> int:
+    """--targets: the batch run (numeric or analytic); its exit status."""
+    from rmms_cli.cli import ik_analytic
+    from rmms_cli.batch.jobs import run_ik_targets
+    from rmms_cli.ik import solve_batch
+
+    backend = batch_backend(targets_path)
+
+    def solve_chunk(world_T_targets: np.ndarray) -> list:
+        return solve_batch(arm.dh, world_T_targets, q0, options, backend=backend)  # type: ignore[attr-defined]
+
+    if analytic is not None:
+        solve_chunk = ik_analytic.batch_chunk(arm, analytic, q0, want_all)
+    return run_ik_targets(
+        arm,
+        targets_path,
+        output,
+        solve_chunk,
+        on_error=on_error,
+        resume=resume,
+        chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
+        progress=True,
+        **({"all_solutions": True} if want_all else {}),
+    )
+
+
+def _solve_one_target(arm: object, world_T_target: np.ndarray, from_target: bool, q0: np.ndarray | None,
+                      options: object, rows: np.ndarray, as_json: bool, trace: bool) -> int:
+    """One target, numeric: the result printed (a table, or --json); its exit status."""
+    from rmms_cli.ik import requested_backend, result_to_json, solve
+
+    # One target: the plain build takes about a millisecond, less than loading numba's compiled code
+    # (~0.5-1 s), so the compiled backend is used only when asked for (RMMS_IK_BACKEND=numba).
+    choice, strict = requested_backend()
+    backend = ("numba" if strict else "auto") if choice == "numba" else "numpy"
+    with flag_errors({**IK_FLAGS, "target": "--target" if from_target else "--target-matrix"}):
+        result = solve(arm.dh, world_T_target, q0, options, backend=backend)  # type: ignore[attr-defined]
+    if as_json:
+        obj = result_to_json(result)
+        if not result.converged and len(rows) > arm.n:  # type: ignore[attr-defined]
+            obj["message"] = f"{obj.get('message', '')}; {_cannot_meet_sentence(arm, len(rows))}".lstrip("; ")
+        if trace:
+            obj["trace"] = result.trace
+        echo_json(obj)
+    else:
+        _print_result(arm, result, options, rows)
+    if result.converged:
+        return 0
+    if as_json:
+        note(f"Not converged: {result.message}")
+    return EXIT_NOT_CONVERGED
+
+
+ik.interrupt_report = _interrupt_report

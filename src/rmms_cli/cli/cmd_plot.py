@@ -1,0 +1,93 @@
+"""``rmms plot``: a 3-D picture of the arm (drawing in :mod:`rmms_cli.plot`)."""
+
+from __future__ import annotations
+
+import os
+import re
+
+import click
+
+from rmms_cli.cli.common import (
+    UserError,
+    config_options,
+    joint_values_option,
+    limit_violations,
+    load_arm,
+    parse_numbers,
+    report_written,
+    user_errors,
+    warn,
+)
+
+#: Largest --workspace cloud (points).
+MAX_WORKSPACE = 200_000
+_SIZE = re.compile(r"\s*(\d+)\s*[xX]\s*(\d+)\s*\Z")
+_FORMATS = {".png", ".svg", ".pdf"}
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    m = _SIZE.match(text)
+    if not m:
+        raise UserError(f"--size: expected WIDTHxHEIGHT in pixels such as 1000x900, got {text!r}")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (200 <= w <= 6000 and 200 <= h <= 6000):
+        raise UserError(f"--size: width and height must be between 200 and 6000 pixels, got {w}x{h}")
+    return w, h
+
+
+@click.command("plot")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--q", "q_text", metavar='"q1 q2 ..."', help="Joint values: degrees (revolute) and metres (prismatic). Default: home (all 0).")
+@click.option("--rad", is_flag=True, help="Revolute values in --q are radians.")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Picture file (.png, .svg or .pdf).")
+@click.option(
+    "--frames",
+    type=click.Choice(["dh", "modules", "both", "none"]),
+    default="both",
+    show_default=True,
+    help="Which frames to draw: DH frames {i=n}, modular frames [j=n], both or none.",
+)
+@click.option("--workspace", type=click.IntRange(0, MAX_WORKSPACE), default=0, metavar="N", help="Add a cloud of N tool points at random q inside the limits.")
+@click.option("--size", "size_text", default="1000x900", show_default=True, metavar="WxH", help="Picture size in pixels.")
+@click.option("--view", "view_text", metavar='"ELEV AZIM"', help="Camera elevation and azimuth in degrees (default 22 -58).")
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True, help="Random seed of the --workspace cloud.")
+@config_options
+@user_errors
+def plot(
+    config: str,
+    q_text: str | None,
+    rad: bool,
+    output: str,
+    frames: str,
+    workspace: int,
+    size_text: str,
+    view_text: str | None,
+    seed: int,
+    urdf_base: str | None,
+    urdf_tip: str | None,
+) -> None:
+    """Draw CONFIG at joint values --q: modules, joint axes, DH and modular frames (paper, Figure 3)."""
+    from rmms_cli.plotting.figures import MatplotlibMissing, render_arm
+
+    suffix = os.path.splitext(output)[1].lower()
+    if suffix not in _FORMATS:
+        raise UserError(f"-o/--output {output}: unknown picture format {suffix or '(none)'!r}; use .png, .svg or .pdf")
+    directory = os.path.dirname(os.path.abspath(output))
+    if not os.path.isdir(directory):
+        raise UserError(f"-o/--output {output}: directory {directory} does not exist")
+    size = _parse_size(size_text)
+    view = (22.0, -58.0)
+    if view_text is not None:
+        elev, azim = parse_numbers(view_text, "--view", 2, "angles (elevation azimuth)")
+        view = (float(elev), float(azim))
+    arm = load_arm(config, urdf_base, urdf_tip)
+    q = joint_values_option(arm, q_text, "--q", rad)
+    for line in limit_violations(arm, q):
+        warn(line)
+    try:
+        render_arm(arm.assembly, arm.dh, q, output, frames=frames, workspace=workspace, size_px=size, view=view, seed=seed)
+    except MatplotlibMissing as exc:
+        raise UserError(str(exc)) from None
+    except OSError as exc:
+        raise UserError(f"-o/--output {output}: cannot write the picture: {exc.strerror or exc}") from None
+    report_written(output, f"{arm.assembly.name}, {size[0]}x{size[1]} px")

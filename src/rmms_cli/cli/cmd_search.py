@@ -1,0 +1,407 @@
+"""``rmms search``: choose the arm for a task from a module catalog, on one machine or a Dask cluster.
+
+The search itself is in :mod:`rmms_cli.design`; this module reads the options,
+streams every evaluated candidate to ``-o FILE.jsonl`` (whole lines, flushed per
+chunk, kept on Ctrl-C / SIGTERM, continued with ``--resume``), prints the ranking
+and sets the exit status: 0 when a candidate reaches every target, 3 when none
+does (the ranking still shows the best), 2 on invalid input, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import sys
+from collections.abc import Iterator
+from typing import Any
+
+import click
+
+from rmms_cli.batch.outputs import DoneLine, done_lines, scan_output
+from rmms_cli.batch.runner import BatchInterrupted, BatchSpec, Chunk, _SignalGuard, run_batch
+from rmms_cli.cli.common import UserError, console, note, styled, user_errors
+from rmms_cli.errors import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, RmmsInputError
+
+#: Bounds of the numeric options.
+MAX_TOP = 1000
+MAX_WORKERS = 1024
+MAX_SEED = 2**32 - 1
+MAX_CONNECT_TIMEOUT = 3600.0
+
+
+def _check_range(option: str, value: int | None, lo: int, hi: int) -> None:
+    if value is not None and not lo <= value <= hi:
+        raise RmmsInputError(f"expected an integer from {lo:,} to {hi:,}, got {value}", source=option)
+
+
+class CandidateLine(DoneLine):
+    """One kept line of a search's output file: its arm (the key), result and duplicates."""
+
+    def __init__(self, key: Any, result: Any, duplicates: int):
+        super().__init__(key)
+        self.result = result
+        self.duplicates = duplicates
+
+
+class CandidateLayout:
+    """The ``-o FILE.jsonl`` lines of a search, as an :class:`~rmms_cli.batch.outputs.OutputLayout` of the batch runner.
+
+    One JSON object per evaluated candidate (:func:`rmms_cli.design.records.to_record`);
+    the key of a line is the candidate's code, so ``--resume`` skips it and a candidate
+    is never written twice.
+    """
+
+    csv = False
+
+    def __init__(self, problem: Any):
+        self.problem = problem
+
+    def header(self) -> None:
+        return None
+
+    def format(self, chunk: Any, results: Any) -> str:
+        from rmms_cli.design.records import dumps, to_record
+
+        return "".join(dumps(to_record(self.problem, arm.code, res, arm.duplicates)) + "\n" for arm, res in results)
+
+    def scan(self, text: str) -> CandidateLine:
+        from rmms_cli.design.records import from_record
+
+        code, result, dup = from_record(self.problem, json.loads(text))
+        return CandidateLine(code, result, dup)
+
+    def partial_ok(self, text: str) -> bool:
+        """A last line without its line end may be the beginning of a candidate line (then --resume drops it)."""
+        return text.startswith("{")
+
+
+def _kept(path: str, layout: CandidateLayout) -> dict:
+    """``code -> (result, duplicates, where)`` of the complete lines of an output file (``--resume``).
+
+    Every line is checked by the batch runner's scan; a candidate appearing twice is refused here.
+    """
+    existing = scan_output(path, layout, ordered=False)
+    done: dict = {}
+    lines: dict = {}
+    for lineno, line in done_lines(path, layout, existing.keep_bytes):
+        if line.key in done:
+            raise RmmsInputError(f"cannot resume: the candidate of line {lines[line.key]} appears again", source=path, key_path=f"line {lineno}")
+        done[line.key] = (line.result, line.duplicates, f"line {lineno}")
+        lines[line.key] = lineno
+    return done
+
+
+class _Progress:
+    """Progress on stderr (rich, when stderr is a terminal): the phase, arms per second, the best so far."""
+
+    def __init__(self, enabled: bool):
+        self.bar = None
+        self.task = None
+        self.phase = None
+        if not (enabled and sys.stderr.isatty()):
+            return
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.bar = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"),
+            TimeElapsedColumn(),
+            TextColumn("best: {task.fields[best]}", markup=False),
+            console=console(stderr=True),
+            transient=True,
+        )
+        self.bar.start()
+        self.search = None
+
+    def __call__(self, phase: str, done: int, total: int, best: str) -> None:
+        if self.bar is None:
+            return
+        rate = ""
+        if phase == "evaluation" and self.search is not None:
+            rate = f"{self.search.scored_per_second():.0f} arms/s"
+        if phase != self.phase:
+            if self.task is not None:
+                self.bar.remove_task(self.task)
+            self.task = self.bar.add_task(phase, total=total, rate=rate, best=best)
+            self.phase = phase
+        self.bar.update(self.task, completed=done, total=total, rate=rate, best=best)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
+def _executor(workers: int | None, scheduler: str | None, timeout: float = 30.0):  # noqa: ANN202
+    from rmms_cli.design.executors import DaskExecutor, InlineExecutor, ProcessExecutor, default_workers
+
+    if scheduler is not None:
+        return DaskExecutor(scheduler, timeout=timeout)
+    n = default_workers() if workers is None else workers
+    return InlineExecutor() if n == 1 else ProcessExecutor(n)
+
+
+def _table(search: Any, ranking: list, title: str):  # -> rich.table.Table
+    from rich.table import Table
+
+    from rmms_cli.design.objectives import format_value
+    from rmms_cli.design.search import objective_values
+
+    problem = search.problem
+    keys = list(problem.objective)
+    if "reach" not in keys:
+        keys.append("reach")
+    table = Table(title=styled(title))
+    table.add_column("#", justify="right")
+    table.add_column("sequence", justify="left")
+    for key in keys:
+        table.add_column(key, justify="right")
+    table.add_column("dup.", justify="right")
+    for rank, arm in enumerate(ranking, 1):
+        vals = objective_values(search, arm)
+        table.add_row(
+            str(rank),
+            styled(problem.compact(arm.code)),
+            *(format_value(k, vals.get(k)) for k in keys),
+            str(arm.duplicates),
+        )
+    return table
+
+
+def _summary(search: Any, interrupted: int | None) -> list[str]:
+    s = search.stats
+    lines = []
+    if s.strategy == "exhaustive":
+        lines.append(
+            f"exhaustive search: {s.sequences:,} sequences (the whole space), {s.distinct:,} distinct arms, "
+            f"{s.duplicates:,} duplicates folded (same DH table)"
+        )
+    else:
+        lines.append(
+            f"evolutionary search (seed {search.problem.seed}, budget {s.budget:,} arms): the space holds {s.space_size:,} sequences, "
+            f"more than --max-candidates; {s.generations} generations, {s.sequences:,} sequences, {s.distinct:,} distinct arms, "
+            f"{s.duplicates:,} duplicates folded (same DH table)"
+        )
+    if s.invalid:
+        lines.append(f"{s.invalid:,} sequences have no DH table and were skipped (first: {s.invalid_example})")
+    kept = f", {s.kept:,} of them read back from the output file (--resume)" if s.kept else ""
+    lines.append(
+        f"evaluated {s.evaluated:,} arms{kept}: {s.scored:,} scored, {s.pruned:,} stopped early and {s.rejected:,} rejected before IK "
+        f"(they could not enter the top {search.k}); {s.excluded_targets:,} targets excluded by the distance bound"
+    )
+    lines.append(
+        f"IK: {s.ik_solved:,} of {s.ik_targets:,} target solves verified by the modular FK; "
+        f"{s.evaluated - s.analytic:,} arms numeric ({_backend()}), {s.analytic:,} analytic"
+        + (f"; {s.failed_check} converged answers failed the FK check" if s.failed_check else "")
+    )
+    if interrupted is not None:
+        if interrupted:  # else the batch runner's summary line named the signal
+            lines.append(f"Interrupted by {signal.Signals(interrupted).name}")
+    elif search.any_reaches_all():
+        lines.append("at least one arm reaches every target")
+    else:
+        lines.append("no arm reaches every target")
+    where = f"{s.workers} worker{'s' if s.workers != 1 else ''}, {s.executor}"
+    rate = s.evaluated / s.wall_seconds if s.wall_seconds > 0 else 0.0
+    lines.append(f"time: {s.wall_seconds:.1f} s ({rate:.0f} arms/s, {where})")
+    return lines
+
+
+def _backend() -> str:
+    from rmms_cli.ik import backend
+
+    return backend()
+
+
+def _write_top(search: Any, count: int, directory: str) -> list[str]:
+    from rmms_cli.cli.common import file_stem
+    from rmms_cli.design.records import assembly_yaml
+
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as exc:
+        raise RmmsInputError(f"cannot create the directory: {exc.strerror}", source=directory) from None
+    problem = search.problem
+    written = []
+    for rank, arm in enumerate(search.ranking(count), 1):
+        name = f"{problem.name}_{rank}"
+        path = os.path.join(directory, f"{file_stem(name)}.yaml")  # the name comes from the file: never a path
+        r = arm.result
+        comment = (
+            f"{name}: rank {rank} of rmms search {os.path.basename(problem.source)} (objective {', '.join(problem.objective)})\n"
+            f"reach {r.reach:.4f}, manipulability {r.manipulability:.6g}, margin {r.margin:.4f}"
+        )
+        try:
+            with open(path, "w", encoding="utf-8", newline="\n") as fh:
+                fh.write(assembly_yaml(problem, arm.code, name, directory, comment))
+        except OSError as exc:
+            raise RmmsInputError(f"cannot write: {exc.strerror}", source=path) from None
+        written.append(path)
+    return written
+
+
+@click.command("search")
+@click.argument("search_file", type=click.Path(dir_okay=False))
+@click.option("--top", "top", type=int, default=10, show_default=True, help="Rank this many arms.")
+@click.option("--json", "as_json", is_flag=True, help="Print the ranking as JSON Lines (SI units), best first.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Stream every evaluated candidate to this JSON Lines file.")
+@click.option("--resume", is_flag=True, help="With -o: continue an interrupted search; candidates in the file are not evaluated again.")
+@click.option("--write-top", nargs=2, type=(int, click.Path(file_okay=False)), default=None, metavar="K DIR", help="Write the K best as assembly YAML files into DIR.")
+@click.option("--workers", type=int, default=None, help="Local worker processes. Default: all cores.")
+@click.option("--scheduler", metavar="ADDRESS", help="Run the chunks on a Dask distributed cluster (tcp://host:8786); needs the 'distributed' extra.")
+@click.option("--connect-timeout", type=float, default=30.0, show_default=True, help="With --scheduler: seconds to wait for the scheduler.")
+@click.option("--max-candidates", type=int, default=100_000, show_default=True, help="Enumerate the space when it holds at most this many sequences; else search it.")
+@click.option("--budget", type=int, default=None, help="Evolutionary search: evaluate at most this many distinct arms. Default 2000.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the evolutionary search and of the IK restarts.")
+@click.option("--strategy", type=click.Choice(["auto", "exhaustive", "evolutionary"]), default="auto", show_default=True, help="auto: exhaustive when the space holds at most --max-candidates sequences.")
+@user_errors
+def search(
+    search_file: str,
+    top: int,
+    as_json: bool,
+    output: str | None,
+    resume: bool,
+    write_top: tuple[int, str] | None,
+    workers: int | None,
+    scheduler: str | None,
+    connect_timeout: float,
+    max_candidates: int,
+    budget: int | None,
+    seed: int,
+    strategy: str,
+) -> None:
+    """Choose the arm for a task: rank module sequences of a catalog by how they meet the targets of SEARCH_FILE.
+
+    Exit status: 0 an arm reaches every target, 3 none does (the ranking still
+    shows the best), 2 invalid input, 130 interrupted (the output file keeps every
+    finished candidate; continue with --resume).
+    """
+    from rmms_cli.design.search import DEFAULT_BUDGET, Search
+    from rmms_cli.design.space import load_search
+
+    _check_search_options(search_file, top, output, resume, write_top, workers, scheduler, connect_timeout,
+                          max_candidates, budget, seed)
+    problem = load_search(search_file).with_seed(seed)
+    k = max(top, write_top[0] if write_top else 0)
+    layout = CandidateLayout(problem)
+    done = _kept(output, layout) if output is not None and resume and os.path.exists(output) else None
+    progress = _Progress(enabled=True)
+    executor = _executor(workers, scheduler, connect_timeout)
+    run = Search(
+        problem,
+        executor,
+        k=k,
+        strategy=strategy,
+        max_candidates=max_candidates,
+        budget=DEFAULT_BUDGET if budget is None else budget,
+        done=done,
+        done_source=output,
+        progress=progress,
+    )
+    progress.search = run
+    interrupted = _run_search(run, executor, progress, layout, search_file, output, resume)
+    _report(run, problem, top, as_json, output, write_top, interrupted)
+    if interrupted is not None:
+        click.get_current_context().exit(EXIT_INTERRUPTED)
+    if not run.any_reaches_all():
+        click.get_current_context().exit(EXIT_NOT_CONVERGED)
+
+
+def _check_search_options(search_file: str, top: int, output: str | None, resume: bool,
+                          write_top: tuple[int, str] | None, workers: int | None, scheduler: str | None,
+                          connect_timeout: float, max_candidates: int, budget: int | None, seed: int) -> None:
+    """Every option within its bounds, and the combinations that make sense (in the order of the help text)."""
+    from rmms_cli.design.search import MAX_BUDGET, MAX_MAX_CANDIDATES
+
+    _check_range("--top", top, 1, MAX_TOP)
+    _check_range("--workers", workers, 1, MAX_WORKERS)
+    _check_range("--max-candidates", max_candidates, 1, MAX_MAX_CANDIDATES)
+    _check_range("--budget", budget, 1, MAX_BUDGET)
+    _check_range("--seed", seed, 0, MAX_SEED)
+    if not 0.1 <= connect_timeout <= MAX_CONNECT_TIMEOUT:
+        raise RmmsInputError(f"expected seconds from 0.1 to {MAX_CONNECT_TIMEOUT:g}, got {connect_timeout:g}", source="--connect-timeout")
+    if write_top is not None:
+        _check_range("--write-top", write_top[0], 1, MAX_TOP)
+    if resume and output is None:
+        raise UserError("--resume needs -o/--output FILE (the output file of the search to continue)")
+    if workers is not None and scheduler is not None:
+        raise UserError("--workers and --scheduler do not go together (a cluster has its own workers)")
+    if output is not None and os.path.isdir(output):
+        raise RmmsInputError("is a directory, expected an output file name", source=output)
+    if output is not None and os.path.exists(output) and os.path.exists(search_file) and os.path.samefile(output, search_file):
+        raise UserError(f"{output}: the output file is the search file")
+
+
+def _run_search(run: object, executor: object, progress: object, layout: object, search_file: str,
+                output: str | None, resume: bool) -> int | None:
+    """Evaluate the candidates (into the output file through the batch runner, if any); the signal number that
+    interrupted the run (0: named by the runner's summary), or None."""
+    interrupted: int | None = None
+
+    def chunks() -> Iterator[Chunk]:
+        position = 0
+        for pairs in run.records():  # type: ignore[attr-defined]
+            position += len(pairs)
+            yield Chunk([arm.code for arm, _ in pairs], [None] * len(pairs), pairs, [], position)
+
+    cancel = True
+    try:
+        if output is not None:
+            spec = BatchSpec(
+                source=chunks(),
+                compute=lambda chunk: chunk.values,
+                layout=layout,
+                output=output,
+                input_name=search_file,
+                resume=resume,
+                ordered=False,
+                noun=("candidate", "candidates"),
+                progress=False,
+                key_label="candidates",
+            )
+            if run_batch(spec) == EXIT_INTERRUPTED:
+                interrupted = 0  # the runner's summary line names the signal
+        else:
+            with _SignalGuard():
+                try:
+                    for _ in chunks():
+                        pass
+                except BatchInterrupted as exc:
+                    interrupted = exc.signum
+        cancel = interrupted is not None
+    finally:
+        progress.close()  # type: ignore[attr-defined]
+        with contextlib.suppress(BatchInterrupted):
+            executor.close(cancel=cancel)  # type: ignore[attr-defined]
+    return interrupted
+
+
+def _report(run: object, problem: object, top: int, as_json: bool, output: str | None,
+            write_top: tuple[int, str] | None, interrupted: int | None) -> None:
+    """The ranking (a table, or JSON Lines), the --write-top files and the summary lines on stderr."""
+    from rmms_cli.design.records import dumps, to_record
+
+    if output is not None and run.done and interrupted is None:  # type: ignore[attr-defined]
+        note(
+            f"Warning: {len(run.done)} candidate(s) of {output} were not proposed by this search (another --seed or "  # type: ignore[attr-defined]
+            "--budget?); they stay in the file and are left out of the ranking"
+        )
+    ranking = run.ranking(top)  # type: ignore[attr-defined]
+    if as_json:
+        for rank, arm in enumerate(ranking, 1):
+            record = to_record(problem, arm.code, arm.result, arm.duplicates)
+            click.echo(dumps({"rank": rank, **record}))
+    else:
+        what = "arms" if run.stats.strategy == "exhaustive" else "arms evaluated"  # type: ignore[attr-defined]
+        title = (f"{problem.name}: best {len(ranking)} of {run.stats.distinct:,} {what} "  # type: ignore[attr-defined]
+                 f"(objective: {', '.join(problem.objective)})")  # type: ignore[attr-defined]
+        console().print(_table(run, ranking, title))
+    if write_top is not None and interrupted is None:
+        paths = _write_top(run, write_top[0], write_top[1])
+        note(f"wrote {len(paths)} assembly file{'s' if len(paths) != 1 else ''} to {write_top[1]}")
+    for line in _summary(run, interrupted):
+        note(line)

@@ -1,0 +1,368 @@
+"""``rmms track``: follow a Cartesian path with the closed-loop inverse kinematics (the paper's IK control loop).
+
+The loop is :class:`rmms_cli.ik.tracking.Tracker`; this module reads the path
+(``--path FILE`` or ``--line START END``), writes one row per sub-step as it is
+computed (CSV with ``-o x.csv``, else JSON Lines), prints a one-line summary on
+stderr and sets the exit status: 0 the whole path was followed, 3 the run
+stopped (a configuration jump, a waypoint not reached, a bad path row: every
+row before it is written), 2 invalid input, 130 interrupted (every row written
+so far is kept).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+from typing import IO
+
+import click
+import numpy as np
+
+from rmms_cli.cli.common import (
+    EXIT_NOT_CONVERGED,
+    Arm,
+    UserError,
+    config_options,
+    load_arm,
+    note,
+    parse_numbers,
+    report_written,
+    start_option,
+    stdout_is_broken,
+    user_errors,
+    warn,
+)
+from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
+
+#: Keys of one output row, in order (pinned by the issue); ``t`` only when the path has times.
+ROW_KEYS = ("index", "waypoint", "t", "q", "converged", "iterations", "position_error", "orientation_error", "manipulability",
+            "lambda", "max_joint_step")
+_TIME_COLUMN = "t"
+
+
+# ----------------------------------------------------------------------------------------------- the path
+
+
+def _pose_from_text(text: str, option: str, rad: bool) -> np.ndarray:
+    from rmms_cli.spatial import se3
+
+    v = parse_numbers(text, option, 6, "numbers: x y z (m) roll pitch yaw (deg, or rad with --rad)")
+    return se3.pose_from_xyz_rpy(v[:3], v[3:] if rad else np.radians(v[3:]))
+
+
+def read_path(path: str) -> tuple[bool, Iterator]:
+    """(whether the file has a ``t`` column, the waypoints read lazily) of a ``--path`` CSV.
+
+    The columns are those of ``rmms ik --targets`` (with their unit suffixes,
+    e.g. ``x_mm``, ``roll_rad``), plus an optional ``t`` (s). The header is read
+    at once (a bad header is an input error, exit 2); a bad row raises
+    :class:`RmmsInputError` when the loop reaches it (the run stops there,
+    exit 3, with every earlier row written).
+    """
+    from rmms_cli.batch.jobs import read_targets
+    from rmms_cli.batch.inputs import Column
+    from rmms_cli.ik.tracking import Waypoint
+
+    present, rows = read_targets(path, optional=(Column(_TIME_COLUMN, "number", "s"),))
+    timed = bool(present)
+
+    def waypoints() -> Iterator:
+        for lineno, T, extra in rows:
+            yield Waypoint(T, extra[0] if timed else None, f"{path} line {lineno}")
+
+    return timed, waypoints()
+
+
+# ----------------------------------------------------------------------------------------------- output rows
+
+
+def row_dict(row, timed: bool) -> dict:  # noqa: ANN001  (a TrackRow)
+    """The output object of one row (SI units), keys in :data:`ROW_KEYS` order."""
+    out = {
+        "index": row.index,
+        "waypoint": row.waypoint,
+        "t": row.t,
+        "q": [float(v) for v in row.q],
+        "converged": row.converged,
+        "iterations": row.iterations,
+        "position_error": row.position_error,
+        "orientation_error": row.orientation_error,
+        "manipulability": row.manipulability,
+        "lambda": row.lam,
+        "max_joint_step": row.max_joint_step,
+    }
+    if not timed:
+        del out["t"]
+    return out
+
+
+def csv_columns(arm: Arm, timed: bool) -> list[str]:
+    """The CSV header of the rows: the keys of :data:`ROW_KEYS`, ``q`` as ``q1_rad``/``q3_m`` and the errors with
+    their units, as in the CSV output of ``rmms ik --targets``."""
+    from rmms_cli.batch.jobs import q_csv_names
+
+    names = {"position_error": "position_error_m", "orientation_error": "orientation_error_rad"}
+    cols: list[str] = []
+    for k in ROW_KEYS:
+        if k == "q":
+            cols.extend(q_csv_names(arm))
+        elif timed or k != "t":
+            cols.append(names.get(k, k))
+    return cols
+
+
+class _Writer:
+    """Writes rows one at a time (each row one write call, flushed): an interrupted run keeps every row written."""
+
+    def __init__(self, fh: IO[str], csv: bool, arm: Arm, timed: bool):
+        self.fh, self.csv, self.timed = fh, csv, timed
+        if csv:
+            fh.write(",".join(csv_columns(arm, timed)) + "\n")
+            fh.flush()
+
+    def write(self, row) -> None:  # noqa: ANN001
+        d = row_dict(row, self.timed)
+        if self.csv:
+            cells = []
+            for k, v in d.items():
+                if k == "q":
+                    cells.extend(repr(x) for x in v)
+                elif isinstance(v, bool):
+                    cells.append("true" if v else "false")
+                else:
+                    cells.append(repr(v) if isinstance(v, float) else str(v))
+            self.fh.write(",".join(cells) + "\n")
+        else:
+            self.fh.write(json.dumps(d, allow_nan=False) + "\n")
+        self.fh.flush()
+
+
+# ----------------------------------------------------------------------------------------------- the command
+
+
+@click.command("track")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--path", "path_file", type=click.Path(dir_okay=False), help="CSV of waypoints: x,y,z,roll,pitch,yaw (m, deg) or m00..m33, and optionally t (s, increasing).")
+@click.option("--line", "line", nargs=2, metavar='"START" "END"', help='A straight segment between two poses "x y z roll pitch yaw" (m, deg).')
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the rows here: CSV if it ends in .csv, else JSON Lines.")
+@click.option("--json", "as_json", is_flag=True, help="JSON Lines on stdout (the default without -o).")
+@click.option("--q0", "q0_text", metavar='"q1 q2 ..."', help="Start joint values (deg | m). Default: home (all 0).")
+@click.option("--rad", is_flag=True, help="Angles of --line and revolute values of --q0 are radians.")
+@click.option("--step", type=float, default=0.005, show_default=True, help="Longest sub-step of the tool (m).")
+@click.option("--angle-step", type=float, default=1.0, show_default=True, help="Largest turn of the tool per sub-step (deg).")
+@click.option("--max-joint-step", type=float, default=10.0, show_default=True, help="A sub-step moving a joint further (deg | m) is a configuration jump: the run stops (exit 3).")
+@click.option("--null-space", type=click.Choice(["none", "limits", "manipulability"]), default=None, help="What the extra joints of a redundant arm do. Default: limits when N > M, else none.")
+@click.option("--null-gain", type=float, default=1.0, show_default=True, help="Gain k of the null-space motion (I − J⁺J)·k·∇H.")
+@click.option("--method", type=click.Choice(["sr", "pinv"]), default="sr", show_default=True, help="sr: singularity-robust inverse (paper eq. 8-10); pinv: pseudoinverse.")
+@click.option("--eps", type=float, default=None, help="Tolerance on every element of the scaled pose error. Default 5e-7.")
+@click.option("--max-iter", type=int, default=None, help="Newton steps per sub-step. Default 50.")
+@click.option("--mu", type=float, default=None, help="Threshold μ on ω_{k+1}/ω_k (paper eq. 10). Default 1/√10.")
+@click.option("--lambda0", type=float, default=None, help="λ0 of eq. 10. Default 0.1·eps.")
+@click.option("--damping", type=float, default=None, help="Fixed λ instead of eq. 10 (sr only).")
+@click.option("--task", default="full", show_default=True, help="Rows to follow: full, position, planar (x y yaw), or a mask like xyz+yaw.")
+@click.option("--restarts", type=int, default=None, help="Random restarts for the first waypoint only. Default 50.")
+@click.option("--seed", type=int, default=None, help="Seed of the first waypoint's restarts.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Draw ω, λ and the largest joint step along the path into this PNG (needs matplotlib).")
+@click.option("--compare", is_flag=True, help="With --plot: run the path with pinv and with sr and draw both.")
+@config_options
+@user_errors
+def track(config: str, path_file: str | None, line: tuple[str, str] | None, output: str | None, as_json: bool, q0_text: str | None,
+          rad: bool, step: float, angle_step: float, max_joint_step: float, null_space: str | None, null_gain: float, method: str,
+          eps: float | None, max_iter: int | None, mu: float | None, lambda0: float | None, damping: float | None, task: str, restarts: int | None,
+          seed: int | None, plot_path: str | None, compare: bool, urdf_base: str | None, urdf_tip: str | None) -> None:
+    """Follow a path with the tool of CONFIG: one closed-loop IK solve per sub-step, warm-started from the last.
+
+    Exit status: 0 the path was followed, 3 the run stopped (configuration jump,
+    waypoint not reached, bad path row; every earlier row is written), 2 invalid
+    input, 130 interrupted (every row written so far is kept).
+    """
+    from rmms_cli.ik.tracking import Tracker, Waypoint
+
+    options = _track_options(path_file, line, output, as_json, compare, plot_path, step, angle_step, max_joint_step,
+                             null_space, null_gain, method, eps, max_iter, mu, lambda0, damping, task, restarts, seed)
+    arm = load_arm(config, urdf_base, urdf_tip)
+    q0 = start_option(arm, q0_text, rad)
+    if line is not None:
+        timed = False
+        waypoints = [Waypoint(_pose_from_text(line[0], "--line START", rad), None, "--line START"),
+                     Waypoint(_pose_from_text(line[1], "--line END", rad), None, "--line END")]
+    else:
+        timed, waypoints = read_path(path_file)
+    tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=arm.chain.velocity)
+    history, stats, interrupted = _follow(tracker, arm, output, timed, keep_rows=plot_path is not None)
+    for v in tracker.violations[:20]:
+        unit = "m/s" if arm.chain.prismatic[v.joint] else "°/s"
+        conv = 1.0 if arm.chain.prismatic[v.joint] else 180.0 / math.pi
+        warn(f"row {v.index}: joint {v.joint + 1} ({arm.chain.joint_names[v.joint]}) moves at {v.speed * conv:.4g} {unit}, over its velocity limit of {v.limit * conv:.4g} {unit}")
+    if len(tracker.violations) > 20:
+        warn(f"{len(tracker.violations) - 20} more velocity violations")
+    if plot_path is not None and not interrupted:
+        runs = {method: history}
+        if compare:
+            other = "pinv" if method == "sr" else "sr"
+            again = Tracker(arm.dh, _replay(line, path_file, rad), q0, _with_method(options, other), joint_names=arm.chain.joint_names)
+            runs[other] = list(again.rows())
+        _plot(runs, plot_path, arm)
+    if output is not None:
+        report_written(output, f"{stats.count} rows")
+    if tracker.stop is not None and not interrupted:
+        note(f"Stopped: {tracker.stop.message}")
+    note(_summary(arm, tracker, stats, interrupted))
+    if interrupted:
+        click.get_current_context().exit(EXIT_INTERRUPTED)
+    if tracker.stop is not None:
+        click.get_current_context().exit(EXIT_NOT_CONVERGED)
+
+
+def _track_options(path_file: str | None, line: tuple[str, str] | None, output: str | None, as_json: bool,
+                   compare: bool, plot_path: str | None, step: float, angle_step: float, max_joint_step: float,
+                   null_space: str | None, null_gain: float, method: str, eps: float | None, max_iter: int | None,
+                   mu: float | None, lambda0: float | None, damping: float | None, task: str, restarts: int | None,
+                   seed: int | None) -> object:
+    """The checked TrackOptions of the flags (an error names the flag), after the checks of their combinations."""
+    from rmms_cli.ik import IKOptions
+    from rmms_cli.ik.tracking import TrackOptions, check_track_options
+
+    if (path_file is None) == (line is None):
+        raise UserError("give exactly one of --path FILE or --line START END")
+    if output is not None and as_json:
+        raise UserError("--json prints the rows on stdout; it does not go with -o")
+    if compare and plot_path is None:
+        raise UserError("--compare goes with --plot")
+    if plot_path is not None:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            raise UserError("--plot needs matplotlib, which is not installed: pip install 'rmms_cli[plot]' (or pip install matplotlib)") from None
+    for name, value in (("--step", step), ("--angle-step", angle_step), ("--max-joint-step", max_joint_step), ("--null-gain", null_gain)):
+        if not math.isfinite(value):
+            raise UserError(f"{name}: expected a finite number, got {value!r}")
+    if damping is not None and method != "sr":
+        raise UserError("--damping goes with --method sr")
+    kwargs = {"method": method, "eps": eps, "task": task, "seed": seed, "lambda0": lambda0, "damping": damping}
+    for key, value in (("max_iter", max_iter), ("mu", mu), ("restarts", restarts)):
+        if value is not None:
+            kwargs[key] = value
+    options = TrackOptions(
+        ik=IKOptions(**kwargs),
+        step=step,
+        angle_step=math.radians(angle_step),
+        max_joint_step=math.radians(max_joint_step),
+        max_joint_step_prismatic=max_joint_step,
+        null_space=null_space,
+        null_gain=null_gain,
+    )
+    names = {"step": "--step", "angle_step": "--angle-step", "max_joint_step": "--max-joint-step", "max_joint_step_prismatic": "--max-joint-step",
+             "null_gain": "--null-gain", "null_space": "--null-space"}
+    try:
+        check_track_options(options)
+    except RmmsInputError as exc:
+        raise UserError(f"{names.get(exc.source or '', '--' + str(exc.source).replace('_', '-'))}: {exc.message}") from None
+    return options
+
+
+def _follow(tracker: object, arm: object, output: str | None, timed: bool, keep_rows: bool,
+            ) -> tuple[list, "_Stats", bool]:
+    """Run the tracker, writing each row whole (to -o FILE or stdout); the rows kept for a plot, the statistics and
+    whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
+    fh: IO[str]
+    if output is not None:
+        try:
+            fh = open(output, "w", encoding="utf-8", newline="")
+        except OSError as exc:
+            raise UserError(f"{output}: cannot write: {exc.strerror}") from None
+    else:
+        fh = sys.stdout
+    writer = _Writer(fh, output is not None and output.lower().endswith(".csv"), arm, timed)
+    history: list = []
+    stats = _Stats()
+    interrupted = False
+    signals: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
+    try:
+        for row in tracker.rows():  # type: ignore[attr-defined]
+            writer.write(row)
+            stats.add(row)
+            if keep_rows:
+                history.append(row)
+            if signals:
+                interrupted = True
+                break
+    except KeyboardInterrupt:  # a SIGINT handler of the caller's (not the main thread)
+        interrupted = True
+    except BrokenPipeError:
+        stdout_is_broken()
+        raise SystemExit(141) from None
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+        if output is not None:
+            fh.close()
+    return history, stats, interrupted
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _with_method(options, method: str):  # noqa: ANN001, ANN202
+    from dataclasses import replace
+
+    return replace(options, ik=replace(options.ik, method=method, damping=options.ik.damping if method == "sr" else None))
+
+
+def _replay(line: tuple[str, str] | None, path_file: str | None, rad: bool) -> Iterator:
+    from rmms_cli.ik.tracking import Waypoint
+
+    if line is not None:
+        return iter([Waypoint(_pose_from_text(line[0], "--line START", rad)), Waypoint(_pose_from_text(line[1], "--line END", rad))])
+    return read_path(path_file)[1]
+
+
+class _Stats:
+    """The summary's numbers over the rows written: count, converged, smallest ω, largest joint step (row 0 excluded)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.converged = 0
+        self.smallest_omega = math.inf
+        self.largest_step = 0.0
+
+    def add(self, row) -> None:  # noqa: ANN001
+        self.count += 1
+        self.converged += bool(row.converged)
+        self.smallest_omega = min(self.smallest_omega, row.manipulability)
+        if row.index > 0:
+            self.largest_step = max(self.largest_step, row.max_joint_step)
+
+
+def _summary(arm: Arm, tracker, stats: _Stats, interrupted: bool) -> str:  # noqa: ANN001
+    head = "Interrupted by SIGINT" if interrupted else ("Before the stop" if tracker.stop is not None else "Done")
+    if stats.count == 0:
+        return f"{head}: 0 sub-steps"
+    revolute = ~arm.chain.prismatic
+    step = f"{math.degrees(stats.largest_step):.3g}°" if revolute.all() else f"{stats.largest_step:.3g} (rad | m)"
+    return (f"{head}: {stats.count} sub-steps, {stats.converged} converged; smallest ω {stats.smallest_omega:.3g}; "
+            f"largest joint step {step}")
+
+
+def _plot(runs: dict, path: str, arm: Arm) -> None:
+    from rmms_cli.plotting.figures import plain_text, render_track
+
+    series = {
+        m: {
+            "omega": np.array([r.manipulability for r in rows]),
+            "lambda": np.array([r.lam for r in rows]),
+            "step": np.array([r.max_joint_step for r in rows]),
+        }
+        for m, rows in runs.items()
+    }
+    try:
+        render_track(series, path, title=f"{plain_text(arm.assembly.name)}: tracking the path")
+    except (OSError, ValueError) as exc:
+        raise UserError(f"--plot: cannot write {path}: {exc}") from None
+    report_written(path, "ω, λ and the largest joint step along the path")

@@ -1,0 +1,154 @@
+"""``rmms ik`` with the closed form (``--method auto|analytic``, ``--all``, ``--fix``): parsing ``--fix``, running,
+printing. The method choice is :mod:`rmms_cli.arm.solve`; the mathematics :mod:`rmms_cli.ik.analytic`.
+
+Method choice
+-------------
+``--method analytic`` needs an arm with a closed form (a 7-joint arm with ``--fix``), the full
+pose as the task and none of the numeric solver's options; otherwise it is an input error that
+says why. ``--method auto`` (the default) takes the closed form under the same conditions and
+the singularity-robust Newton iteration (``sr``) otherwise; ``--all`` and ``--fix`` need the
+closed form.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from rmms_cli.cli.common import (
+    Arm,
+    console,
+    echo_json,
+    fmt_number,
+    joint_values_to_user,
+    new_table,
+    styled,
+)
+from rmms_cli.arm.solve import all_json, analytic_result, choose_method, batch_chunk, NUMERIC_OPTIONS  # noqa: F401  (the command's names)
+from rmms_cli.errors import RmmsInputError
+from rmms_cli.typing import FloatArray
+
+def parse_fix(arm: Arm, text: str | None, rad: bool):  # -> tuple[int, float] | None
+    """``--fix JOINT=VALUE`` (joint number from 1 or joint name; deg | m, rad with --rad) -> (0-based joint, SI value)."""
+    if text is None:
+        return None
+    if arm.n != 7:
+        raise RmmsInputError(f"locks one joint of a 7-joint arm, and {arm.assembly.name} has {arm.n} joints", source="--fix")
+    if text.count("=") != 1:
+        raise RmmsInputError(f"expected JOINT=VALUE (e.g. 3=45), got {text!r}", source="--fix")
+    name, value_text = (part.strip() for part in text.split("="))
+    names = list(arm.chain.joint_names)
+    if name.isascii() and name.isdigit():  # int() also reads '²' and other digits, and no more than 4300 of them
+        j = int(name[-6:]) - 1 if len(name.lstrip("0")) <= 6 else arm.n
+        if not 0 <= j < arm.n:
+            raise RmmsInputError(f"joint {name} does not exist: expected 1 to {arm.n} or a joint name", source="--fix")
+    elif names.count(name) == 1:
+        j = names.index(name)
+    elif name in names:
+        raise RmmsInputError(f"joint name {name!r} is used by several joints; give the joint number (1 to {arm.n})", source="--fix")
+    else:
+        from rmms_cli.errors import suggest
+
+        raise RmmsInputError(f"unknown joint {name!r}{suggest(name, names)}; expected 1 to {arm.n} or a joint name", source="--fix")
+    try:
+        value = float(value_text)
+    except ValueError:
+        raise RmmsInputError(f"{value_text!r} is not a number", source="--fix") from None
+    from rmms_cli.spatial.notation import MAX_ABS_VALUE
+
+    if not math.isfinite(value) or abs(value) > MAX_ABS_VALUE:
+        raise RmmsInputError(f"{value_text!r} is not a finite number of magnitude at most {MAX_ABS_VALUE:g}", source="--fix")
+    prismatic = bool(arm.chain.prismatic[j])
+    si = value if (prismatic or rad) else math.radians(value)
+    lo, hi = (float(v) for v in arm.chain.limits[j])
+    if not lo - 1e-12 <= si <= hi + 1e-12:
+        unit, conv = ("m", float) if prismatic else (("rad", float) if rad else ("deg", math.degrees))
+        raise RmmsInputError(
+            f"joint {j + 1} ({names[j]}) = {value_text} {unit} is outside its limits [{conv(lo):.6g}, {conv(hi):.6g}] {unit}",
+            source="--fix",
+        )
+    return j, min(max(si, lo), hi)
+
+
+def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | None, as_json: bool, want_all: bool) -> int:
+    """Solve one target with the closed form, print, and return the exit status (0, or 3 not converged)."""
+    import click
+
+    from rmms_cli.errors import EXIT_NOT_CONVERGED
+    from rmms_cli.ik import result_to_json
+
+    sol = solver.solve_one(world_T_target, q0)
+    scale = solver.col_scale
+    if want_all:
+        obj = all_json(sol, 0, q0, scale)
+        result = analytic_result(arm, solver, sol, 0, q0)
+        if as_json:
+            if not obj["converged"]:
+                obj["message"] = result.message
+            echo_json(obj)
+        else:
+            _print_all(arm, solver, obj, result, q0 is not None)
+        if not obj["converged"]:
+            if as_json:
+                click.echo(f"Not converged: {result.message}", err=True)
+            return EXIT_NOT_CONVERGED
+        return 0
+    result = analytic_result(arm, solver, sol, 0, q0)
+    if as_json:
+        echo_json(result_to_json(result))
+    else:
+        _print_one(arm, solver, result, int(sol.counts[0]), q0 is not None)
+    if not result.converged:
+        if as_json:
+            click.echo(f"Not converged: {result.message}", err=True)
+        return EXIT_NOT_CONVERGED
+    return 0
+
+
+def _header(arm: Arm, solver: Any, converged: bool):  # -> rich.text.Text
+    status = ("converged", "bold green") if converged else ("NOT converged", "bold red")
+    c = solver.classification
+    return styled((arm.assembly.name, "bold"), f": inverse kinematics (analytic: {c.description}): ", status)
+
+
+def _joint_cell(arm: Arm, j: int, v: float) -> str:
+    user = joint_values_to_user(arm, np.array([v if k == j else 0.0 for k in range(arm.n)]))[j]
+    return f"{fmt_number(user, 6)} m" if arm.chain.prismatic[j] else f"{fmt_number(user, 4)}°"
+
+
+def _print_one(arm: Arm, solver: Any, result: Any, count: int, q0_given: bool) -> None:
+    out = console()
+    out.print(_header(arm, solver, result.converged))
+    title = "joint solution" if result.converged else "best attempt (NOT a solution)"
+    table = new_table(title, [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")])
+    for j in range(arm.n):
+        table.add_row(str(j + 1), arm.chain.joint_names[j], "P" if arm.chain.prismatic[j] else "R", _joint_cell(arm, j, float(result.q[j])))
+    out.print(table)
+    closest = f"; this one is the closest to {'--q0' if q0_given else 'home'}" if count > 1 else ""
+    out.print(f"solutions:         {count} inside the joint limits{closest} (--all lists them)")
+    out.print(f"position error:    {result.position_error:.3e} m")
+    out.print(f"orientation error: {result.orientation_error:.3e} rad ({math.degrees(result.orientation_error):.3e}°)")
+    out.print(f"manipulability ω:  {result.manipulability:.4e} (scaled arm)")
+    if not result.converged:
+        out.print(styled(("No solution:", "bold red"), f" {result.message}. The values above are the best attempt."))
+
+
+def _print_all(arm: Arm, solver: Any, obj: dict, result: Any, q0_given: bool) -> None:
+    out = console()
+    sols = obj["solutions"]
+    inside = sum(s["in_limits"] for s in sols)
+    out.print(_header(arm, solver, obj["converged"]))
+    ref = "--q0" if q0_given else "home"
+    columns = [("#", "right")] + [(f"q{j + 1} ({'m' if arm.chain.prismatic[j] else 'deg'})", "right") for j in range(arm.n)]
+    columns += [("position error (m)", "right"), ("orientation error (rad)", "right"), ("in limits", "center")]
+    table = new_table(f"every solution: {inside} inside the joint limits, {len(sols) - inside} outside (closest to {ref} first)", columns)
+    for k, s in enumerate(sols):
+        cells = [_joint_cell(arm, j, s["q"][j]).rstrip("°").removesuffix(" m") for j in range(arm.n)]
+        table.add_row(str(k + 1), *cells, f"{s['position_error']:.1e}", f"{s['orientation_error']:.1e}", "yes" if s["in_limits"] else "no")
+    out.print(table)
+    if not obj["converged"]:
+        out.print(styled(("No solution:", "bold red"), f" {result.message}."))
+
+
