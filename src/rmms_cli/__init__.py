@@ -2,11 +2,13 @@
 
 The library in a nutshell::
 
-    from rmms_cli import load_assembly, generate_dh, fk, modular_fk
-    asm = load_assembly("configs/rmms_7dof.yaml")
-    chain = asm.chain()                 # modular FK as constant segments
-    dh = generate_dh(chain, asm.name)   # DH table + base and tool transforms
-    T = fk(dh, q)                       # (N,) -> (4, 4), or (B, N) -> (B, 4, 4)
+    import rmms_cli
+    arm = rmms_cli.load("configs/rmms_6dof.yaml")   # YAML assembly, URDF (base=, tip=) or HRDF
+    arm.dh                                          # the generated DH table (SI)
+    T = arm.fk(q)                                   # (N,) -> (4, 4), or (B, N) -> (B, 4, 4)
+    result = arm.ik(T)                              # IKResult: closed form where there is one, else sr
+    every = arm.ik_all(T)                           # every closed-form solution in the limits
+    J = arm.jacobian(q)                             # (6, N) in the world frame
 
 The package is laid out in the order of the paper:
 
@@ -27,6 +29,10 @@ import importlib as _importlib
 #: Public name -> the module that defines it. Imported on first use (PEP 562), so that
 #: ``import rmms_cli`` is cheap: the command line installs its signal handlers before numpy loads.
 _EXPORTS = {
+    "Arm": "rmms_cli.arm.model",
+    "IKOptions": "rmms_cli.ik.options",
+    "IKResult": "rmms_cli.ik.options",
+    "load": "rmms_cli.arm.model",
     "Assembly": "rmms_cli.modular.assembly",
     "DHTable": "rmms_cli.dh.table",
     "JointModule": "rmms_cli.modular.assembly",
@@ -43,7 +49,7 @@ _EXPORTS = {
     "modular_fk": "rmms_cli.modular.assembly",
     "to_modified": "rmms_cli.dh.table",
 }
-_SUBPACKAGES = ("spatial", "modular", "dh", "kinematics", "ik", "formats", "experiments", "cli")
+_SUBPACKAGES = ("spatial", "modular", "dh", "kinematics", "ik", "formats", "arm", "batch", "plotting", "experiments", "design", "cli")
 
 __all__ = sorted(_EXPORTS)
 

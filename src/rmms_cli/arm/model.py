@@ -1,54 +1,296 @@
-"""The :class:`Arm` aggregate (assembly, modular chain, generated DH table) and :func:`load_arm`."""
+"""The :class:`Arm` aggregate (assembly, modular chain, generated DH table), :func:`load` and :func:`load_arm`.
+
+An :class:`Arm` is what a user of the library holds: every computation on the arm is a method
+of it (forward kinematics, the Jacobian, ω, inverse kinematics with the same method choice as
+the command line), and what is derived once per arm (the closed-form solver) is kept on the
+object, never in a global cache. Its parts are immutable values: a changed arm is a new
+:class:`Arm` (:meth:`Arm.with_tool`).
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError
+from rmms_cli.ik.options import IKOptions, IKResult
 from rmms_cli.modular.assembly import Assembly, ModularChain
+from rmms_cli.typing import FloatArray
+
+#: The methods of :meth:`Arm.ik`.
+IK_METHODS = ("auto", "analytic", "sr", "pinv")
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Arm:
-    """A loaded config: the assembly, its modular chain and its generated DH table (SI units)."""
+    """A loaded arm: the assembly, its modular chain and its generated DH table (SI units).
+
+    Attributes
+    ----------
+    assembly
+        The modules, twists σ, base and tool, as read.
+    chain
+        The modular forward kinematics as constant segments (the ground truth).
+    dh
+        The generated DH table, with its base (world_T_dh0) and tool (dhN_T_tool) transforms.
+    """
 
     assembly: Assembly
     chain: ModularChain
     dh: DHTable
+    _solvers: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def n(self) -> int:
         """Number of joints."""
         return self.chain.n_joints
 
+    @property
+    def name(self) -> str:
+        """The arm's name (from the file)."""
+        return self.assembly.name
 
-def load_arm(path: str, urdf_base: str | None = None, urdf_tip: str | None = None) -> Arm:
-    """Load an assembly (YAML, URDF or HRDF) and generate its DH table.
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the joints, base to tip."""
+        return tuple(self.chain.joint_names)
+
+    # ------------------------------------------------------------------ kinematics
+
+    def fk(self, q: ArrayLike) -> FloatArray:
+        """world_T_tool at q: (N,) -> (4, 4), or a batch (B, N) -> (B, 4, 4) (rad / m in, m out)."""
+        from rmms_cli.kinematics.fk import fk
+
+        return fk(self.dh, q)
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """The geometric Jacobian at q in the world frame: (N,) -> (6, N), or (B, N) -> (B, 6, N).
+
+        Rows are the linear velocity of the tool point (m/s) then the angular velocity (rad/s),
+        both in world coordinates, per unit joint rate (rad/s or m/s).
+        """
+        from rmms_cli.kinematics.jacobian import geometric_jacobian
+
+        return geometric_jacobian(self.dh, q)
+
+    def manipulability(self, q: ArrayLike, task: str = "full") -> FloatArray | float:
+        """Yoshikawa's ω = √det(J Jᵀ) of the scaled arm (lengths divided by the arm's size) at q (N,) or (B, N)."""
+        from rmms_cli.kinematics.jacobian import manipulability
+
+        return manipulability(self.dh, q, task)
+
+    # ------------------------------------------------------------------ inverse kinematics
+
+    def analytic_solver(self, fix: tuple[int, float] | None = None) -> Any:
+        """The closed-form solver of this arm (with joint ``fix[0]`` locked at ``fix[1]``), made once per arm."""
+        key = None if fix is None else (int(fix[0]), float(fix[1]))
+        solver = self._solvers.get(key)
+        if solver is None:
+            from rmms_cli.ik.analytic import AnalyticSolver
+
+            solver = self._solvers[key] = AnalyticSolver(self.dh, key)
+        return solver
+
+    def ik(
+        self,
+        world_T_target: ArrayLike,
+        q0: ArrayLike | None = None,
+        *,
+        method: str = "auto",
+        fix: tuple[int, float] | None = None,
+        **options: Any,
+    ) -> IKResult | list[IKResult]:
+        """Inverse kinematics, with the command line's method choice and defaults.
+
+        Parameters
+        ----------
+        world_T_target
+            (4, 4) desired world_T_tool (m), or a batch (B, 4, 4).
+        q0
+            (N,) start (rad / m), or (B, N) one per target; the closed form returns the solution
+            inside the limits nearest to it. None: home (numeric: :func:`rmms_cli.ik.default_start`).
+        method
+            ``"auto"`` (the closed form where the arm has one and the task is the full pose, else
+            ``"sr"``), ``"analytic"``, ``"sr"`` (singularity-robust inverse, the paper's damping) or
+            ``"pinv"``.
+        fix
+            ``(joint, value)``: lock joint (0-based) at value (rad / m); a 7-joint arm's closed form.
+        **options
+            Fields of :class:`rmms_cli.ik.IKOptions` (``eps``, ``max_iter``, ``task``, ``restarts``, ...):
+            they belong to the numeric methods, so with ``method="auto"`` they choose ``"sr"``.
+
+        Returns
+        -------
+        IKResult, or a list of B for a batch
+            ``converged`` says whether the target was reached inside the joint limits.
+
+        Raises
+        ------
+        RmmsInputError
+            An unknown method or option, or ``method="analytic"`` on an arm without a closed form.
+        """
+        from rmms_cli.arm.solve import analytic_result, choose_method
+
+        if method not in IK_METHODS:
+            raise RmmsInputError(f"expected one of {', '.join(IK_METHODS)}, got {method!r}", source="method")
+        T = np.asarray(world_T_target, dtype=float)
+        one = T.shape == (4, 4)
+        task = options.get("task", "full")
+        numeric = [f"--{k.replace('_', '-')}" for k in options if k != "task"]
+        chosen, _ = choose_method(self, method, task if isinstance(task, str) else "custom", numeric, fix, False)
+        if chosen == "analytic":
+            solver = self.analytic_solver(fix)
+            from rmms_cli.ik.options import check_targets
+
+            targets = check_targets(T)
+            start = None if q0 is None else np.asarray(q0, dtype=float)
+            if start is not None and start.ndim == 2:
+                results = [analytic_result(self, solver, solver.solve(targets[b:b + 1], start[b]), 0, start[b]) for b in range(len(targets))]
+            else:
+                sol = solver.solve(targets, start)
+                results = [analytic_result(self, solver, sol, b, start) for b in range(len(targets))]
+            return results[0] if one else results
+        from rmms_cli.ik import solve, solve_batch
+
+        opts = IKOptions(method=chosen, **options)
+        if one:
+            return solve(self.dh, T, q0, opts)
+        return solve_batch(self.dh, T, q0, opts)
+
+    def ik_all(self, world_T_target: ArrayLike, q0: ArrayLike | None = None, *, fix: tuple[int, float] | None = None) -> list[IKResult]:
+        """Every closed-form solution inside the joint limits, nearest to q0 (home when None) first.
+
+        Parameters
+        ----------
+        world_T_target
+            (4, 4) desired world_T_tool (m).
+        q0
+            (N,) reference for the order (rad / m).
+        fix
+            ``(joint, value)`` for a 7-joint arm (see :meth:`ik`).
+
+        Returns
+        -------
+        list of IKResult
+            Each converged, ``method == "analytic"``, verified by forward kinematics; empty when
+            the target is out of reach or reached only outside the limits.
+
+        Raises
+        ------
+        RmmsInputError
+            When the arm has no closed form (the message says why).
+        """
+        from rmms_cli.arm.solve import all_solutions, choose_method
+        from rmms_cli.ik.options import check_targets
+
+        choose_method(self, "analytic", "full", [], fix, True)
+        solver = self.analytic_solver(fix)
+        target = check_targets(np.asarray(world_T_target, dtype=float))
+        if target.shape[0] != 1:
+            raise RmmsInputError(f"expected one target pose of shape (4, 4), got {np.shape(world_T_target)}", source="world_T_target")
+        start = None if q0 is None else np.asarray(q0, dtype=float)
+        sol = solver.solve(target, start)
+        out = []
+        for row in all_solutions(sol, 0, start, solver.col_scale):
+            if not row["in_limits"]:
+                continue
+            q = np.array(row["q"])
+            out.append(IKResult(converged=True, q=q, iterations=0, restarts_used=0, position_error=row["position_error"],
+                                orientation_error=row["orientation_error"], manipulability=float(self.manipulability(q)),
+                                method="analytic"))
+        return out
+
+    # ------------------------------------------------------------------ variants
+
+    def with_tool(self, tool: ArrayLike | str) -> Arm:
+        """The same arm with another tool transform (last upper connector -> tool point): a (4, 4) matrix (m) or
+        a transform in the catalog notation (``"Trans(0, 0, 0.05)"``, metres and degrees)."""
+        from rmms_cli.dh.generation import generate_dh
+
+        T = _tool_matrix(tool)
+        assembly = dataclasses.replace(self.assembly, tool=T)
+        chain = assembly.chain()
+        return Arm(assembly=assembly, chain=chain, dh=generate_dh(chain, assembly.name))
+
+
+def _tool_matrix(tool: ArrayLike | str) -> FloatArray:
+    from rmms_cli.spatial import se3
+    from rmms_cli.spatial.notation import parse_transform
+
+    if isinstance(tool, str):
+        try:
+            return parse_transform(tool)
+        except RmmsInputError as exc:
+            raise exc.with_context(source="tool") from None
+    T = np.array(tool, dtype=float)
+    if T.shape != (4, 4):
+        raise RmmsInputError(f"expected a (4, 4) transform, got shape {T.shape}", source="tool")
+    defect = se3.rigid_defect(T) if np.all(np.isfinite(T)) else "it has a value that is not finite"
+    if defect:
+        raise RmmsInputError(f"not a rigid transform: {defect}", source="tool")
+    return T
+
+
+def load(path: str, base: str | None = None, tip: str | None = None, tool: ArrayLike | str | None = None) -> Arm:
+    """Load an arm from any configuration file rmms reads: an assembly YAML, a URDF or a HEBI HRDF file.
 
     Parameters
     ----------
     path
-        The configuration file.
-    urdf_base, urdf_tip
-        URDF only: the first and last link of the chain.
+        The file.
+    base, tip
+        URDF only: the first and the last link of the chain (default: the URDF's root and its only leaf).
+    tool
+        A tool transform replacing the file's (last upper connector -> tool point): a (4, 4) matrix (m) or
+        the catalog notation (``"Trans(0, 0, 0.1)"``).
+
+    Returns
+    -------
+    Arm
+
+    Raises
+    ------
+    RmmsInputError
+        A file that cannot be read or is not what it should be (the message names the file and where).
+
+    Examples
+    --------
+    >>> import rmms_cli
+    >>> arm = rmms_cli.load("configs/rmms_6dof.yaml")
+    >>> arm.fk([0, 0, 0, 0, 0, 0]).shape
+    (4, 4)
+    """
+    arm = _load(path, base, tip, ("base", "tip"))
+    return arm if tool is None else arm.with_tool(tool)
+
+
+def load_arm(path: str, urdf_base: str | None = None, urdf_tip: str | None = None) -> Arm:
+    """Load an assembly (YAML, URDF or HRDF) and generate its DH table (the command line's loader: errors name
+    ``--base``/``--tip``).
 
     Raises
     ------
     RmmsInputError
         A file that cannot be read or is not what it should be, naming the file.
     """
+    return _load(path, urdf_base, urdf_tip, ("--base", "--tip"))
+
+
+def _load(path: str, base: str | None, tip: str | None, names: tuple[str, str]) -> Arm:
     from rmms_cli.dh.generation import generate_dh
     from rmms_cli.formats.yaml_schema import load_assembly
 
-    if (urdf_base or urdf_tip) and not path.lower().endswith(".urdf"):
-        raise RmmsInputError("--base and --tip apply to URDF files only", source=path)
-    options = {}
-    if path.lower().endswith(".urdf"):
-        options = {"base_link": urdf_base, "tip_link": urdf_tip}
+    path = str(path)
+    is_urdf = path.lower().endswith(".urdf")
+    if (base or tip) and not is_urdf:
+        raise RmmsInputError(f"{names[0]} and {names[1]} apply to URDF files only", source=path)
+    options = {"base_link": base, "tip_link": tip} if is_urdf else {}
     assembly = load_assembly(path, **options)
     chain = assembly.chain()
     try:
