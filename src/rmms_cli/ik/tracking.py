@@ -62,6 +62,7 @@ from rmms_cli.ik.steps import pose_error, sr_lambda, svd_step
 from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.kinematics.jacobian import jacobian_from_frames, task_rows
 from rmms_cli.kinematics.objectives import (
+    null_space_from_svd,
     OBJECTIVES,
     joint_limit_gradient,
     manipulability_gradient,
@@ -165,9 +166,7 @@ def null_space_projection(S: FloatArray, Vt: FloatArray, g: FloatArray) -> Float
     step), so the result is the orthogonal projection of g on the null space
     of J; 0 when J has full column rank (N ≤ M).
     """
-    keep = S > RCOND * S[:1]
-    c = (Vt @ g) * keep
-    return g - Vt.T @ c
+    return null_space_from_svd(S, Vt, g, RCOND)
 
 
 def tracking_step(U: FloatArray, S: FloatArray, Vt: FloatArray, e: FloatArray, lam: float, g: FloatArray | None) -> FloatArray:
@@ -324,6 +323,8 @@ class Tracker:
     backend
         Backend of the first solve (:func:`rmms_cli.ik.solve`): ``"numpy"`` (default; starts at once) or ``"auto"``.
 
+    Notes
+    -----
     After :meth:`rows` is exhausted, :attr:`stop` says why it ended early (None:
     the whole path was followed) and :attr:`violations` lists the velocity
     violations.
