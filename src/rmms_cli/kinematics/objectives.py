@@ -200,16 +200,41 @@ def _manipulability_gradient_fd(dh: DHTable, q: FloatArray, rows: NDArray[np.int
 # --------------------------------------------------------------------------- the null-space motion
 
 
+#: Singular values below this times the largest count as zero in the null-space projection (the IK's ``RCOND``).
+NULL_SPACE_RCOND = 1e-12
+
+
+def null_space_from_svd(S: FloatArray, Vt: FloatArray, g: FloatArray, rcond: float = NULL_SPACE_RCOND) -> FloatArray:
+    """``(I − J⁺J) g`` from the thin SVD J = U diag(S) Vt: the part of g that J does not see.
+
+    Parameters
+    ----------
+    S
+        (..., K) singular values of J (M, N), K = min(M, N), largest first.
+    Vt
+        (..., K, N) right singular vectors.
+    g
+        (..., N) a joint motion.
+    rcond
+        Singular values below ``rcond`` times the largest count as zero.
+
+    Returns
+    -------
+    (..., N) the orthogonal projection of g on the null space of J; 0 when J has full column rank (N ≤ M).
+    """
+    keep = S > rcond * S[..., :1]
+    c = np.einsum("...kn,...n->...k", Vt, g) * keep
+    return g - np.einsum("...kn,...k->...n", Vt, c)
+
+
 def null_space_motion(J: ArrayLike, g: ArrayLike) -> FloatArray:
     """``(I − J⁺J) g``: the part of the joint motion g (..., N) that does not move the task (J (..., M, N)).
 
-    J⁺ is the Moore-Penrose pseudoinverse (singular values below 1e-12 of the
-    largest count as zero), so the result is the orthogonal projection of g on
-    the null space of J; it is 0 when J has full column rank (N ≤ M).
+    J⁺ is the Moore-Penrose pseudoinverse (singular values below :data:`NULL_SPACE_RCOND` of the
+    largest count as zero), so the result is the orthogonal projection of g on the null space
+    of J (:func:`null_space_from_svd`); it is 0 when J has full column rank (N ≤ M).
     """
     J = np.asarray(J, dtype=float)
     g = np.asarray(g, dtype=float)
     _, S, Vt = np.linalg.svd(J, full_matrices=False)
-    keep = S > 1e-12 * S[..., :1]
-    c = np.einsum("...kn,...n->...k", Vt, g) * keep
-    return g - np.einsum("...kn,...k->...n", Vt, c)
+    return null_space_from_svd(S, Vt, g)
