@@ -280,8 +280,9 @@ def search(
     shows the best), 2 invalid input, 130 interrupted (the output file keeps every
     finished candidate; continue with --resume).
     """
-    from rmms_cli.design.search import DEFAULT_BUDGET, Search
+    from rmms_cli.design.search import Search
     from rmms_cli.design.space import load_search
+    from rmms_cli.design.strategies import DEFAULT_BUDGET
 
     _check_search_options(search_file, top, output, resume, write_top, workers, scheduler, connect_timeout,
                           max_candidates, budget, seed)
@@ -315,7 +316,7 @@ def _check_search_options(search_file: str, top: int, output: str | None, resume
                           write_top: tuple[int, str] | None, workers: int | None, scheduler: str | None,
                           connect_timeout: float, max_candidates: int, budget: int | None, seed: int) -> None:
     """Every option within its bounds, and the combinations that make sense (in the order of the help text)."""
-    from rmms_cli.design.search import MAX_BUDGET, MAX_MAX_CANDIDATES
+    from rmms_cli.design.strategies import MAX_BUDGET, MAX_MAX_CANDIDATES
 
     _check_range("--top", top, 1, MAX_TOP)
     _check_range("--workers", workers, 1, MAX_WORKERS)

@@ -33,21 +33,17 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence
 
+from rmms_cli.design import strategies
 from rmms_cli.design.bounds import TopK
 from rmms_cli.design.scoring import PRUNED, REJECTED, SCORED, ArmResult, canonical_chunk, score_chunk
 from rmms_cli.design.space import SearchProblem, order_key
+from rmms_cli.design.strategies import DEFAULT_BUDGET, DEFAULT_MAX_CANDIDATES
 
 #: Sequences per canonical-form chunk, and arms per evaluation chunk (fixed: results must not depend on the workers).
 CANONICAL_CHUNK = 256
 SCORE_CHUNK = 16
 #: Chunks in flight at most: max(MIN_WINDOW, 2 x workers).
 MIN_WINDOW = 16
-#: Default of ``--max-candidates`` and ``--budget``.
-DEFAULT_MAX_CANDIDATES = 100_000
-DEFAULT_BUDGET = 2000
-#: Largest values accepted for them.
-MAX_MAX_CANDIDATES = 10_000_000
-MAX_BUDGET = 10_000_000
 
 
 def window(workers: int) -> int:
@@ -196,8 +192,6 @@ class Search:
         The executor is started here and left running (the caller closes it), so a
         consumer can stop the search between chunks (Ctrl-C in ``rmms search -o``).
         """
-        from rmms_cli.design import strategies
-
         self._t0 = time.perf_counter()
         space_size = self.problem.space.count()
         self.stats.space_size = space_size

@@ -26,6 +26,12 @@ from rmms_cli.errors import RmmsInputError
 if TYPE_CHECKING:
     from rmms_cli.design.search import Arm, Search
 
+#: Default of ``--max-candidates`` (the largest space searched exhaustively) and ``--budget`` (arms evaluated at most).
+DEFAULT_MAX_CANDIDATES = 100_000
+DEFAULT_BUDGET = 2000
+#: Largest values accepted for them.
+MAX_MAX_CANDIDATES = 10_000_000
+MAX_BUDGET = 10_000_000
 #: Population size (μ, and λ children per generation), at most the budget.
 POPULATION = 48
 CROSSOVER = 0.6
@@ -36,8 +42,6 @@ TRIES_PER_CHILD = 30
 
 def exhaustive(search: "Search") -> Iterator[list]:
     """Evaluate every sequence of the space; yields the ``[(arm, result), ...]`` of each evaluation chunk."""
-    from rmms_cli.design.search import MAX_MAX_CANDIDATES
-
     space = search.problem.space
     if search.stats.space_size > MAX_MAX_CANDIDATES:
         raise RmmsInputError(
