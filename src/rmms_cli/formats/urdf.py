@@ -22,8 +22,10 @@ Safety
     and external references on the parsed document, whatever the encoding, so no
     entity is expanded and nothing is fetched; file size, element count and
     nesting are bounded (:mod:`rmms_cli.limits`), and every step here is linear
-    in the size of the file. Xacro files are refused with a hint to expand them
-    first. Meshes are never read.
+    in the size of the file. Unexpanded xacro (a xacro element or attribute, or a
+    ``${...}`` / ``$(...)`` expression in an attribute) is refused with its line
+    and a hint to expand the file first; the ``xmlns:xacro`` declaration that
+    expanded files keep is not xacro. Meshes are never read.
 
 All lengths are metres and all angles radians here; YAML output is written in
 metres and degrees.
@@ -37,7 +39,7 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -56,7 +58,11 @@ SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 #: Joint types that are refused when they lie on the base-tip path.
 UNSUPPORTED_JOINT_TYPES = ("floating", "planar")
 
-_XACRO = re.compile(r"xmlns:xacro|<\s*xacro:", re.IGNORECASE)
+#: Namespace URIs of xacro (``http://www.ros.org/wiki/xacro``, ``http://ros.org/wiki/xacro``, ``http://wiki.ros.org/xacro``, ...).
+_XACRO_URI = re.compile(r"ros\.org/(wiki/)?xacro/?$", re.IGNORECASE)
+#: A xacro expression ``${...}`` or substitution ``$(...)`` in an attribute value.
+_XACRO_EXPR = re.compile(r"\$[{(]")
+_XACRO_HINT = "xacro robot.urdf.xacro > robot.urdf"
 
 #: Entries of a rotation matrix closer than this to 0 or +-1 count as exact
 #: when a transform is written as ``Trans(...) Rot(...)`` (the change is far
@@ -145,26 +151,59 @@ def _read_bytes(path: str | os.PathLike) -> bytes:
     return read_input_file(path, "a URDF file", MAX_URDF_BYTES)
 
 
-def check_untrusted_xml(text: str, source: str) -> None:
-    """Refuse xacro macros (expand them first); DTDs and entities are refused by the XML reader.
+def _as_written(name: str, prefixes: Mapping[str, str]) -> tuple[str | None, str]:
+    """``(namespace URI or None, the name as the file writes it: prefix:local)`` of an ElementTree name."""
+    if not name.startswith("{"):
+        return None, name
+    uri, _, local = name[1:].partition("}")
+    prefix = prefixes.get(uri, "")
+    return uri, f"{prefix}:{local}" if prefix else local
+
+
+def _in_xacro_namespace(uri: str | None, prefixes: Mapping[str, str]) -> bool:
+    """A name is xacro when its URI is the one the file binds to the prefix ``xacro`` (what the xacro
+    tool goes by) or a xacro URI (``http://www.ros.org/wiki/xacro`` and its variants) under any prefix."""
+    return uri is not None and (prefixes.get(uri) == "xacro" or _XACRO_URI.search(uri) is not None)
+
+
+def check_xacro_element(tag: str, attrs: dict[str, str], prefixes: Mapping[str, str]) -> None:
+    """Refuse one element of unexpanded xacro (a ``check_element`` of :func:`~rmms_cli.formats.xml_reader.parse_untrusted_xml`).
+
+    Xacro content is an element or an attribute in the xacro namespace
+    (``<xacro:include>``, ``<xacro:macro>``, ``<xacro:property>``, a macro call,
+    a ``xacro:`` attribute), or a ``${...}`` or ``$(...)`` expression in an
+    attribute value. The declaration ``xmlns:xacro="..."`` alone is not: files
+    expanded by xacro keep it on ``<robot>``. Comments and text are not looked at
+    (expanded files often quote the xacro source in comments).
 
     Parameters
     ----------
-    text
-        The decoded text of the file (:func:`rmms_cli.formats.xml_reader.decode_xml`).
+    tag, attrs
+        The element's tag and attributes as ElementTree gives them (``{uri}local`` names).
+    prefixes
+        Namespace URI -> the prefix the file declared for it.
 
     Raises
     ------
     RmmsInputError
-        For a xacro file.
+        For xacro content, saying what was found and how to expand the file (the
+        XML reader puts the line in front).
     """
-    if isinstance(text, bytes):  # the 0.1 signature took the raw bytes
-        text = text.decode("utf-8", "replace")
-    if _XACRO.search(text):
-        raise RmmsInputError(
-            "this is a xacro file, not a URDF: expand it first, e.g. `xacro robot.urdf.xacro > robot.urdf`",
-            source=source,
-        )
+    uri, written_tag = _as_written(tag, prefixes)
+    found = None
+    if _in_xacro_namespace(uri, prefixes):
+        found = f"the xacro element <{written_tag}>"
+    else:
+        for key, value in attrs.items():
+            uri, written_key = _as_written(key, prefixes)
+            if _in_xacro_namespace(uri, prefixes):
+                found = f"the xacro attribute {written_key} in <{written_tag}>"
+            elif _XACRO_EXPR.search(value):
+                found = f"the xacro expression {written_key}={quote(value, 60)} in <{written_tag}>"
+            if found:
+                break
+    if found is not None:
+        raise RmmsInputError(f"found {found}; this is a xacro file, not a URDF: expand it first, e.g. `{_XACRO_HINT}`")
 
 
 def _floats(text: str | None, count: int, default: tuple[float, ...], source: str, where: str, attr: str) -> FloatArray:
@@ -245,11 +284,12 @@ def parse_urdf(raw: bytes, source: str) -> UrdfRobot:
     Raises
     ------
     RmmsInputError
-        For refused content (see :func:`check_untrusted_xml`), malformed XML
+        For refused content (xacro, see :func:`check_xacro_element`; DTDs and
+        entities, see :mod:`rmms_cli.formats.xml_reader`), malformed XML
         (with line and column), a root element other than ``<robot>``,
         duplicate names, joints naming unknown links, and links with two parents.
     """
-    root = parse_untrusted_xml(raw, source, "URDF", check_text=lambda text: check_untrusted_xml(text, source))
+    root = parse_untrusted_xml(raw, source, "URDF", check_element=check_xacro_element)
     if root.tag != "robot":
         raise RmmsInputError(f"the root element is <{quote(root.tag)[1:-1]}>, expected <robot>", source=source)
     links: list[str] = []
@@ -616,7 +656,7 @@ def assembly_to_yaml(assembly: Assembly) -> str:
 
     Transforms are written with :func:`transform_to_spec`; numbers are written
     to the shortest text that reads back within 2 ulp, so loading the result
-    with :func:`rmms_cli.loader.load_assembly` reproduces the modular FK to
+    with :func:`rmms_cli.formats.load.load_assembly` reproduces the modular FK to
     about 1e-15. A revolute joint without limits (a URDF ``continuous`` joint)
     is written with limits [-180, 180] deg.
     """
@@ -820,5 +860,5 @@ __all__ = [
     "transform_to_spec",
     "assembly_to_yaml",
     "assembly_to_urdf",
-    "check_untrusted_xml",
+    "check_xacro_element",
 ]

@@ -26,12 +26,12 @@ import codecs
 import os
 import re
 import xml.etree.ElementTree as ET
-from typing import Callable
+from typing import Callable, Mapping
 
 from rmms_cli.errors import RmmsInputError, quote
 from rmms_cli.limits import MAX_DOCUMENT_NODES, MAX_NESTING_DEPTH, read_input_file
 
-__all__ = ["parse_untrusted_xml", "load_untrusted_xml", "decode_xml"]
+__all__ = ["parse_untrusted_xml", "load_untrusted_xml", "decode_xml", "ElementCheck"]
 
 #: (byte-order mark or first bytes of "<?", codec) in the order they must be tested (UTF-32 before UTF-16).
 _SIGNATURES = (
@@ -80,15 +80,25 @@ def decode_xml(raw: bytes, source: str) -> str:
         raise RmmsInputError(f"line {line}: the bytes are not valid {encoding.upper()} (byte {exc.start}); save the file as UTF-8", source=source) from None
 
 
-class _CountingBuilder(ET.TreeBuilder):
-    """A tree builder that stops at the element and depth limits while the document is parsed."""
+#: ``check_element(tag, attrs, prefixes)``: see :func:`parse_untrusted_xml`.
+ElementCheck = Callable[[str, dict[str, str], Mapping[str, str]], None]
 
-    def __init__(self, limit: int):
+
+class _CountingBuilder(ET.TreeBuilder):
+    """A tree builder that stops at the element and depth limits while the document is parsed,
+    and shows each element to ``check`` (with the namespace prefixes declared so far)."""
+
+    def __init__(self, limit: int, check: ElementCheck | None = None):
         super().__init__()
         self.limit = limit
+        self.check = check
         self.count = 0
         self.depth = 0
+        self.prefixes: dict[str, str] = {}
         self.line: Callable[[], int] = lambda: 0
+
+    def start_ns(self, prefix: str, uri: str) -> None:
+        self.prefixes.setdefault(uri, prefix)
 
     def start(self, tag, attrs):  # type: ignore[override]
         self.count += 1
@@ -97,6 +107,11 @@ class _CountingBuilder(ET.TreeBuilder):
             raise RmmsInputError(f"line {self.line()}: the document has more than {self.limit} elements")
         if self.depth > MAX_NESTING_DEPTH:
             raise RmmsInputError(f"line {self.line()}: elements are nested more than {MAX_NESTING_DEPTH} levels deep")
+        if self.check is not None:
+            try:
+                self.check(tag, attrs, self.prefixes)
+            except RmmsInputError as exc:
+                raise RmmsInputError(f"line {self.line()}: {exc.message}", source=exc.source, key_path=exc.key_path) from None
         return super().start(tag, attrs)
 
     def end(self, tag):  # type: ignore[override]
@@ -110,6 +125,7 @@ def parse_untrusted_xml(
     what: str = "XML file",
     check_text: Callable[[str], None] | None = None,
     element_limit: int = MAX_DOCUMENT_NODES,
+    check_element: ElementCheck | None = None,
 ) -> ET.Element:
     """The root element of an untrusted XML document.
 
@@ -122,10 +138,17 @@ def parse_untrusted_xml(
     what
         What the file should be (for messages), e.g. ``"URDF"``.
     check_text
-        Called with the decoded text before it is parsed (e.g. to refuse xacro
-        macros with a hint); raises :class:`RmmsInputError` to refuse.
+        Called with the decoded text before it is parsed; raises
+        :class:`RmmsInputError` to refuse.
     element_limit
         Largest number of elements (default :data:`rmms_cli.limits.MAX_DOCUMENT_NODES`).
+    check_element
+        Called while parsing at the start of every element, as
+        ``check_element(tag, attrs, prefixes)``: the tag and attribute names as
+        ElementTree writes them (``{uri}local`` for a name in a namespace), and
+        ``prefixes`` mapping each namespace URI declared so far to the prefix
+        the file first declared for it. Raises :class:`RmmsInputError` to refuse
+        (e.g. xacro macros); the message gets the element's line in front.
 
     Raises
     ------
@@ -140,7 +163,7 @@ def parse_untrusted_xml(
     text = decode_xml(raw, source)
     if check_text is not None:
         check_text(text)
-    builder = _CountingBuilder(element_limit)
+    builder = _CountingBuilder(element_limit, check_element)
     parser = DefusedXMLParser(target=builder, forbid_dtd=True, forbid_entities=True, forbid_external=True)
     builder.line = lambda: parser.parser.CurrentLineNumber
     refused = f"DTDs, entities and external references are refused for safety (a {what} needs none of them)"
