@@ -55,7 +55,6 @@ nav:
       - modular: api/modular.md
       - dh: api/dh.md
       - kinematics: api/kinematics.md
-      - dynamics: api/dynamics.md
       - ik: api/ik.md
       - ik.analytic: api/ik-analytic.md
       - formats: api/formats.md
