@@ -37,7 +37,7 @@ def _check_common(lambda0: float | None, mu: float | None, plot_path: str | None
         try:
             import matplotlib  # noqa: F401
         except ImportError:
-            raise UserError("--plot needs matplotlib, which is not installed: pip install 'rmms_cli[plot]' (or pip install matplotlib)") from None
+            raise UserError("--plot needs matplotlib, which is not installed: pip install matplotlib (or, from a clone of rmms: pip install '.[plot]')") from None
 
 
 def _load(config: str, urdf_base: str | None, urdf_tip: str | None, mu: float | None):  # noqa: ANN202

@@ -150,7 +150,7 @@ class DaskExecutor:
             import distributed
         except ImportError:
             raise RmmsInputError(
-                "a Dask cluster needs dask and distributed, an optional extra: pip install 'rmms_cli[distributed]'",
+                "a Dask cluster needs dask and distributed, an optional extra: pip install 'dask[distributed]' (or, from a clone of rmms: pip install '.[distributed]')",
                 source="--scheduler",
             ) from None
         self._distributed = distributed

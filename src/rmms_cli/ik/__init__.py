@@ -454,7 +454,7 @@ def _compiled(dh: DHTable, backend: str = "auto"):  # noqa: ANN202
     module = _compiled_module()
     if module is None and choice == "numba" and strict:
         raise RmmsInputError("the numba backend was asked for but numba is not installed or not usable "
-                             "(pip install 'rmms_cli[fast]')", source=BACKEND_ENV if backend == "auto" else "backend")
+                             "(pip install numba, or from a clone of rmms: pip install '.[fast]')", source=BACKEND_ENV if backend == "auto" else "backend")
     return module
 
 
@@ -470,7 +470,7 @@ def backend() -> str:
     module = _compiled_module()
     if module is None and choice == "numba" and strict:
         raise RmmsInputError("the numba backend was asked for but numba is not installed or not usable "
-                             "(pip install 'rmms_cli[fast]')", source=BACKEND_ENV)
+                             "(pip install numba, or from a clone of rmms: pip install '.[fast]')", source=BACKEND_ENV)
     return "numba" if module is not None else "numpy"
 
 

@@ -1,7 +1,7 @@
 """Pictures of an arm (paper, Figure 3), drawn with matplotlib from :mod:`rmms_cli.plotting.geometry`.
 
 :func:`render_arm` draws the geometry with matplotlib, which is an
-optional extra (``pip install 'rmms_cli[plot]'``) imported only when drawing;
+optional extra (``pip install matplotlib``, or ``pip install '.[plot]'`` in a clone) imported only when drawing;
 it uses the Agg canvas directly, so no GUI backend or global pyplot state is
 involved.
 """
@@ -32,7 +32,7 @@ from rmms_cli.typing import FloatArray
 FRAME_CHOICES = ("dh", "modules", "both", "none")
 
 #: Message shown when matplotlib is missing.
-MATPLOTLIB_HINT = "drawing needs matplotlib, an optional extra: pip install 'rmms_cli[plot]'"
+MATPLOTLIB_HINT = "drawing needs matplotlib, an optional extra: pip install matplotlib (or, from a clone of rmms: pip install '.[plot]')"
 
 
 class MatplotlibMissing(ImportError):
