@@ -1,10 +1,10 @@
 """Where the chunks of a search run: in this process, in local worker processes, or on a Dask cluster.
 
 Every executor has the same small interface, used by :mod:`rmms_cli.design.search`:
-:meth:`submit` hands out one chunk (a function of :mod:`rmms_cli.design.scoring`
+:meth:`~InlineExecutor.submit` hands out one chunk (a function of :mod:`rmms_cli.design.scoring`
 and its arguments; the problem is shipped to the workers once, in
-:meth:`start`), :meth:`next_done` waits for any one chunk to finish and returns
-it. The coordinator decides what to hand out and in which order results count,
+:meth:`~InlineExecutor.start`), :meth:`~InlineExecutor.next_done` waits for any one chunk to finish and returns
+it; :meth:`~InlineExecutor.close` ends the executor. The coordinator decides what to hand out and in which order results count,
 so the executor only moves work; which executor ran a chunk never changes its
 result.
 
@@ -50,18 +50,22 @@ class InlineExecutor:
         self._next = 0
 
     def start(self, problem: Any) -> None:
+        """Keep ``problem``, the first argument of every chunk (the other executors ship it to each worker once)."""
         self._problem = problem
 
     def submit(self, fn: Callable, *args: Any) -> int:
+        """Run ``fn(problem, *args)``; returns the chunk's handle (here its number; a future elsewhere)."""
         handle = self._next
         self._next += 1
         self._done.append((handle, fn(self._problem, *args)))
         return handle
 
     def next_done(self) -> tuple[Any, Any]:
+        """``(handle, result)`` of a finished chunk (here the oldest; elsewhere whichever finishes first)."""
         return self._done.popleft()
 
     def close(self, cancel: bool = False) -> None:
+        """Drop what is left (``cancel``: stop running chunks too, where there are any)."""
         self._done.clear()
 
 

@@ -64,7 +64,7 @@ def arm_geometry(assembly: Assembly, q: ArrayLike) -> ArmGeometry:
     """Pose the modules of ``assembly`` at joint values q (N,) (rad / m).
 
     Uses the same products as :meth:`Assembly.chain` and
-    :func:`rmms_cli.assembly.modular_fk`: ``base · Π [Rot(z, σ) · G_k] · tool``,
+    :func:`rmms_cli.modular.assembly.modular_fk`: ``base · Π [Rot(z, σ) · G_k] · tool``,
     so the last point is the tool point of the modular FK.
     """
     q = np.asarray(q, dtype=float)

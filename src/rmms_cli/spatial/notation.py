@@ -254,7 +254,7 @@ def parse_transform(
     """Parse any of the three transform forms (string, ``matrix``, ``xyz``/``rpy``) into SI (4, 4).
 
     ``None`` is the identity. Matrix translations are scaled by ``length_scale``;
-    the matrix must be rigid (see :func:`rmms_cli.se3.rigid_defect`). ``params``
+    the matrix must be rigid (see :func:`rmms_cli.spatial.se3.rigid_defect`). ``params``
     gives the ``{name}`` placeholders of a string form (file units).
     """
     if value is None:
