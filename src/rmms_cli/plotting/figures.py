@@ -99,8 +99,9 @@ def place_labels(
 
     Returns
     -------
-    (K, 2) the offsets (pixels) of the label centres from their anchors. A label
-    that finds no free place takes the candidate with the least overlap.
+    FloatArray
+        (K, 2) the offsets (pixels) of the label centres from their anchors. A label
+        that finds no free place takes the candidate with the least overlap.
     """
     anchors = np.asarray(anchors, dtype=float).reshape(-1, 2)
     sizes = np.asarray(sizes, dtype=float).reshape(-1, 2)
