@@ -25,7 +25,7 @@ plugins:
                   own_page: [rmms_cli.ik.analytic]
             show_submodules: true
             show_source: false
-            show_root_heading: true
+            show_root_heading: false
             show_root_full_path: true
             heading_level: 2
             members_order: source
