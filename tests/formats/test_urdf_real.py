@@ -161,12 +161,12 @@ N_CONFIGS = 64
 _IDS = [f"{Path(f).stem}:{base}->{tip}" for f, base, tip, _ in ARMS]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _reference(path: Path):
     return yourdfpy.URDF.load(str(path), load_meshes=False, build_collision_scene_graph=False, load_collision_meshes=False)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _arm(file: str, base: str, tip: str):
     return load_arm(str(ROBOTS / file), base, tip)
 
