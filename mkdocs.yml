@@ -55,6 +55,7 @@ nav:
       - modular: api/modular.md
       - dh: api/dh.md
       - kinematics: api/kinematics.md
+      - dynamics: api/dynamics.md
       - ik: api/ik.md
       - ik.analytic: api/ik-analytic.md
       - formats: api/formats.md
