@@ -43,6 +43,7 @@ import numpy as np
 from rmms_cli.dh.table import DHTable, dh_matrices
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.modular.assembly import ModularChain
+from rmms_cli.modular.frozen import frozen_array
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -221,7 +222,7 @@ def generate_dh(
     scale = chain.length_scale()
     tol_len = rel_tol * scale
     F = base_frame(W[0, :3, 3], W[0, :3, 2])
-    base = F.copy()
+    base = frozen_array(F)
     rows = []
     cases = []
     for i in range(1, n):
@@ -232,16 +233,16 @@ def generate_dh(
     rows.append(_dh_last(F, world_T_tool, tol_len))
     cases.append("tool")
     F = F @ dh_matrices(*rows[-1])
-    theta, d, a, alpha = (np.array(col, dtype=float) for col in zip(*rows))
-    return DHTable(
+    columns = [frozen_array(col) for col in zip(*rows)]
+    return DHTable(  # the chain's read-only prismatic and limits are shared, not copied
         name=name,
-        prismatic=chain.prismatic.copy(),
-        theta=theta,
-        d=d,
-        a=a,
-        alpha=alpha,
+        prismatic=chain.prismatic,
+        theta=columns[0],
+        d=columns[1],
+        a=columns[2],
+        alpha=columns[3],
         base=base,
         tool=se3.inv(F) @ world_T_tool,
-        limits=chain.limits.copy(),
+        limits=chain.limits,
         cases=tuple(cases),
     )

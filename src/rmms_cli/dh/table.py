@@ -13,18 +13,31 @@ Modified (Craig) DH: ``Rot(x, α_{i-1}) · Trans(a_{i-1}, 0, 0) · Rot(z, θ_i) 
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Hashable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rmms_cli.modular.frozen import FrozenArrays
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
+#: Entries of :attr:`DHTable.derived` beyond which its users compute a value again instead of keeping it
+#: (one per task, say: a program that tries thousands of task masks on one table does not grow it without end).
+MAX_DERIVED = 256
+
 
 @dataclass(frozen=True)
-class DHTable:
+class DHTable(FrozenArrays):
     """A DH table with its constant base and tool transforms (SI units).
+
+    Immutable: the arrays are read-only (writing into one raises ``ValueError``);
+    ``dataclasses.replace(dh, a=new_a)`` makes a changed table. What the layers
+    above compute from a table once (FK constants, the IK kernel's packing) is
+    kept in :attr:`derived`, on the table itself, so it cannot outlive or
+    disagree with it.
 
     Attributes
     ----------
@@ -60,6 +73,20 @@ class DHTable:
     limits: FloatArray
     convention: str = "standard"
     cases: tuple[str, ...] = ()
+
+    _ARRAYS = (("prismatic", bool), ("theta", float), ("d", float), ("a", float), ("alpha", float), ("base", float),
+               ("tool", float), ("limits", float))
+
+    @functools.cached_property
+    def derived(self) -> dict[Hashable, object]:
+        """Values computed from this table, each once, by the modules that use them (key: the module's own).
+
+        Empty for a new table (a :func:`dataclasses.replace` or an unpickled
+        copy starts again). The values depend on the table only (its arrays are
+        read-only), so they stay valid as long as the table lives. Users add
+        no entry once it holds :data:`MAX_DERIVED`.
+        """
+        return {}
 
     @property
     def n_joints(self) -> int:

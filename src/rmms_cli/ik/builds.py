@@ -27,7 +27,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from rmms_cli.dh.table import DHTable
+from rmms_cli.dh.table import MAX_DERIVED, DHTable
 from rmms_cli.ik import kernel, kernel_linalg, lapack
 from rmms_cli.ik.options import (
     TRACE_MAX_ROWS,
@@ -136,18 +136,22 @@ def pack_arm(dh: DHTable, rows: np.ndarray, arrays: bool) -> tuple:
     return head + as_lists + (base, tool, [int(r) for r in rows], nudge)
 
 
-_OPTS: dict[int, tuple[IKOptions, tuple]] = {}
+#: Where :func:`pack_options` keeps the packing on the options object (as ``functools.cached_property`` would).
+_OPTS_KEY = "_rmms_kernel_opts"
 
 
 def pack_options(options: IKOptions) -> tuple:
-    """The kernel's ``opts`` tuple: (eps, max_iter, mode, fixed λ, λ0, μ, max_step, restarts); cached per (frozen) object."""
-    hit = _OPTS.get(id(options))
-    if hit is not None and hit[0] is options:
-        return hit[1]
-    packed = _pack_options(options)
-    if len(_OPTS) > 256:
-        _OPTS.clear()
-    _OPTS[id(options)] = (options, packed)
+    """The kernel's ``opts`` tuple: (eps, max_iter, mode, fixed λ, λ0, μ, max_step, restarts).
+
+    Made once per options object and kept in its instance ``__dict__`` (IKOptions is frozen, its fields are
+    numbers and strings; :func:`dataclasses.replace` makes a new object, which packs its own).
+    """
+    state = getattr(options, "__dict__", None)
+    if state is None:  # an options type without an instance dict: packed every time
+        return _pack_options(options)
+    packed = state.get(_OPTS_KEY)
+    if packed is None:
+        packed = state[_OPTS_KEY] = _pack_options(options)
     return packed
 
 
@@ -173,12 +177,12 @@ def trace_width(n: int) -> int:
 
 
 class Packed:
-    """The kernel's inputs of one table and task, built once per table object (DHTable is frozen)."""
+    """The kernel's inputs of one table and task, built once per table object (:func:`packed_for`)."""
 
     def __init__(self, dh: DHTable, task: object):
         self.n = dh.n_joints
         self.rows = task_rows(task)  # type: ignore[arg-type]
-        self._dh = dh
+        self._dh = weakref.ref(dh)  # it lives in dh.derived: no reference cycle (the table is freed when unused)
         self._lists: tuple | None = None
         self._arrays: tuple | None = None
         self._shifts: dict[int, np.ndarray] = {}
@@ -186,14 +190,19 @@ class Packed:
     @property
     def lists(self) -> tuple:
         if self._lists is None:
-            self._lists = pack_arm(self._dh, self.rows, arrays=False)
+            self._lists = pack_arm(self._table(), self.rows, arrays=False)
         return self._lists
 
     @property
     def arrays(self) -> tuple:
         if self._arrays is None:
-            self._arrays = pack_arm(self._dh, self.rows, arrays=True)
+            self._arrays = pack_arm(self._table(), self.rows, arrays=True)
         return self._arrays
+
+    def _table(self) -> DHTable:
+        dh = self._dh()
+        assert dh is not None, "a Packed outlived its table"  # it is reached through the table only
+        return dh
 
     def shift(self, seed: int) -> np.ndarray:
         """The restart shift (N,) of a seed (:func:`rmms_cli.ik.steps.restart_shift`)."""
@@ -205,23 +214,16 @@ class Packed:
         return hit
 
 
-_PACKED: dict[tuple[int, object], tuple["weakref.ref[DHTable]", Packed]] = {}
-
-
 def packed_for(dh: DHTable, task: object) -> Packed:
-    """:class:`Packed` of a table and a task (name, mask or row indices), cached while the table lives."""
-    key = (id(dh), task if isinstance(task, str) else tuple(int(r) for r in task))  # type: ignore[union-attr]
-    hit = _PACKED.get(key)
-    if hit is not None and hit[0]() is dh:
-        return hit[1]
-    packed = Packed(dh, task)
-    if len(_PACKED) > 64:
-        _PACKED.clear()
-    try:
-        _PACKED[key] = (weakref.ref(dh), packed)
-    except TypeError:  # pragma: no cover - a table type without weak references: no cache
-        pass
-    return packed
+    """:class:`Packed` of a table and a task (name, mask or row indices), made once and kept in ``dh.derived``."""
+    key = (Packed, task if isinstance(task, str) else tuple(int(r) for r in task))  # type: ignore[union-attr]
+    derived = dh.derived
+    packed = derived.get(key)
+    if packed is None:
+        packed = Packed(dh, task)
+        if len(derived) < MAX_DERIVED:
+            derived[key] = packed
+    return packed  # type: ignore[return-value]
 
 
 # --------------------------------------------------------------------------- the kernel's outputs

@@ -1,15 +1,14 @@
 """Facts about an arm that the solver's API needs before or after a solve: the default first start, singular tasks.
 
-Both depend on the table (and the task) only, and are computed once per table object.
+Both depend on the table (and the task) only; the singular tasks are computed once per table object and kept
+on it (``dh.derived``).
 """
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 
-from rmms_cli.dh.table import DHTable
+from rmms_cli.dh.table import MAX_DERIVED, DHTable
 from rmms_cli.ik.steps import limits, restart_starts
 from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.kinematics.jacobian import ROW_NAMES, jacobian_from_frames, scaled_jacobian, task_jacobian, task_rows
@@ -18,22 +17,6 @@ from rmms_cli.kinematics.jacobian import ROW_NAMES, jacobian_from_frames, scaled
 RANK_SAMPLES = 8
 #: A singular value below this times the largest one of J counts as zero in :func:`task_singularity`.
 RANK_RCOND = 1e-9
-
-_CACHE: dict[tuple[int, str, object], tuple["weakref.ref[DHTable]", object]] = {}
-
-
-def _cached(dh: DHTable, kind: str, key: object, compute):  # noqa: ANN001, ANN202
-    hit = _CACHE.get((id(dh), kind, key))
-    if hit is not None and hit[0]() is dh:
-        return hit[1]
-    value = compute()
-    if len(_CACHE) > 256:
-        _CACHE.clear()
-    try:
-        _CACHE[(id(dh), kind, key)] = (weakref.ref(dh), value)
-    except TypeError:  # pragma: no cover - a table type without weak references: no cache
-        pass
-    return value
 
 
 def default_start(dh: DHTable) -> np.ndarray:
@@ -53,8 +36,14 @@ def task_singularity(dh: DHTable, task: object) -> str | None:
     reason: which rows no joint moves, or the rank of the rows.
     """
     rows = task_rows(task)  # type: ignore[arg-type]
-    key = task if isinstance(task, str) else tuple(int(r) for r in rows)
-    return _cached(dh, "singular", key, lambda: _task_singularity(dh, rows))
+    key = ("task_singularity", task if isinstance(task, str) else tuple(int(r) for r in rows))
+    derived = dh.derived
+    if key in derived:
+        return derived[key]  # type: ignore[return-value]
+    reason = _task_singularity(dh, rows)
+    if len(derived) < MAX_DERIVED:
+        derived[key] = reason
+    return reason
 
 
 def _task_singularity(dh: DHTable, rows: np.ndarray) -> str | None:

@@ -33,8 +33,6 @@ they give the same numbers, bit for bit (both take cos θ and sin θ from numpy)
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -150,22 +148,22 @@ _Columns = tuple[float, float, float, float, float, float, float, float, float, 
 
 
 class _Table:
-    """What both paths need of one DH table, as Python values: built once per table (DHTable is frozen)."""
+    """What both paths need of one DH table, as Python values: built once per table object (:func:`_table`)."""
 
     def __init__(self, dh: DHTable):
         self.n = dh.n_joints
         self.modified = dh.convention == "modified"
         self.prismatic = dh.prismatic.tolist()
         self.any_prismatic = bool(dh.prismatic.any())
-        self.theta = dh.theta.copy()
-        self.d = dh.d.copy()
+        self.theta = dh.theta  # read-only arrays of the table: shared
+        self.d = dh.d
         self.d_list = dh.d.tolist()
         self.a = dh.a.tolist()
         # cos α and sin α as Python floats: the same values in both paths.
         self.ca = np.cos(dh.alpha).tolist()
         self.sa = np.sin(dh.alpha).tolist()
         self.base = _columns_py(dh.base)
-        self.base_array = dh.base.copy()
+        self.base_array = dh.base
         self.tool_plan = _tool_plan(dh.tool)
         # θ of a prismatic joint is constant: its cos and sin, computed once.
         self.ct0 = np.cos(dh.theta).tolist()
@@ -186,22 +184,13 @@ class _Table:
         return np.cos(theta), np.sin(theta), d
 
 
-_TABLES: dict[int, tuple["weakref.ref[DHTable]", _Table]] = {}
-
-
 def _table(dh: DHTable) -> _Table:
-    """:class:`_Table` of a table object, cached while the object lives."""
-    hit = _TABLES.get(id(dh))
-    if hit is not None and hit[0]() is dh:
-        return hit[1]
-    table = _Table(dh)
-    if len(_TABLES) > 64:
-        _TABLES.clear()
-    try:
-        _TABLES[id(dh)] = (weakref.ref(dh), table)
-    except TypeError:  # pragma: no cover - a table type without weak references: no cache
-        pass
-    return table
+    """:class:`_Table` of a table object, made on first use and kept in ``dh.derived`` (the table is immutable)."""
+    derived = dh.derived
+    table = derived.get(_Table)
+    if table is None:
+        table = derived[_Table] = _Table(dh)
+    return table  # type: ignore[return-value]
 
 
 def _columns_py(T: FloatArray) -> _Columns:

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rmms_cli.errors import RmmsInputError, suggest
+from rmms_cli.modular.frozen import FrozenArrays, frozen_array
 from rmms_cli.spatial import se3
 from rmms_cli.spatial.notation import CompiledTransform
 
@@ -37,8 +38,8 @@ MAX_MASS = 1e4
 
 
 @dataclass(frozen=True)
-class LinkModule:
-    """A rigid link: ``L`` is lower connector -> upper connector, (4, 4), metres.
+class LinkModule(FrozenArrays):
+    """A rigid link: ``L`` is lower connector -> upper connector, (4, 4), metres (read-only).
 
     ``mass`` is in kg (``None``: not given). ``params`` are the SI parameter
     values it was built with, when it is an instance of a :class:`ParametricModule`.
@@ -50,10 +51,12 @@ class LinkModule:
     params: Mapping[str, float] | None = None
     kind: Literal["link"] = field(default="link", init=False)
 
+    _ARRAYS = (("L", float),)
+
 
 @dataclass(frozen=True)
-class JointModule:
-    """A one-degree-of-freedom joint module.
+class JointModule(FrozenArrays):
+    """A one-degree-of-freedom joint module (its arrays are read-only).
 
     Attributes
     ----------
@@ -85,6 +88,8 @@ class JointModule:
     mass: float | None = None
     params: Mapping[str, float] | None = None
     kind: Literal["joint"] = field(default="joint", init=False)
+
+    _ARRAYS = (("Jo", float), ("Ju", float))
 
 
 Module = Union[LinkModule, JointModule]
@@ -207,8 +212,8 @@ class Stage:
 
 
 @dataclass(frozen=True)
-class ModularChain:
-    """The modular FK as constant segments between joints.
+class ModularChain(FrozenArrays):
+    """The modular FK as constant segments between joints (immutable: its arrays are read-only).
 
     Attributes
     ----------
@@ -232,6 +237,8 @@ class ModularChain:
     joint_names: tuple[str, ...]
     velocity: NDArray[np.float64] | None = None
 
+    _ARRAYS = (("segments", float), ("prismatic", bool), ("limits", float), ("velocity", float))
+
     @property
     def n_joints(self) -> int:
         return int(self.prismatic.shape[0])
@@ -254,9 +261,13 @@ class ModularChain:
         return total if total > 0 else 1.0
 
 
+def _identity() -> NDArray[np.float64]:
+    return frozen_array(np.eye(4))
+
+
 @dataclass(frozen=True)
-class Assembly:
-    """A modular arm: modules in sequence with their twists, and the base and tool transforms.
+class Assembly(FrozenArrays):
+    """A modular arm: modules in sequence with their twists, and the base and tool transforms (read-only arrays).
 
     Attributes
     ----------
@@ -276,10 +287,12 @@ class Assembly:
 
     name: str
     stages: tuple[Stage, ...]
-    base: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
-    tool: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+    base: NDArray[np.float64] = field(default_factory=_identity)
+    tool: NDArray[np.float64] = field(default_factory=_identity)
     source: str | None = None
     metadata: dict = field(default_factory=dict)
+
+    _ARRAYS = (("base", float), ("tool", float))
 
     @property
     def joints(self) -> list[JointModule]:
@@ -311,12 +324,12 @@ class Assembly:
                 names.append(m.name)
                 velocity.append(np.inf if m.velocity is None else m.velocity)
         segments.append(T @ self.tool)
-        return ModularChain(
-            segments=np.array(segments),
-            prismatic=np.array(prismatic, dtype=bool),
-            limits=np.array(limits, dtype=float).reshape(-1, 2),
+        return ModularChain(  # new arrays (from lists), frozen without another copy
+            segments=frozen_array(segments),
+            prismatic=frozen_array(prismatic, bool),
+            limits=frozen_array(limits).reshape(-1, 2),
             joint_names=tuple(names),
-            velocity=np.array(velocity, dtype=float) if np.isfinite(velocity).any() else None,
+            velocity=frozen_array(velocity) if np.isfinite(velocity).any() else None,
         )
 
 
