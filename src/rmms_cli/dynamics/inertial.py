@@ -11,7 +11,7 @@ Every :class:`Inertial` is physically valid (:func:`inertia_defect`): its
 mass is in [0, :data:`~rmms_cli.modular.assembly.MAX_MASS`] kg and its inertia
 matrix is that of some distribution of non-negative mass: symmetric, with
 principal moments λ1 ≤ λ2 ≤ λ3 that are non-negative and satisfy the triangle
-inequality λ1 + λ2 ≥ λ3, within :data:`INERTIA_REL_TOL` of the trace. A body
+inequality λ1 + λ2 ≥ λ3, within :data:`INERTIA_REL_TOL` of the trace (and :data:`INERTIA_ABS_TOL`). A body
 of zero mass has zero inertia. The two operations keep these properties
 exactly (up to rounding): :meth:`Inertial.transformed` (the same body seen from
 another frame) and :meth:`Inertial.combined` (two bodies rigidly joined, by the
@@ -38,6 +38,8 @@ from rmms_cli.typing import FloatArray
 #: the trace of the inertia matrix: catalogs print inertias to six or seven significant digits, and a thin rod
 #: (λ1 + λ2 = λ3 exactly) rounded there must still be accepted.
 INERTIA_REL_TOL = 1e-6
+#: Absolute floor of that tolerance, kg·m² (a gram at a micrometre is 1e-15; the smallest real part is far above).
+INERTIA_ABS_TOL = 1e-15
 #: Largest trace (kg·m²) of the inertia of a body of zero mass: it must be zero, up to rounding.
 ZERO_MASS_INERTIA_TOL = 1e-12
 
@@ -67,13 +69,14 @@ def inertia_defect(mass: float, inertia: FloatArray) -> str | None:
     -------
     str or None
         A phrase for a message (``"is not symmetric ..."``), or None for a valid inertia: symmetric,
-        principal moments ≥ 0 and λ1 + λ2 ≥ λ3, each within :data:`INERTIA_REL_TOL` · trace; zero
+        principal moments ≥ 0 and λ1 + λ2 ≥ λ3, each within :data:`INERTIA_REL_TOL` · trace +
+        :data:`INERTIA_ABS_TOL`; zero
         (trace ≤ :data:`ZERO_MASS_INERTIA_TOL`) for zero mass.
     """
     trace = float(np.trace(inertia))
-    tol = INERTIA_REL_TOL * abs(trace)
+    tol = INERTIA_REL_TOL * abs(trace) + INERTIA_ABS_TOL
     asym = float(np.max(np.abs(inertia - inertia.T)))
-    if asym > tol and asym > 0.0:
+    if asym > tol:
         return f"is not symmetric (|I - I^T| = {asym:.3g} kg*m^2)"
     lam = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))  # ascending
     if lam[0] < -tol:
