@@ -5,7 +5,7 @@ site_dir: site
 strict: true
 hooks:
   - docs/api/hooks.py
-# the hook is build code, not a page of the site
+# the hook and the griffe extension are build code, not pages of the site
 exclude_docs: |
   api/hooks.py
   api/griffe_sphinx.py
