@@ -61,7 +61,7 @@ from rmms_cli.modular.assembly import ModularChain, modular_fk  # noqa: E402
 from rmms_cli.dh.generation import generate_dh  # noqa: E402
 from rmms_cli.dh.table import DHTable  # noqa: E402
 from rmms_cli.kinematics.fk import fk  # noqa: E402
-from rmms_cli.formats.yaml_schema import load_assembly  # noqa: E402
+from rmms_cli.formats.load import load_assembly  # noqa: E402
 
 ARMS = {
     "panda": HERE / "arms" / "panda.yaml",

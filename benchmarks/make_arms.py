@@ -186,7 +186,7 @@ def check_against_rtb(path: Path, stem: str, samples: int = 200, seed: int = 0) 
     from rmms_cli.modular.assembly import modular_fk
     from rmms_cli.dh.generation import generate_dh
     from rmms_cli.kinematics.fk import fk
-    from rmms_cli.formats.yaml_schema import load_assembly
+    from rmms_cli.formats.load import load_assembly
 
     asm = load_assembly(path)
     chain = asm.chain()

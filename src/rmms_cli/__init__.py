@@ -44,7 +44,7 @@ _EXPORTS = {
     "dh_frames": "rmms_cli.kinematics.fk",
     "fk": "rmms_cli.kinematics.fk",
     "generate_dh": "rmms_cli.dh.generation",
-    "load_assembly": "rmms_cli.formats.yaml_schema",
+    "load_assembly": "rmms_cli.formats.load",
     "load_catalog": "rmms_cli.formats.yaml_schema",
     "modular_fk": "rmms_cli.modular.assembly",
     "to_modified": "rmms_cli.dh.table",

@@ -55,7 +55,7 @@ def check_arm_size(n_modules: int, n_joints: int, source: str | None = None, key
     """Refuse an arm over :data:`MAX_MODULES` modules or :data:`MAX_JOINTS` joints.
 
     Every reader calls this on what it is about to build (YAML ``sequence``,
-    the URDF path, HRDF), and :func:`rmms_cli.formats.yaml_schema.load_assembly`
+    the URDF path, HRDF), and :func:`rmms_cli.formats.load.load_assembly`
     calls it again on every assembly it returns, whatever its format.
 
     Raises

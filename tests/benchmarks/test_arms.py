@@ -22,7 +22,8 @@ from hypothesis import strategies as st
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.kinematics.fk import fk
-from rmms_cli.formats.yaml_schema import load_assembly, parse_assembly
+from rmms_cli.formats.load import load_assembly
+from rmms_cli.formats.yaml_schema import parse_assembly
 
 REPO = Path(__file__).resolve().parents[2]
 ARMS = REPO / "benchmarks" / "arms"

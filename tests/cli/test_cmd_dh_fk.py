@@ -11,7 +11,7 @@ import pytest
 from rmms_cli.spatial import se3
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.table import dh_matrices
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 
 from tests.conftest import CONFIGS, assembly_files, run_cli
 

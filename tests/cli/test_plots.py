@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.kinematics.fk import dh_frames
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 from rmms_cli.plotting.figures import (
     MATPLOTLIB_HINT,
     arm_geometry,

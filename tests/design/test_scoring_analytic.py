@@ -13,7 +13,7 @@ import pytest
 
 from rmms_cli.design.scoring import SCORED, score_arm
 from rmms_cli.design.space import load_search
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
 from tests.conftest import CATALOG, CONFIGS

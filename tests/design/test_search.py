@@ -19,7 +19,7 @@ from rmms_cli.design.scoring import PRUNED, REJECTED, SCORED, _digest
 from rmms_cli.design.search import Search
 from rmms_cli.design.space import load_search
 from rmms_cli.dh.generation import generate_dh
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 from rmms_cli.ik import IKOptions, solve
 from rmms_cli.kinematics.jacobian import manipulability
 from rmms_cli.modular.assembly import modular_fk

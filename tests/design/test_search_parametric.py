@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from rmms_cli.design.space import MAX_PARAM_VALUES, load_search
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 from rmms_cli.modular.assembly import modular_fk
 
 from tests.conftest import REPO, run_cli

@@ -222,7 +222,7 @@ def test_parametric_options_are_the_catalog_formula_at_each_listed_value():
 @given(st.integers(0, 2**31 - 1))
 def test_parametric_candidates_round_trip_through_records_and_assembly_files(tmp_path_factory, seed):
     from rmms_cli.design.records import assembly_yaml, code_of, sequence_json
-    from rmms_cli.formats.yaml_schema import load_assembly
+    from rmms_cli.formats.load import load_assembly
 
     problem = load_search(HEBI_SEARCH)
     code = problem.space.sample(random.Random(seed))

@@ -327,7 +327,7 @@ def test_fig3_table_derived_by_hand(tmp_path):
       (0,0,0.46), x2 = +z, z2 = +y) it is 0.29 along x2 and 0.16 along z2 -> row 3: beta3 = 0, d3 = 0.16,
       a3 = 0.29, alpha3 = 0. Base is the identity (axis 1 is world z through the origin).
     """
-    from rmms_cli.formats.yaml_schema import load_assembly
+    from rmms_cli.formats.load import load_assembly
 
     from tests.conftest import CONFIGS
 
@@ -351,7 +351,7 @@ def test_planar_table_derived_by_hand():
     Between consecutive pivots: 0.05 (Ju) + 0.3 (link_300) + 0.05 (Jo) = 0.4 along world x -> parallel rows
     with a = 0.4, d = 0, alpha = 0, beta = 0. Last: 0.05 + 0.1 (link_100) + 0.05 (tool) = 0.2 -> a3 = 0.2.
     """
-    from rmms_cli.formats.yaml_schema import load_assembly
+    from rmms_cli.formats.load import load_assembly
 
     from tests.conftest import CONFIGS
 

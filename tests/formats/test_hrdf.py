@@ -23,7 +23,7 @@ from rmms_cli.formats.hrdf import (
     load_hrdf_assembly,
     parse_hrdf,
 )
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import Assembly, Stage, modular_fk
 

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from rmms_cli.errors import RmmsInputError
-from rmms_cli.formats.yaml_schema import load_assembly, load_catalog
+from rmms_cli.formats.load import load_assembly
+from rmms_cli.formats.yaml_schema import load_catalog
 from rmms_cli.modular.assembly import JointModule, LinkModule, ParametricModule, modular_fk
 
 from tests.conftest import CONFIGS, run_cli

@@ -16,7 +16,7 @@ from rmms_cli.modular.assembly import JointModule, LinkModule, modular_fk
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.kinematics.fk import fk
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 from rmms_cli.spatial.notation import parse_transform
 from rmms_cli.formats.urdf import (
     assembly_to_urdf,

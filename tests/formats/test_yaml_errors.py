@@ -14,7 +14,7 @@ import pytest
 
 from rmms_cli.formats import yaml_schema as loader
 from rmms_cli.errors import RmmsInputError
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 
 from tests.conftest import CATALOG, CONFIGS, DATA, run_cli
 

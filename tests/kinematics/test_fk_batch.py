@@ -24,7 +24,7 @@ from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.dh.table import to_modified
 from rmms_cli.kinematics.fk import dh_frames, fk, link_matrices
-from rmms_cli.formats.yaml_schema import load_assembly
+from rmms_cli.formats.load import load_assembly
 from tests.conftest import assembly_files
 
 fk_module = importlib.import_module("rmms_cli.kinematics.fk")

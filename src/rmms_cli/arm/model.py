@@ -284,7 +284,7 @@ def load_arm(path: str, urdf_base: str | None = None, urdf_tip: str | None = Non
 
 def _load(path: str, base: str | None, tip: str | None, names: tuple[str, str]) -> Arm:
     from rmms_cli.dh.generation import generate_dh
-    from rmms_cli.formats.yaml_schema import load_assembly
+    from rmms_cli.formats.load import load_assembly
 
     path = str(path)
     is_urdf = path.lower().endswith(".urdf")

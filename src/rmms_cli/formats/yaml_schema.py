@@ -433,29 +433,3 @@ def _stage_module(ctx: SchemaContext, entry: CatalogEntry, params: Any, path: st
         return entry.instantiate(overrides)
     except RmmsInputError as exc:
         raise exc.with_context(ctx.source, ppath) from None
-
-
-def load_assembly(path: str | os.PathLike, **urdf_options: Any) -> Assembly:
-    """Read an assembly file: YAML, or a ``.urdf`` or ``.hrdf`` file (imported, see
-    :mod:`rmms_cli.formats.urdf` and :mod:`rmms_cli.formats.hrdf`).
-
-    This is the one place every input format passes through: whatever the
-    format, the assembly returned is within :func:`rmms_cli.limits.check_arm_size`.
-    """
-    if str(path).lower().endswith(".hrdf"):
-        from rmms_cli.formats.hrdf import load_hrdf_assembly
-
-        assembly = load_hrdf_assembly(path)
-        check_arm_size(len(assembly.stages), len(assembly.joints), str(path))
-        return assembly
-    if str(path).lower().endswith(".urdf"):
-        if not os.path.isfile(path):
-            raise RmmsInputError("file not found" if not os.path.exists(path) else "not a file", source=str(path))
-        from rmms_cli.formats.urdf import load_urdf_assembly
-
-        assembly = load_urdf_assembly(path, **urdf_options)
-    else:
-        doc = load_yaml_document(path)
-        assembly = parse_assembly(doc.data, str(path), Path(path).parent, doc)
-    check_arm_size(len(assembly.stages), len(assembly.joints), str(path))
-    return assembly
