@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,7 @@ IMPORTABLE = [
     ("ur5.urdf", "world", "wrist_2_link"),
     ("branching.urdf", None, "palm"),
     ("branching.urdf", "a1", "camera"),
+    ("xacro_expanded.urdf", None, None),
 ]
 
 
@@ -396,7 +398,13 @@ ERROR_CASES = [
     ("err_mimic.urdf", [], ["err_mimic.urdf", "joint 'follower'", "mimic"]),
     ("err_floating.urdf", [], ["err_floating.urdf", "joint 'free_flyer'", "floating"]),
     ("err_planar.urdf", [], ["err_planar.urdf", "joint 'table_xy'", "planar"]),
-    ("err_xacro.urdf", [], ["err_xacro.urdf", "xacro"]),
+    ("err_xacro.urdf", [], ["err_xacro.urdf: line 4: found the xacro element <xacro:property>", "xacro robot.urdf.xacro > robot.urdf"]),
+    ("err_xacro_macro.urdf", [], ["err_xacro_macro.urdf: line 9: found the xacro element <xacro:macro>", "expand it first"]),
+    (
+        "err_xacro_expression.urdf",
+        [],
+        ["err_xacro_expression.urdf: line 8: found the xacro expression xyz='0 0 ${shoulder_height}' in <origin>", "expand it first"],
+    ),
     ("err_entity.urdf", [], ["err_entity.urdf", "DOCTYPE", "refused"]),
     ("err_zero_axis.urdf", [], ["err_zero_axis.urdf", "joint 'broken_axis'", "zero vector"]),
     ("err_prismatic_nolimit.urdf", [], ["err_prismatic_nolimit.urdf", "joint 'endless_slide'", "limit"]),
@@ -418,6 +426,92 @@ def test_error_cases_exit_2_naming_the_joint_or_file(command, name, extra, expec
     assert len(lines) == 1 and lines[0].startswith("Error: ")
     for text in expected:
         assert text in lines[0]
+
+
+# ------------------------------------------------------------------------------------------------
+# Xacro (issue 21): only xacro content is refused, not the xmlns:xacro declaration that expanded files keep
+
+
+def test_expanded_xacro_keeping_the_namespace_declaration_is_read():
+    """UR, Panda and Kinova URDFs are shipped like this fixture: expanded, with xmlns:xacro on <robot>."""
+    text = (DATA / "xacro_expanded.urdf").read_text()
+    # the fixture is what it says: the declaration, and xacro quoted in comments only
+    assert 'xmlns:xacro="http://www.ros.org/wiki/xacro"' in text and "<xacro:macro" in text and "${" in text
+    outside_comments = re.sub(r"<!--.*?-->", "", text, flags=re.DOTALL)
+    assert outside_comments.count("xacro:") == 0 and "$" not in outside_comments and "xmlns:xacro" in outside_comments
+    for command in ("dh", "import-urdf"):
+        res = run_cli(command, DATA / "xacro_expanded.urdf")
+        assert res.exit_code == 0 and res.stderr == "", res
+    assert [j.name for j in parse_urdf((DATA / "xacro_expanded.urdf").read_bytes(), "x.urdf").joints] == ["shoulder", "elbow", "tool_fixed"]
+
+
+_XACRO_NS = 'xmlns:xacro="http://www.ros.org/wiki/xacro"'
+
+
+def _two_line_robot(body: str, ns: str = _XACRO_NS) -> bytes:
+    """A robot whose ``body`` is on line 3."""
+    return f'<robot name="r" {ns}>\n<link name="a"/>\n{body}\n</robot>'.encode()
+
+
+@pytest.mark.parametrize(
+    "body,ns,found",
+    [
+        ('<xacro:include filename="arm.xacro"/>', _XACRO_NS, "the xacro element <xacro:include>"),
+        ('<xacro:property name="l" value="0.1"/>', _XACRO_NS, "the xacro element <xacro:property>"),
+        ('<xacro:arm prefix="left_"/>', _XACRO_NS, "the xacro element <xacro:arm>"),  # a macro call
+        ('<xacro:if value="1"><link name="b"/></xacro:if>', _XACRO_NS, "the xacro element <xacro:if>"),
+        ('<link name="b" xacro:targetNamespace="urn:x"/>', _XACRO_NS, "the xacro attribute xacro:targetNamespace in <link>"),
+        # the xacro namespace under another prefix, the usual URIs
+        ('<x:property name="l" value="0.1"/>', 'xmlns:x="http://wiki.ros.org/xacro"', "the xacro element <x:property>"),
+        ('<x:macro name="m"/>', 'xmlns:x="http://ros.org/wiki/xacro"', "the xacro element <x:macro>"),
+        # the prefix xacro, whatever URI it is bound to (the xacro tool goes by the prefix)
+        ('<xacro:macro name="m"/>', 'xmlns:xacro="urn:my-xacro"', "the xacro element <xacro:macro>"),
+        # expressions in attribute values, with or without the namespace declared
+        ('<link name="${prefix}b"/>', "", "the xacro expression name='${prefix}b' in <link>"),
+        (
+            '<link name="b"><visual><geometry><mesh filename="$(find arm)/b.stl"/></geometry></visual></link>',
+            _XACRO_NS,
+            "the xacro expression filename='$(find arm)/b.stl' in <mesh>",
+        ),
+        ('<g:plugin xmlns:g="urn:gazebo" g:ns="$(arg ns)"/>', "", "the xacro expression g:ns='$(arg ns)' in <g:plugin>"),
+    ],
+)
+def test_xacro_content_is_refused_naming_its_line_and_what_was_found(body, ns, found):
+    with pytest.raises(RmmsInputError) as err:
+        parse_urdf(_two_line_robot(body, ns), "arm.urdf")
+    assert str(err.value) == f"arm.urdf: line 3: found {found}; this is a xacro file, not a URDF: expand it first, e.g. `xacro robot.urdf.xacro > robot.urdf`"
+
+
+@pytest.mark.parametrize(
+    "body,ns",
+    [
+        ('<link name="b"/>', _XACRO_NS),  # the declaration alone
+        ('<link name="b"/>', 'xmlns:xacro="http://wiki.ros.org/xacro" xmlns:sensor="http://playerstage.sourceforge.net/gazebo/xmlschema/#sensor"'),
+        ('<!-- <xacro:macro name="m" params="${p}"/> $(find arm) --><link name="b"/>', _XACRO_NS),  # quoted in a comment
+        ('<gazebo reference="b"><s:camera xmlns:s="urn:sensor" s:rate="$30"/></gazebo><link name="b"/>', ""),  # other namespaces, a lone $
+        ('<link name="b"/><gazebo reference="b" cost="$1 {2} (3) $ {4}"/>', ""),
+    ],
+)
+def test_no_xacro_content_is_read(body, ns):
+    robot = parse_urdf(_two_line_robot(body, ns), "arm.urdf")
+    assert robot.links == ("a", "b")
+
+
+_XML_TEXT = st.text(st.characters(exclude_categories=("Cs", "Cc", "Co", "Cn")), max_size=20)
+
+
+@settings(max_examples=150, deadline=None)
+@given(head=_XML_TEXT, tail=_XML_TEXT, opener=st.sampled_from(["${", "$("]), blank_lines=st.integers(0, 40))
+def test_any_xacro_expression_in_an_attribute_is_refused_on_its_line(head, tail, opener, blank_lines):
+    from xml.sax.saxutils import quoteattr
+
+    raw = ('<robot name="r">' + "\n" * blank_lines + f'<link name="a" extra={quoteattr(head + opener + tail)}/></robot>').encode()
+    with pytest.raises(RmmsInputError) as err:
+        parse_urdf(raw, "x.urdf")
+    assert str(err.value).startswith(f"x.urdf: line {blank_lines + 1}: found the xacro expression extra=")
+    # the same value without its "$" is an ordinary attribute
+    plain = raw.replace(b"$", b"")
+    assert parse_urdf(plain, "x.urdf").links == ("a",)
 
 
 def test_doctype_is_refused_before_parsing(monkeypatch):
