@@ -8,6 +8,7 @@ experiments alike.
 
 from __future__ import annotations
 
-from rmms_cli.arm.model import Arm, joint_values_from_user, joint_values_to_user, limit_violations, load, load_arm
+from rmms_cli.arm.joints import joint_values_from_user, joint_values_to_user, limit_violations
+from rmms_cli.arm.model import Arm, load, load_arm
 
 __all__ = ["Arm", "joint_values_from_user", "joint_values_to_user", "limit_violations", "load", "load_arm"]

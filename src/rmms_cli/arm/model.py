@@ -10,7 +10,6 @@ object, never in a global cache. Its parts are immutable values: a changed arm i
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -298,29 +297,3 @@ def _load(path: str, base: str | None, tip: str | None, names: tuple[str, str]) 
     except RmmsInputError as exc:
         raise exc.with_context(source=path) from None
     return Arm(assembly=assembly, chain=chain, dh=dh)
-
-
-def joint_values_from_user(arm: Arm, values: np.ndarray, radians: bool) -> np.ndarray:
-    """User joint values (deg, or rad when ``radians``, for revolute; m for prismatic), shape (N,) or (B, N) -> SI."""
-    if radians:
-        return values.astype(float)
-    return np.where(arm.chain.prismatic, values, np.radians(values))
-
-
-def joint_values_to_user(arm: Arm, q: np.ndarray) -> np.ndarray:
-    """SI joint values -> degrees (revolute) and metres (prismatic), same shape."""
-    return np.where(arm.chain.prismatic, q, np.degrees(q))
-
-
-def limit_violations(arm: Arm, q: np.ndarray, tol: float = 1e-12) -> list[str]:
-    """Human sentences for every joint of q (N,), SI, outside its limits."""
-    out = []
-    lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
-    for j in np.flatnonzero((q < lo - tol) | (q > hi + tol)):
-        unit = "m" if arm.chain.prismatic[j] else "deg"
-        conv = (lambda x: x) if arm.chain.prismatic[j] else math.degrees
-        out.append(
-            f"joint {j + 1} ({arm.chain.joint_names[j]}) = {conv(q[j]):.6g} {unit} is outside its limits "
-            f"[{conv(lo[j]):.6g}, {conv(hi[j]):.6g}] {unit}"
-        )
-    return out

@@ -11,13 +11,16 @@ the closed form under the same conditions and the singularity-robust Newton iter
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rmms_cli.arm.model import Arm, limit_violations
+from rmms_cli.arm.joints import limit_violations
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.typing import FloatArray
+
+if TYPE_CHECKING:
+    from rmms_cli.arm.model import Arm
 
 #: Options of the Newton iteration only; with one of them ``auto`` means ``sr``.
 NUMERIC_OPTIONS = ("--eps", "--max-iter", "--mu", "--lambda0", "--damping", "--restarts", "--seed", "--trace")
