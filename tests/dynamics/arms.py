@@ -112,15 +112,15 @@ def random_state(rng: np.random.Generator, prismatic: np.ndarray, count: int) ->
 # --- Pinocchio models (imported by the tests that have pinocchio) -------------------------------------
 
 
-def pin_inertia(pin, body: Inertial):  # noqa: ANN001, ANN201
+def pin_inertia(pin, body: Inertial):
     return pin.Inertia(body.mass, np.array(body.com), np.array(body.inertia))
 
 
-def _joint(pin, prismatic: bool):  # noqa: ANN001, ANN202
+def _joint(pin, prismatic: bool):
     return pin.JointModelPZ() if prismatic else pin.JointModelRZ()
 
 
-def dh_model(pin, dh, links: tuple[Inertial, ...], gravity=(0.0, 0.0, -9.81)):  # noqa: ANN001, ANN201
+def dh_model(pin, dh, links: tuple[Inertial, ...], gravity=(0.0, 0.0, -9.81)):
     """The arm with joint i placed by the DH link transforms, link i's inertial given in DH frame i.
 
     Standard DH: ``A_i(q) = Z_i(q) · A_i(0)`` (Rz and Tz commute with Rz(θ) Tz(d)), so joint i sits at
@@ -143,7 +143,7 @@ def dh_model(pin, dh, links: tuple[Inertial, ...], gravity=(0.0, 0.0, -9.81)):  
     return model
 
 
-def modular_model(pin, assembly: Assembly, bodies: list[Inertial], payload: Inertial | None = None, gravity=(0.0, 0.0, -9.81)):  # noqa: ANN001, ANN201
+def modular_model(pin, assembly: Assembly, bodies: list[Inertial], payload: Inertial | None = None, gravity=(0.0, 0.0, -9.81)):
     """The arm with its joints placed by the modules (``Jo`` before, ``Ju`` after each joint) and each
     module's inertial in its input frame: nothing of rmms's DH tables or of its placement of the inertials."""
     model = pin.Model()
