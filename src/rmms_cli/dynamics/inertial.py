@@ -145,8 +145,8 @@ class Inertial(FrozenArrays):
     @property
     def six(self) -> tuple[float, float, float, float, float, float]:
         """The inertia about the CoM as ``(ixx, iyy, izz, ixy, ixz, iyz)``, kg·m² (matrix entries)."""
-        I = self.inertia
-        return (float(I[0, 0]), float(I[1, 1]), float(I[2, 2]), float(I[0, 1]), float(I[0, 2]), float(I[1, 2]))
+        m = self.inertia
+        return (float(m[0, 0]), float(m[1, 1]), float(m[2, 2]), float(m[0, 1]), float(m[0, 2]), float(m[1, 2]))
 
     def transformed(self, a_T_b: ArrayLike) -> Inertial:
         """The same body expressed in frame ``a``, this inertial being in frame ``b``.
