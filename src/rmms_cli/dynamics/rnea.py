@@ -10,7 +10,7 @@ give it the accelerations q̈ at the velocities q̇:
 the sign of Pinocchio's ``rnea`` and ``computeGeneralizedGravity`` and of HEBI's gravity-compensation
 efforts. Gravity is a vector in the world frame (the frame of ``dh.base``), default (0, 0, −9.81) m/s².
 
-The algorithm (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, section 5.3) runs in the world frame
+The algorithm (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, chapter 5) runs in the world frame
 with spatial vectors taken at the world origin: the motion of link i is ``V = (ω, v)`` (v the velocity of
 the body point at the world origin), the joint's motion axis ``s = (z, p × z)`` for a revolute joint on the
 line through p along the unit vector z, ``(0, z)`` for a prismatic joint. With the base accelerating at −g
