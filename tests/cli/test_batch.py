@@ -319,8 +319,8 @@ def test_run_ik_targets_matrix_columns_equal_pose_columns(tmp_path: Path, arm6) 
 
     _write_targets(tmp_path / "pose.csv", T)
     _write_targets(tmp_path / "mat.csv", T, matrix=True)
-    assert batch.run_ik_targets(arm6, str(tmp_path / "pose.csv"), str(tmp_path / "a.csv"), solver, progress=False) in (0, 3)
-    assert batch.run_ik_targets(arm6, str(tmp_path / "mat.csv"), str(tmp_path / "b.csv"), solver, progress=False) in (0, 3)
+    assert batch.run_ik_targets(arm6, str(tmp_path / "pose.csv"), str(tmp_path / "a.csv"), solver) in (0, 3)
+    assert batch.run_ik_targets(arm6, str(tmp_path / "mat.csv"), str(tmp_path / "b.csv"), solver) in (0, 3)
     np.testing.assert_allclose(seen[0], T, atol=1e-12)
     np.testing.assert_allclose(seen[1], T, atol=1e-12)
     a = (tmp_path / "a.csv").read_text().splitlines()
@@ -490,7 +490,7 @@ MEMORY_SCRIPT = textwrap.dedent(
         os.mkfifo(path)
         t = threading.Thread(target=feed, args=(path, n))
         t.start()
-        code = run_ik_targets(arm, path, os.devnull, solve_chunk, progress=False)
+        code = run_ik_targets(arm, path, os.devnull, solve_chunk)
         t.join()
         assert code == 0, code
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

@@ -63,6 +63,7 @@ from rmms_cli.batch.runner import (  # noqa: F401
     _SignalGuard,
     Chunk,
     RunStats,
+    StartProgress,
     check_options,
     interrupt_reporter,
     run_batch,
@@ -378,7 +379,7 @@ def read_targets(path: str, optional: Sequence[Column] = ()) -> tuple[tuple[str,
 
 
 def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveChunk, *, on_error: str = "fail",
-            resume: bool = False, chunk_size: int = DEFAULT_CHUNK_SIZE, progress: bool = True,
+            resume: bool = False, chunk_size: int = DEFAULT_CHUNK_SIZE, progress: StartProgress | None = None,
             all_solutions: bool = False) -> tuple[BatchSpec, Any]:
     """The batch spec of ``rmms ik --targets`` (and the open input file, to close after the run)."""
     check_options(on_error, chunk_size, resume, output, targets_path)
@@ -449,7 +450,7 @@ def run_ik_targets(
     on_error: str = "fail",
     resume: bool = False,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
-    progress: bool = True,
+    progress: StartProgress | None = None,
     all_solutions: bool = False,
 ) -> int:
     """Solve every target of a CSV file, streaming the results (``rmms ik --targets``).
@@ -475,7 +476,7 @@ def run_ik_targets(
     chunk_size
         Targets per call of ``solve_chunk`` (and per write).
     progress
-        Show a progress bar on stderr when stderr is a terminal.
+        Start a progress display (see :attr:`rmms_cli.batch.runner.BatchSpec.progress`); None: none.
     all_solutions
         ``rmms ik --all``: ``solve_chunk`` returns dicts with the keys :data:`IK_ALL_KEYS` (every
         closed-form solution of a target), written as one JSON line per target (no CSV).
@@ -525,7 +526,7 @@ def batch_fk(
     on_error: str = "fail",
     resume: bool = False,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
-    progress: bool = True,
+    progress: StartProgress | None = None,
 ) -> int:
     """Forward kinematics of every joint vector of a file, streaming (``rmms fk --q-file``).
 

@@ -34,7 +34,7 @@ import contextlib
 import os
 import sys
 from dataclasses import dataclass, field
-from typing import Any, Callable, Hashable, Iterable, Iterator, Sequence
+from typing import Any, Callable, Hashable, Iterable, Iterator, Protocol, Sequence
 
 import numpy as np
 
@@ -161,6 +161,20 @@ class RunStats:
             self.counts[name] = self.counts.get(name, 0) + int(count)
 
 
+class ProgressDisplay(Protocol):
+    """A progress display of a batch run (see :attr:`BatchSpec.progress`)."""
+
+    def advance(self, position: int) -> None:
+        """The run is at ``position`` (the :attr:`Chunk.position` of the chunk just done)."""
+
+    def close(self) -> None:
+        """The run ended (finished, failed or interrupted); called once."""
+
+
+#: ``(total, label) -> display``: a progress display for a run expected to end at position ``total`` (None: unknown).
+StartProgress = Callable[[int | None, str], ProgressDisplay]
+
+
 @dataclass
 class BatchSpec:
     """Everything one batch run needs (see the module docstring).
@@ -201,12 +215,14 @@ class BatchSpec:
     mismatch
         What differs when a kept line's digest is not the input's (``"this row's q"``).
     progress
-        Show a progress bar on stderr when it is a terminal.
+        ``(total, label) -> display``: starts a progress display (:class:`ProgressDisplay`)
+        when the run starts; None (the default): no display. The command line passes a rich
+        bar on stderr (:func:`rmms_cli.cli.progress.progress_bar`); the library draws nothing.
     progress_total
         ``() -> int | None``: the expected final :attr:`Chunk.position`, asked only
-        when the bar is shown.
+        when there is a display.
     progress_label
-        The bar's label.
+        The display's label.
     key_label
         What the keys are called in internal-error messages (``"lines"``).
     resumable
@@ -226,7 +242,7 @@ class BatchSpec:
     summary: Callable[[RunStats], list[str]] | None = None
     status: Callable[[RunStats], int] | None = None
     mismatch: str = "this item's input"
-    progress: bool = True
+    progress: StartProgress | None = None
     progress_total: Callable[[], int | None] | None = None
     progress_label: str = "rows"
     key_label: str = "lines"
@@ -252,27 +268,18 @@ def check_options(on_error: str, chunk_size: int, resume: bool, output: str | No
 # Progress and summary
 
 
-class _Progress:
-    def __init__(self, spec: BatchSpec):
-        self.bar = None
-        if not (spec.progress and sys.stderr.isatty()):
-            return
-        from rich.console import Console
-        from rich.progress import Progress
-
-        total = spec.progress_total() if spec.progress_total is not None else None
-        self.bar = Progress(console=Console(stderr=True), transient=True)
-        self.bar.start()
-        self.task = self.bar.add_task(spec.progress_label, total=total)
-
+class _NoProgress:
     def advance(self, position: int) -> None:
-        if self.bar is not None:
-            self.bar.update(self.task, completed=position)
+        pass
 
     def close(self) -> None:
-        if self.bar is not None:
-            self.bar.stop()
-            self.bar = None
+        pass
+
+
+def _start_progress(spec: BatchSpec) -> ProgressDisplay:
+    if spec.progress is None:
+        return _NoProgress()
+    return spec.progress(spec.progress_total() if spec.progress_total is not None else None, spec.progress_label)
 
 
 def summary_parts(spec: BatchSpec, stats: RunStats) -> list[str]:
@@ -429,7 +436,7 @@ def run_batch(spec: BatchSpec) -> int:
     layout = spec.layout
     stats = RunStats()
     out: OutputFile | None = None
-    bar: _Progress | None = None
+    bar: ProgressDisplay | None = None
     try:
         with signals.handled():
             try:
@@ -442,7 +449,7 @@ def run_batch(spec: BatchSpec) -> int:
                 stats.kept = done.rows
                 stats.add(done.counts)
                 check = _ResumeCheck(spec, done)
-                bar = _Progress(spec)
+                bar = _start_progress(spec)
                 written_keys: set[Hashable] | None = None if spec.ordered else set()
 
                 def start() -> None:

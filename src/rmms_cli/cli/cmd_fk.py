@@ -92,6 +92,7 @@ def fk_command(
     arm = load_arm(config, urdf_base, urdf_tip)
     if q_file is not None:
         from rmms_cli.batch.jobs import DEFAULT_CHUNK_SIZE, batch_fk
+        from rmms_cli.cli.progress import progress_bar
 
         code = batch_fk(
             arm,
@@ -101,6 +102,7 @@ def fk_command(
             on_error=on_error or "fail",
             resume=resume,
             chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
+            progress=progress_bar,
         )
         if code:
             raise SystemExit(code)

@@ -300,6 +300,7 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
     """--targets: the batch run (numeric or analytic); its exit status."""
     from rmms_cli.cli import ik_analytic
     from rmms_cli.batch.jobs import run_ik_targets
+    from rmms_cli.cli.progress import progress_bar
     from rmms_cli.ik import solve_batch
 
     backend = batch_backend(targets_path)
@@ -317,7 +318,7 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
         on_error=on_error,
         resume=resume,
         chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
-        progress=True,
+        progress=progress_bar,
         **({"all_solutions": True} if want_all else {}),
     )
 

@@ -361,7 +361,6 @@ def _run_search(run: object, executor: object, progress: object, layout: object,
                 resume=resume,
                 ordered=False,
                 noun=("candidate", "candidates"),
-                progress=False,
                 key_label="candidates",
             )
             if run_batch(spec) == EXIT_INTERRUPTED:
