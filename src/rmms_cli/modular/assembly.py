@@ -13,15 +13,22 @@ A catalog module may take parameters (a link of any length and twist):
 :class:`ParametricModule` holds its compiled transforms, and
 :meth:`ParametricModule.instantiate` builds the :class:`LinkModule` or
 :class:`JointModule` for given parameter values, a pure and cheap function.
+
+A module may carry its physics: its rigid body (``inertial``, a
+:class:`rmms_cli.dynamics.inertial.Inertial` in the module's input frame: the
+lower connector, turned by the stage's twist) and, for a joint, its effort and
+velocity limits. They are built by the readers of the formats; this layer only
+holds them (and, for a parametric module, re-evaluates the mass and CoM).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal, Union
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,10 +38,26 @@ from rmms_cli.modular.frozen import FrozenArrays, frozen_array
 from rmms_cli.spatial import se3
 from rmms_cli.spatial.notation import CompiledTransform
 
+if TYPE_CHECKING:  # the type only: the readers of the formats build the inertials, this layer holds them
+    from rmms_cli.dynamics.inertial import Inertial
+
 JointType = Literal["revolute", "prismatic"]
 
 #: Largest module mass accepted, in kg.
 MAX_MASS = 1e4
+#: Largest joint effort limit accepted (a joint module's ``effort``), N·m (revolute) or N (prismatic).
+MAX_EFFORT = 1e6
+
+
+def _check_inertial(module: LinkModule | JointModule) -> None:
+    """``mass`` and ``inertial`` of a module agree: the mass is taken from the inertial when not given."""
+    inertial = module.inertial
+    if inertial is None:
+        return
+    if module.mass is None:
+        object.__setattr__(module, "mass", inertial.mass)
+    elif module.mass != inertial.mass:
+        raise ValueError(f"module {module.name!r}: mass {module.mass!r} kg differs from the mass of its inertial, {inertial.mass!r} kg")
 
 
 @dataclass(frozen=True)
@@ -43,15 +66,23 @@ class LinkModule(FrozenArrays):
 
     ``mass`` is in kg (``None``: not given). ``params`` are the SI parameter
     values it was built with, when it is an instance of a :class:`ParametricModule`.
+    ``inertial`` is its rigid body (mass, CoM in m and inertia about the CoM in kg·m², in the
+    module's input frame), or ``None``; when given, ``mass`` is its mass (filled in when omitted,
+    ValueError when it differs).
     """
 
     name: str
     L: NDArray[np.float64]
     mass: float | None = None
     params: Mapping[str, float] | None = None
+    inertial: Inertial | None = None
     kind: Literal["link"] = field(default="link", init=False)
 
     _ARRAYS = (("L", float),)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _check_inertial(self)
 
 
 @dataclass(frozen=True)
@@ -77,6 +108,11 @@ class JointModule(FrozenArrays):
     params
         The SI parameter values it was built with (an instance of a
         :class:`ParametricModule`), else ``None``.
+    effort
+        Largest torque (N·m, revolute) or force (N, prismatic) the joint can apply, or ``None``.
+    inertial
+        The module's rigid body in its input frame (its housing and output flange: it rides on
+        the link before the joint), or ``None``; ``mass`` agrees with it as for :class:`LinkModule`.
     """
 
     name: str
@@ -87,12 +123,18 @@ class JointModule(FrozenArrays):
     velocity: float | None = None
     mass: float | None = None
     params: Mapping[str, float] | None = None
+    effort: float | None = None
+    inertial: Inertial | None = None
     kind: Literal["joint"] = field(default="joint", init=False)
 
     _ARRAYS = (("Jo", float), ("Ju", float))
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _check_inertial(self)
 
-Module = Union[LinkModule, JointModule]
+
+Module = LinkModule | JointModule
 
 
 @dataclass(frozen=True)
@@ -120,6 +162,16 @@ class ParametricModule:
     length_scale, angle_scale
         The catalog file's units (metres and radians per unit), to read and
         write parameter values in that file's units.
+    effort
+        As in :class:`JointModule` (N·m or N; joint modules only).
+    com
+        The centre of mass in the module's input frame: three entries, each metres (a number) or a
+        function of the parameters in the catalog's units giving the catalog's length unit (see
+        :meth:`com_of`); ``None`` when the catalog gives none.
+    inertial
+        The module's rigid body at the default parameters (``None``: no mass given). An instance
+        gets this body with the mass and CoM of its parameters (the inertia about the CoM is the
+        catalog's, whatever the parameters).
     """
 
     name: str
@@ -133,6 +185,9 @@ class ParametricModule:
     mass: float | object | None = None
     length_scale: float = 1.0
     angle_scale: float = math.pi / 180.0
+    effort: float | None = None
+    com: tuple[float | object, float | object, float | object] | None = None
+    inertial: Inertial | None = None
 
     def scale(self, param: str, length_scale: float | None = None, angle_scale: float | None = None) -> float:
         """SI units per file unit of parameter ``param`` (the catalog's units unless given)."""
@@ -164,15 +219,48 @@ class ParametricModule:
             out[key] = float(v)
         return out
 
+    def _file_values(self, values: Mapping[str, float]) -> dict[str, float]:
+        return {k: v / self.scale(k) for k, v in values.items()}
+
     def mass_of(self, values: Mapping[str, float]) -> float | None:
         """kg for SI parameter values; a mass formula sees the parameters in the catalog's units."""
         if self.mass is None or isinstance(self.mass, float):
             return self.mass
-        file_values = {k: v / self.scale(k) for k, v in values.items()}
+        file_values = self._file_values(values)
         m = self.mass.evaluate(file_values)  # type: ignore[attr-defined]
         if not (0.0 <= m <= MAX_MASS):
             raise RmmsInputError(f"the mass of module {self.name!r} is {m:g} kg for parameters {file_values}; expected 0 to {MAX_MASS:g} kg")
         return m
+
+    def com_of(self, values: Mapping[str, float]) -> tuple[float, float, float] | None:
+        """The CoM (3 numbers, m, module input frame) for SI parameter values, or ``None`` when not given.
+
+        A CoM formula sees the parameters in the catalog's units and gives the catalog's length unit.
+        """
+        if self.com is None:
+            return None
+        if all(isinstance(c, float) for c in self.com):
+            return self.com  # type: ignore[return-value]
+        file_values = self._file_values(values)
+        return tuple(c if isinstance(c, float) else c.evaluate(file_values) * self.length_scale for c in self.com)  # type: ignore[attr-defined, return-value]
+
+    def inertial_of(self, values: Mapping[str, float]) -> Inertial | None:
+        """The module's rigid body for SI parameter values: :attr:`inertial` with the mass and CoM of the parameters.
+
+        Raises
+        ------
+        RmmsInputError
+            When the mass is out of range, or the body is not a physical one (a zero mass with an inertia).
+        """
+        body = self.inertial
+        if body is None or (isinstance(self.mass, float) and (self.com is None or all(isinstance(c, float) for c in self.com))):
+            return body
+        mass = self.mass_of(values)
+        com = self.com_of(values)
+        try:
+            return dataclasses.replace(body, mass=mass, com=body.com if com is None else np.array(com))
+        except RmmsInputError as exc:
+            raise RmmsInputError(f"module {self.name!r} for parameters {self._file_values(values)}: {exc.message}") from None
 
     def instantiate(self, overrides: Mapping[str, float] | None = None) -> Module:
         """The module for these parameter values (SI: metres, radians); the defaults for the others.
@@ -185,9 +273,10 @@ class ParametricModule:
             For an undeclared parameter or a value that is not a finite number.
         """
         values = self.values(overrides)
-        mass = self.mass_of(values)
+        inertial = self.inertial_of(values)
+        mass = self.mass_of(values) if inertial is None else inertial.mass
         if self.kind == "link":
-            return LinkModule(name=self.name, L=self.transforms["L"].evaluate(values), mass=mass, params=values)
+            return LinkModule(name=self.name, L=self.transforms["L"].evaluate(values), mass=mass, params=values, inertial=inertial)
         return JointModule(
             name=self.name,
             joint=self.joint,  # type: ignore[arg-type]
@@ -197,10 +286,12 @@ class ParametricModule:
             velocity=self.velocity,
             mass=mass,
             params=values,
+            effort=self.effort,
+            inertial=inertial,
         )
 
 
-CatalogEntry = Union[LinkModule, JointModule, ParametricModule]
+CatalogEntry = LinkModule | JointModule | ParametricModule
 
 
 @dataclass(frozen=True)
