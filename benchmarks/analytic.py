@@ -41,8 +41,9 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -51,11 +52,11 @@ REPO = HERE.parent
 if importlib.util.find_spec("rmms_cli") is None:  # running from a checkout without installing
     sys.path.insert(0, str(REPO))
 
-from rmms_cli.arm import load_arm  # noqa: E402
-from rmms_cli.ik import solve_all  # noqa: E402
-from rmms_cli.ik.analytic import AnalyticSolver  # noqa: E402
-from rmms_cli.ik.analytic.model import ScrewChain  # noqa: E402
-from rmms_cli.modular.assembly import modular_fk  # noqa: E402
+from rmms_cli.arm import load_arm  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.ik import solve_all  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.ik.analytic import AnalyticSolver  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.ik.analytic.model import ScrewChain  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.modular.assembly import modular_fk  # noqa: E402 - after the sys.path set-up above
 
 ARMS = {
     "rmms_6dof": (REPO / "configs" / "rmms_6dof.yaml", {}),

@@ -127,12 +127,12 @@ def per_target(tmp: Path, sizes: list[int], repeat: int, base: float) -> list[di
                 backend = "numpy" if size <= 1000 else "auto"  # what the CLI picks (cmd_ik.NUMBA_MIN_TARGETS)
                 options = IKOptions(method="sr")
                 solve_batch(arm.dh, T[:4], None, options, backend=backend)  # warm-up (numba: load the cached kernel)
-                lib = _median_call(lambda: solve_batch(arm.dh, T, None, options, backend=backend), repeat)
+                lib = _median_call(lambda arm=arm, T=T, options=options, backend=backend: solve_batch(arm.dh, T, None, options, backend=backend), repeat)
             else:
                 from rmms_cli.ik import solve_all
 
                 solve_all(arm.dh, T[:4])
-                lib = _median_call(lambda: solve_all(arm.dh, T), repeat)
+                lib = _median_call(lambda arm=arm, T=T: solve_all(arm.dh, T), repeat)
             overhead = max(cli_cpu - base - lib, 0.0) / size
             rows.append(
                 {

@@ -46,8 +46,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -57,11 +58,11 @@ sys.path.insert(0, str(HERE))
 if importlib.util.find_spec("rmms_cli") is None:  # running from a checkout without installing
     sys.path.insert(0, str(REPO))
 
-from rmms_cli.modular.assembly import ModularChain, modular_fk  # noqa: E402
-from rmms_cli.dh.generation import generate_dh  # noqa: E402
-from rmms_cli.dh.table import DHTable  # noqa: E402
-from rmms_cli.kinematics.fk import fk  # noqa: E402
-from rmms_cli.formats.load import load_assembly  # noqa: E402
+from rmms_cli.dh.generation import generate_dh  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.dh.table import DHTable  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.formats.load import load_assembly  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.kinematics.fk import fk  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.modular.assembly import ModularChain, modular_fk  # noqa: E402 - after the sys.path set-up above
 
 ARMS = {
     "panda": HERE / "arms" / "panda.yaml",
@@ -119,7 +120,7 @@ def machine_info() -> dict[str, Any]:
 def import_rtb():
     """The toolbox module, or None when it is not installed (or does not import)."""
     try:
-        import roboticstoolbox as rtb  # noqa: F401
+        import roboticstoolbox as rtb
     except Exception as exc:  # noqa: BLE001 - any failure means "measure rmms alone"
         return None, f"{type(exc).__name__}: {exc}"
     return rtb, None

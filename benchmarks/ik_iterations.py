@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.arm import load_arm
 from rmms_cli.ik import IKOptions, apply_limits, solve_batch
+from rmms_cli.modular.assembly import modular_fk
 
 REPO = Path(__file__).resolve().parent.parent
 COUNT = 1000

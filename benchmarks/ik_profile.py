@@ -46,11 +46,11 @@ sys.path.insert(0, str(HERE))
 if importlib.util.find_spec("rmms_cli") is None:
     sys.path.insert(0, str(REPO))
 
-from rmms_cli.spatial import se3  # noqa: E402
-from rmms_cli.modular.assembly import modular_fk  # noqa: E402
-from rmms_cli.arm import load_arm  # noqa: E402
-from rmms_cli import ik  # noqa: E402
-from rmms_cli.ik import IKOptions, solve, solve_batch  # noqa: E402
+from rmms_cli import ik  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.arm import load_arm  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.ik import IKOptions, solve, solve_batch  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.modular.assembly import modular_fk  # noqa: E402 - after the sys.path set-up above
+from rmms_cli.spatial import se3  # noqa: E402 - after the sys.path set-up above
 
 ARMS = {
     "panda": HERE / "arms" / "panda.yaml",
@@ -67,7 +67,7 @@ def rtb_ets(name, arm):
     try:
         import roboticstoolbox as rtb
         from spatialmath import SE3
-    except Exception:  # noqa: BLE001
+    except Exception:  # noqa: BLE001 - any failure means "no toolbox row"
         return None
     if name in ("panda", "ur5", "puma560"):
         import make_arms

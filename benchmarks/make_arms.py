@@ -183,10 +183,10 @@ def assembly_yaml(model: DHModel) -> str:
 
 def check_against_rtb(path: Path, stem: str, samples: int = 200, seed: int = 0) -> float:
     """Largest |rmms FK - toolbox FK| (modular and DH FK) over random q inside the limits; metres/unitless."""
-    from rmms_cli.modular.assembly import modular_fk
     from rmms_cli.dh.generation import generate_dh
-    from rmms_cli.kinematics.fk import fk
     from rmms_cli.formats.load import load_assembly
+    from rmms_cli.kinematics.fk import fk
+    from rmms_cli.modular.assembly import modular_fk
 
     asm = load_assembly(path)
     chain = asm.chain()

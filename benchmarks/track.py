@@ -18,7 +18,6 @@ process (time.process_time), so that other load on the machine does not count:
 
 from __future__ import annotations
 
-import math
 import platform
 import statistics
 import time
@@ -27,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rmms_cli.cli.cmd_track import read_path
 from rmms_cli.arm import load_arm
+from rmms_cli.cli.cmd_track import read_path
 from rmms_cli.ik import IKOptions, solve
-from rmms_cli.ik.tracking import TrackOptions, Tracker
+from rmms_cli.ik.tracking import Tracker, TrackOptions
 
 REPO = Path(__file__).resolve().parent.parent
 REPEATS = 7
@@ -72,7 +71,7 @@ def main() -> None:
         print(f"{label:<50} {seconds * 1e6:11.0f} µs {1.0 / seconds:11.0f} Hz")
 
     for objective in ("none", "limits", "manipulability"):
-        s, _ = _median_per_substep(lambda: (lambda r: (r[0], len(r[1])))(_path_run(arm, q0, objective)))
+        s, _ = _median_per_substep(lambda objective=objective: (lambda r: (r[0], len(r[1])))(_path_run(arm, q0, objective)))
         line(f"tracking loop, numpy, --null-space {objective}", s)
 
     def warm(backend):
@@ -89,7 +88,7 @@ def main() -> None:
 
     line("ik.solve warm start, numpy", _median_per_substep(warm("numpy"))[0])
     try:
-        import numba  # noqa: F401
+        import numba  # noqa: F401 - only whether it imports
     except ImportError:
         print("ik.solve warm start, compiled: skipped (numba is not installed: pip install '.[fast]')")
     else:

@@ -10,7 +10,7 @@ start-up ends the command like any other: one line, status 130 (see
 from __future__ import annotations
 
 try:
-    import _signal as _early_signal
+    import _signal as _early_signal  # type: ignore[import-not-found]  # typeshed has no stub for the C module
 except ImportError:  # pragma: no cover - an interpreter without the C module
     import signal as _early_signal
 
@@ -24,9 +24,9 @@ def _remember(signum: int, frame: object) -> None:
 for _sig in (_early_signal.SIGINT, _early_signal.SIGTERM):
     _early_signal.signal(_sig, _remember)
 
-import sys  # noqa: E402
+import sys  # noqa: E402 - the signal handlers above come first, before any import
 
-from rmms_cli.process import signals, streams  # noqa: E402
+from rmms_cli.process import signals, streams  # noqa: E402 - after the signal handlers, as sys
 
 signals.install(pending=_EARLY)
 
@@ -46,7 +46,7 @@ def run(args: list[str] | None = None) -> None:
         else:  # sys.exit("message"): Python prints it and exits 1
             print(exc.code, file=sys.stderr)
             code = 1
-    except BaseException as exc:  # noqa: BLE001 - what ends a command cleanly, or a bug (re-raised)
+    except BaseException as exc:  # what ends a command cleanly, or a bug (re-raised)
         code = streams.exit_status(exc)
         if code is None:
             raise

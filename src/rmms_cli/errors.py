@@ -106,7 +106,7 @@ class RmmsInputError(ValueError):
         self.source = source
         self.key_path = key_path
 
-    def with_context(self, source: str | None = None, key_path: str | None = None) -> "RmmsInputError":
+    def with_context(self, source: str | None = None, key_path: str | None = None) -> RmmsInputError:
         """A copy with the file and/or key path filled in where they were missing."""
         return RmmsInputError(
             self.message,

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import ast
 import itertools
-from dataclasses import dataclass
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest

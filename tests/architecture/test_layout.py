@@ -43,13 +43,12 @@ def oversize() -> set[str]:
             found.add(rel)
         tree = ast.parse(path.read_text(encoding="utf-8"))
 
-        def visit(node: ast.AST, prefix: str) -> None:
+        def visit(node: ast.AST, prefix: str, rel: str = rel) -> None:
             for child in ast.iter_child_nodes(node):
                 if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
                     name = f"{prefix}{child.name}"
-                    if not isinstance(child, ast.ClassDef):
-                        if _function_lines(child) > MAX_FUNCTION_LINES:
-                            found.add(f"{rel}:{name}")
+                    if not isinstance(child, ast.ClassDef) and _function_lines(child) > MAX_FUNCTION_LINES:
+                        found.add(f"{rel}:{name}")
                     visit(child, name + ".")
 
         visit(tree, "")

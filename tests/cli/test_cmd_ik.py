@@ -7,10 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from rmms_cli.spatial import se3
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.arm import load_arm
-
+from rmms_cli.modular.assembly import modular_fk
+from rmms_cli.spatial import se3
 from tests.conftest import CONFIGS, run_cli
 
 SIX = CONFIGS / "rmms_6dof.yaml"

@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +18,6 @@ from rmms_cli.arm import load_arm
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
-
 from tests.conftest import CONFIGS, REPO, run_cli
 
 SIX = CONFIGS / "rmms_6dof.yaml"

@@ -275,7 +275,7 @@ def test_dtd_and_entities_are_refused_in_every_encoding(tmp_path: Path, doc: str
 def test_unknown_or_wrong_xml_encoding_is_one_line(tmp_path: Path, declared: str, message: str, suffix: str) -> None:
     """10.4: ``encoding="x-no-such"`` gave a LookupError traceback."""
     path = tmp_path / f"r{suffix}"
-    path.write_bytes(f'<?xml version="1.0" encoding="{declared}"?><robot name="\u00e9"><link name="a"/></robot>'.encode("utf-8"))
+    path.write_bytes(f'<?xml version="1.0" encoding="{declared}"?><robot name="\u00e9"><link name="a"/></robot>'.encode())
     line = _assert_one_error_line(run_cli("dh", path))
     assert re.fullmatch(rf"Error: {re.escape(str(path))}: {message}", line), line
 

@@ -20,7 +20,6 @@ import yaml
 from rmms_cli.design.space import MAX_PARAM_VALUES, load_search
 from rmms_cli.formats.load import load_assembly
 from rmms_cli.modular.assembly import modular_fk
-
 from tests.conftest import REPO, run_cli
 
 HEBI = REPO / "modules_db" / "hebi.yaml"

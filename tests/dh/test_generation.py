@@ -9,12 +9,12 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.spatial import se3
-from rmms_cli.modular.assembly import Assembly, JointModule, LinkModule, Stage, modular_fk
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.dh.table import DHTable, dh_matrices, to_modified
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.kinematics.fk import fk
+from rmms_cli.modular.assembly import Assembly, JointModule, LinkModule, Stage, modular_fk
+from rmms_cli.spatial import se3
 from rmms_cli.spatial.notation import parse_transform
 
 deg = math.radians
@@ -328,7 +328,6 @@ def test_fig3_table_derived_by_hand(tmp_path):
       a3 = 0.29, alpha3 = 0. Base is the identity (axis 1 is world z through the origin).
     """
     from rmms_cli.formats.load import load_assembly
-
     from tests.conftest import CONFIGS
 
     asm = load_assembly(CONFIGS / "fig3_3dof.yaml")
@@ -352,7 +351,6 @@ def test_planar_table_derived_by_hand():
     with a = 0.4, d = 0, alpha = 0, beta = 0. Last: 0.05 + 0.1 (link_100) + 0.05 (tool) = 0.2 -> a3 = 0.2.
     """
     from rmms_cli.formats.load import load_assembly
-
     from tests.conftest import CONFIGS
 
     dh = generate_dh(load_assembly(CONFIGS / "planar_3dof.yaml").chain())

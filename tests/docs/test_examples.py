@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+
 import pytest
 from sybil.example import SybilFailure
-
-import subprocess
 
 from tests.docs.transcripts import REPO, SYBIL, documents, lines_match, output_matches, parse_console
 

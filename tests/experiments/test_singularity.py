@@ -15,9 +15,8 @@ from rmms_cli.arm import load_arm
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.experiments.singularity import closed_loop, parse_experiment, singularity_experiment
 from rmms_cli.ik import pose_error, step
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.kinematics.jacobian import geometric_jacobian, manipulability, parse_task, scaled_jacobian
-
+from rmms_cli.modular.assembly import modular_fk
 from tests.conftest import CONFIGS, run_cli
 
 ARMS = {n: load_arm(str(CONFIGS / f"{n}.yaml")) for n in ("planar_3dof", "rmms_6dof", "rmms_7dof", "cylindrical_rppr")}
@@ -80,7 +79,7 @@ def test_experiment_runs_and_reports_both_methods(config):
     arm = load_arm(str(CONFIGS / f"{config}.yaml"))
     spec = parse_experiment(arm.assembly.metadata["experiment"], arm.dh)
     w0 = manipulability(arm.dh, spec.start, spec.task)
-    for m, r in obj["methods"].items():
+    for r in obj["methods"].values():
         assert r["omega_start"] == pytest.approx(w0)
         assert r["omega_start"] == pytest.approx(PAPER_OMEGA_I[config], rel=0.05)  # the chosen start states
         assert len(r["omega_path"]) == obj["points"] + 1
@@ -225,7 +224,7 @@ def test_roundtrip_returns_to_the_start_pose_and_reports_omega_on_return():
     start = modular_fk(arm.chain, spec.start)[:2, 3]
     far = modular_fk(arm.chain, spec.roundtrip["via"])[:2, 3]
     assert np.linalg.norm(far - start) > 0.3  # a distant point
-    for m, r in obj["methods"].items():
+    for r in obj["methods"].values():
         q_end = np.array(r["q_end"])
         np.testing.assert_allclose(modular_fk(arm.chain, q_end)[:2, 3], start, atol=spec.eps * arm.dh.length_scale() * 2)
         assert r["omega_end"] == pytest.approx(manipulability(arm.dh, q_end, "xy"))

@@ -15,7 +15,6 @@ from hypothesis import strategies as st
 
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.formats.hrdf import (
-    ACTUATOR_TYPES,
     BRACKET_TYPES,
     assembly_to_hrdf,
     hebi_catalog,
@@ -26,7 +25,6 @@ from rmms_cli.formats.hrdf import (
 from rmms_cli.formats.load import load_assembly
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import Assembly, Stage, modular_fk
-
 from tests.conftest import CONFIGS, REPO, run_cli
 
 KITS = sorted((CONFIGS / "hebi").glob("*.hrdf"))
@@ -255,7 +253,7 @@ def test_custom_end_effector_module_writes_and_reads_as_the_hrdf_end_effector(tm
 
 try:
     from hebi import robot_model as _hebi_rm
-except Exception:  # pragma: no cover - depends on the machine
+except Exception:  # noqa: BLE001 - any failure means no oracle  # pragma: no cover - depends on the machine
     _hebi_rm = None
 
 needs_hebi = pytest.mark.skipif(_hebi_rm is None, reason="hebi-py (HEBI's proprietary library, an optional oracle) is not installed")
@@ -525,7 +523,9 @@ def test_round_trip_hrdf_yaml_hrdf_keeps_the_fk(tmp_path, kit):
     for c in chains[1:]:
         assert np.abs(modular_fk(c, Q) - modular_fk(chains[0], Q)).max() < 1e-12
     # and the written HRDF is made of the same HEBI elements
-    tags = lambda p: [(e.tag, e.get("type"), e.get("axis")) for e in ET.parse(p).getroot() if e.tag not in ("rigid-body", "end-effector")]
+    def tags(p: Path) -> list[tuple[str, str | None, str | None]]:
+        return [(e.tag, e.get("type"), e.get("axis")) for e in ET.parse(p).getroot() if e.tag not in ("rigid-body", "end-effector")]
+
     assert tags(out) == tags(kit)
 
 

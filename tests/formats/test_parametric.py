@@ -14,7 +14,6 @@ from rmms_cli.errors import RmmsInputError
 from rmms_cli.formats.load import load_assembly
 from rmms_cli.formats.yaml_schema import load_catalog
 from rmms_cli.modular.assembly import JointModule, LinkModule, ParametricModule, modular_fk
-
 from tests.conftest import CONFIGS, run_cli
 
 
@@ -84,7 +83,9 @@ def test_defaults_and_overrides(tmp_path):
     assert mods[2].params == pytest.approx({"extension": 0.4, "twist": math.pi / 2})
     assert np.abs(mods[2].L - x5_link(0.4, math.pi / 2)).max() < 1e-15
     q = np.array([0.3, -0.6])
-    lift = lambda h, tilt, qj: _t(0, 0, h) @ _ry(tilt) @ _rz(qj) @ _t(0, 0, h)
+    def lift(h: float, tilt: float, qj: float) -> np.ndarray:
+        return _t(0, 0, h) @ _ry(tilt) @ _rz(qj) @ _t(0, 0, h)
+
     T = lift(0.05, 0, q[0]) @ x5_link(0.325, 0) @ x5_link(0.4, math.pi / 2) @ _rz(math.radians(30))
     T = T @ lift(0.05, math.pi / 4, q[1]) @ _t(0, 0, 0.1)
     assert np.abs(modular_fk(asm.chain(), q) - T).max() < 1e-15

@@ -12,10 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rmms_cli.formats import yaml_schema as loader
 from rmms_cli.errors import RmmsInputError
+from rmms_cli.formats import yaml_schema as loader
 from rmms_cli.formats.load import load_assembly
-
 from tests.conftest import CATALOG, CONFIGS, DATA, run_cli
 
 BAD = DATA / "bad"

@@ -9,15 +9,14 @@ import numpy as np
 import pytest
 
 from rmms_cli.arm import load_arm
+from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik import IKOptions
-from rmms_cli.ik.tracking import TrackOptions, Tracker, Waypoint, null_space_projection, tracking_step
+from rmms_cli.ik.tracking import Tracker, TrackOptions, Waypoint, null_space_projection, tracking_step
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.kinematics.jacobian import geometric_jacobian, scaled_jacobian
 from rmms_cli.kinematics.objectives import joint_limit_objective
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
-from rmms_cli.errors import RmmsInputError
-
 from tests.conftest import CONFIGS
 
 SIX = str(CONFIGS / "rmms_6dof.yaml")
@@ -143,7 +142,9 @@ def test_redundancy_limits_objective_keeps_the_joints_farther_from_their_limits(
     arm, q_none, _, T_none = _redundant_run("none")
     _, q_lim, _, T_lim = _redundant_run("limits")
     lo, hi = arm.dh.limits.T
-    margin = lambda Q: (1.0 - np.abs(Q - (lo + hi) / 2) / ((hi - lo) / 2)).min()  # noqa: E731
+    def margin(Q: np.ndarray) -> float:
+        return float((1.0 - np.abs(Q - (lo + hi) / 2) / ((hi - lo) / 2)).min())
+
     assert margin(q_lim) > margin(q_none)
     assert joint_limit_objective(q_lim, arm.dh.limits).mean() > joint_limit_objective(q_none, arm.dh.limits).mean()
     # the tool followed the same path either way

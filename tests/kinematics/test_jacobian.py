@@ -12,7 +12,6 @@ from rmms_cli.dh.table import to_modified
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.kinematics.jacobian import geometric_jacobian, manipulability, parse_task, scaled_jacobian, scaled_table
-
 from tests.conftest import CONFIGS, assembly_files
 
 ARMS = {p.stem: load_arm(str(p)) for p in assembly_files(CONFIGS)}

@@ -16,7 +16,6 @@ from rmms_cli.kinematics.objectives import (
     manipulability_gradient,
     null_space_motion,
 )
-
 from tests.conftest import CONFIGS
 
 ARMS = {name: load_arm(str(CONFIGS / f"{name}.yaml")) for name in ("rmms_7dof", "rmms_6dof", "cylindrical_rppr")}

@@ -26,8 +26,9 @@ import os
 import re
 import stat
 import sys
+from collections.abc import Hashable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import IO, Any, Hashable, Iterator, Protocol, Sequence
+from typing import IO, Any, Protocol
 
 import numpy as np
 

@@ -27,7 +27,7 @@ Two bounds are used by the search:
 from __future__ import annotations
 
 import bisect
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -111,5 +111,5 @@ class TopK:
     def snapshot(self) -> tuple[SortKey, ...]:
         return tuple(self.keys)
 
-    def copy(self) -> "TopK":
+    def copy(self) -> TopK:
         return TopK(self.k, self.keys)

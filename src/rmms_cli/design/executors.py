@@ -23,7 +23,8 @@ from __future__ import annotations
 import collections
 import os
 import signal
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from rmms_cli.errors import RmmsInputError
 

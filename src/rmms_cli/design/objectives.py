@@ -32,7 +32,7 @@ Keys (see ``docs/search.md``):
 from __future__ import annotations
 
 import math
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 #: Objective key -> +1 when higher is better, -1 when lower is better.
 DIRECTION: dict[str, int] = {

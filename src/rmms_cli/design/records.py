@@ -20,8 +20,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from rmms_cli.design.scoring import PRUNED, REJECTED, SCORED, ArmResult
 from rmms_cli.design.space import SearchProblem

@@ -30,8 +30,9 @@ K is the one a search without bounds finds (tested).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from rmms_cli.design import strategies
 from rmms_cli.design.bounds import TopK

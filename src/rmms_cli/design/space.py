@@ -23,18 +23,29 @@ import itertools
 import math
 import os
 import random
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rmms_cli.design.objectives import DEFAULT_OBJECTIVE, DIRECTION, OBJECTIVES
 from rmms_cli.errors import RmmsInputError, suggest
 from rmms_cli.formats.yaml_reader import load_yaml_document
-from rmms_cli.formats.yaml_schema import SchemaContext, describe_value, kind_of, parse_modules, parse_units, load_catalog
+from rmms_cli.formats.yaml_schema import (
+    SchemaContext,
+    describe_value,
+    kind_of,
+    load_catalog,
+    parse_modules,
+    parse_units,
+)
 from rmms_cli.modular.assembly import Assembly, CatalogEntry, JointModule, Module, ParametricModule, Stage
 from rmms_cli.typing import FloatArray
+
+if TYPE_CHECKING:
+    from rmms_cli.ik.options import IKOptions
 
 #: Bounds on the search file's numbers.
 MAX_SPACE_JOINTS = 32
@@ -196,28 +207,28 @@ class SearchSpace:
 
     def enumerate(self) -> Iterator[tuple[int, ...]]:
         """Every valid sequence, shortest first, then in lexicographic order of the codes."""
-        S = len(self.sigmas)
         for length in range(1, self.max_modules + 1):
             table = self._completions(length)
             if table[0][0] == 0:
                 continue
             allowed = [self._allowed(length, p) for p in range(length)]
-            code: list[int] = []
+            yield from self._fill(table, allowed, [], 0, 0)
 
-            def fill(p: int, j: int) -> Iterator[tuple[int, ...]]:
-                if p == length:
-                    yield tuple(code)
-                    return
-                for o in allowed[p]:
-                    jj = j + self.options[o].is_joint
-                    if table[p + 1][jj] == 0:
-                        continue
-                    for s in range(S):
-                        code.append(o * S + s)
-                        yield from fill(p + 1, jj)
-                        code.pop()
-
-            yield from fill(0, 0)
+    def _fill(self, table: tuple[tuple[int, ...], ...], allowed: list[list[int]], code: list[int], p: int,
+              j: int) -> Iterator[tuple[int, ...]]:
+        # The valid sequences that start with ``code`` (``p`` modules, ``j`` joints among them), in code order.
+        if p == len(allowed):
+            yield tuple(code)
+            return
+        S = len(self.sigmas)
+        for o in allowed[p]:
+            jj = j + self.options[o].is_joint
+            if table[p + 1][jj] == 0:
+                continue
+            for s in range(S):
+                code.append(o * S + s)
+                yield from self._fill(table, allowed, code, p + 1, jj)
+                code.pop()
 
     def feasible_lengths(self) -> list[int]:
         return [n for n in range(1, self.max_modules + 1) if self.count(n) > 0]
@@ -241,10 +252,11 @@ class SearchSpace:
                     weights.append(w)
             # Exact weighted choice with Python integers (the counts may exceed 2**63).
             r = rnd.randrange(sum(weights))
-            for o, w in zip(choices, weights):
-                if r < w:
-                    break
-                r -= w
+            k = 0
+            while r >= weights[k]:
+                r -= weights[k]
+                k += 1
+            o = choices[k]
             code.append(o * S + rnd.randrange(S))
             j += self.options[o].is_joint
         return tuple(code)
@@ -324,10 +336,10 @@ class SearchProblem:
     raw: dict = field(default_factory=dict)
     seed: int = 0
 
-    def with_seed(self, seed: int) -> "SearchProblem":
+    def with_seed(self, seed: int) -> SearchProblem:
         return replace(self, seed=int(seed))
 
-    def ik_options(self):  # -> IKOptions
+    def ik_options(self) -> IKOptions:
         from rmms_cli.ik import IKOptions
 
         return IKOptions(

@@ -17,7 +17,8 @@
 from __future__ import annotations
 
 import random
-from typing import TYPE_CHECKING, Iterator
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 from rmms_cli.design.scoring import SCORED
 from rmms_cli.design.space import SearchSpace, order_key
@@ -40,7 +41,7 @@ NEWCOMERS = 0.1
 TRIES_PER_CHILD = 30
 
 
-def exhaustive(search: "Search") -> Iterator[list]:
+def exhaustive(search: Search) -> Iterator[list]:
     """Evaluate every sequence of the space; yields the ``[(arm, result), ...]`` of each evaluation chunk."""
     space = search.problem.space
     if search.stats.space_size > MAX_MAX_CANDIDATES:
@@ -54,7 +55,7 @@ def exhaustive(search: "Search") -> Iterator[list]:
     yield from search.evaluate(capable_first(search, arms), fixed_bar=False)
 
 
-def capable_first(search: "Search", arms: list["Arm"]) -> list["Arm"]:
+def capable_first(search: Search, arms: list[Arm]) -> list[Arm]:
     """The order in which arms are evaluated: most joints first, then the longest (then the enumeration order).
 
     Arms with more joints and longer modules tend to reach more targets, so the top K
@@ -63,14 +64,14 @@ def capable_first(search: "Search", arms: list["Arm"]) -> list["Arm"]:
     """
     space = search.problem.space
 
-    def key(arm: "Arm") -> tuple:
+    def key(arm: Arm) -> tuple:
         s = space.structure(arm.code)
         return (-s["joints"], -round(s["length"], 9), arm.index)
 
     return sorted(arms, key=key)
 
 
-def _selection_key(search: "Search", arm: "Arm") -> tuple:
+def _selection_key(search: Search, arm: Arm) -> tuple:
     res = arm.result
     return (0 if res is not None and res.status == SCORED else 1, search.key(arm), order_key(arm.code))
 
@@ -103,7 +104,7 @@ def crossover(a: tuple[int, ...], b: tuple[int, ...], rnd: random.Random) -> tup
     return child or a
 
 
-def _children(search: "Search", population: list["Arm"], wanted: int, rnd: random.Random) -> list[tuple[int, ...]]:
+def _children(search: Search, population: list[Arm], wanted: int, rnd: random.Random) -> list[tuple[int, ...]]:
     space = search.problem.space
     out: list[tuple[int, ...]] = []
     seen: set[tuple[int, ...]] = set()
@@ -113,7 +114,7 @@ def _children(search: "Search", population: list["Arm"], wanted: int, rnd: rando
         if not population or rnd.random() < NEWCOMERS:
             child = space.sample(rnd)
         else:
-            def pick() -> "Arm":
+            def pick() -> Arm:
                 x, y = rnd.choice(population), rnd.choice(population)
                 return min(x, y, key=lambda arm: _selection_key(search, arm))
 
@@ -129,7 +130,7 @@ def _children(search: "Search", population: list["Arm"], wanted: int, rnd: rando
     return out
 
 
-def evolutionary(search: "Search", budget: int) -> Iterator[list]:
+def evolutionary(search: Search, budget: int) -> Iterator[list]:
     """Evaluate at most ``budget`` distinct arms proposed by a seeded evolutionary search (yields as :func:`exhaustive`)."""
     rnd = random.Random(search.problem.seed)
     size = max(2, min(POPULATION, budget))

@@ -54,7 +54,16 @@ from rmms_cli.formats.formula import evaluate_formula, parse_rotation, parse_tra
 from rmms_cli.formats.xml_reader import parse_untrusted_xml
 from rmms_cli.formats.yaml_reader import MAX_FILE_BYTES
 from rmms_cli.formats.yaml_schema import MAX_JOINTS, MAX_MODULES, load_catalog
-from rmms_cli.modular.assembly import MAX_MASS, Assembly, CatalogEntry, JointModule, LinkModule, Module, ParametricModule, Stage
+from rmms_cli.modular.assembly import (
+    MAX_MASS,
+    Assembly,
+    CatalogEntry,
+    JointModule,
+    LinkModule,
+    Module,
+    ParametricModule,
+    Stage,
+)
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 

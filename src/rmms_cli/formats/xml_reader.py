@@ -26,7 +26,7 @@ import codecs
 import os
 import re
 import xml.etree.ElementTree as ET
-from typing import Callable, Mapping
+from collections.abc import Callable, Mapping
 
 from rmms_cli.errors import RmmsInputError, quote
 from rmms_cli.limits import MAX_DOCUMENT_NODES, MAX_NESTING_DEPTH, read_input_file
@@ -100,7 +100,7 @@ class _CountingBuilder(ET.TreeBuilder):
     def start_ns(self, prefix: str, uri: str) -> None:
         self.prefixes.setdefault(uri, prefix)
 
-    def start(self, tag, attrs):  # type: ignore[override]
+    def start(self, tag: str, attrs: dict[str, str]) -> ET.Element:
         self.count += 1
         self.depth += 1
         if self.count > self.limit:
@@ -114,7 +114,7 @@ class _CountingBuilder(ET.TreeBuilder):
                 raise RmmsInputError(f"line {self.line()}: {exc.message}", source=exc.source, key_path=exc.key_path) from None
         return super().start(tag, attrs)
 
-    def end(self, tag):  # type: ignore[override]
+    def end(self, tag: str) -> ET.Element:
         self.depth -= 1
         return super().end(tag)
 

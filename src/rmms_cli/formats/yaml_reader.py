@@ -29,7 +29,6 @@ from typing import Any
 import yaml
 import yaml.constructor
 import yaml.resolver
-
 from yaml.events import (
     AliasEvent,
     MappingEndEvent,
@@ -65,7 +64,7 @@ class _Positioned:
     __slots__ = ()
 
     @property
-    def start_mark(self) -> "_Positioned":
+    def start_mark(self) -> _Positioned:
         return self
 
     end_mark = start_mark

@@ -39,7 +39,8 @@ import numba
 import numpy as np
 
 from rmms_cli.dh.table import DHTable
-from rmms_cli.ik import builds, kernel, kernel_linalg, options as options_module
+from rmms_cli.ik import builds, kernel, kernel_linalg
+from rmms_cli.ik import options as options_module
 from rmms_cli.ik.options import IKOptions, IKResult, failure_message, seed_of
 from rmms_cli.kinematics import fk
 
@@ -59,7 +60,7 @@ FINGERPRINT = _fingerprint()
 def _enable_cache(dispatcher: object) -> object:
     """numba's on-disk cache for a dispatcher, keyed also on :data:`FINGERPRINT` (see the module docstring)."""
     try:
-        from numba.core.caching import FunctionCache  # noqa: PLC0415
+        from numba.core.caching import FunctionCache
 
         class _KernelCache(FunctionCache):
             def _index_key(self, sig, codegen):  # noqa: ANN001, ANN202
@@ -119,7 +120,7 @@ def _cached(dispatcher: object) -> bool:
     """Whether numba's cache holds compiled code of this dispatcher (a load, not a compile)."""
     try:
         cache = dispatcher._cache  # type: ignore[attr-defined]
-        index = cache._cache_file._load_index()  # noqa: SLF001
+        index = cache._cache_file._load_index()
         return any(isinstance(key, tuple) and key and key[-1] == FINGERPRINT for key in index)
     except Exception:  # noqa: BLE001
         return False

@@ -88,21 +88,21 @@ N_OUT = len(OUT_COLUMNS)
 # --------------------------------------------------------------------------- joint limits
 
 
-def mod_2pi(x):  # noqa: ANN001, ANN201
+def mod_2pi(x):
     """x modulo 2π, in [0, 2π) (rad): Python's float ``%`` (the same in numba and ``numpy.mod``), with the 2π
     that rounding can give for a tiny negative x taken as 0. NaN stays NaN."""
     r = x % TWO_PI
     return 0.0 if r == TWO_PI else r
 
 
-def wrap_angle(x):  # noqa: ANN001, ANN201
+def wrap_angle(x):
     """x (rad) wrapped into [-π, π); a value inside is returned as it is (a tie, ±π, goes to -π)."""
     if -pi <= x < pi:
         return x
     return mod_2pi(x + pi) - pi
 
 
-def limit_one(v, lo, hi, prism, bounded):  # noqa: ANN001, ANN201
+def limit_one(v, lo, hi, prism, bounded):
     """One joint value brought inside its limits (rad / m); a value already inside is returned as it is.
 
     Prismatic: clamped. Revolute without limits: wrapped into [-π, π). Revolute
@@ -121,7 +121,7 @@ def limit_one(v, lo, hi, prism, bounded):  # noqa: ANN001, ANN201
     return w
 
 
-def limit_into(q, arm, out):  # noqa: ANN001, ANN201
+def limit_into(q, arm, out):
     """out (N) <- every joint value of q (N) inside the limits (:func:`limit_one`)."""
     lims = arm[6]
     for j in range(arm[0]):
@@ -129,7 +129,7 @@ def limit_into(q, arm, out):  # noqa: ANN001, ANN201
         out[j] = limit_one(q[j], lo, hi, prism, bounded)
 
 
-def blocked_joints(q, dq, arm, blocked):  # noqa: ANN001, ANN201
+def blocked_joints(q, dq, arm, blocked):
     """The active set: joints that sit at a limit (within LIMIT_TOL) and that the step dq (scaled units) pushes through it.
 
     "Through" means that :func:`limit_one` would move ``q + dq`` by more than
@@ -159,7 +159,7 @@ def blocked_joints(q, dq, arm, blocked):  # noqa: ANN001, ANN201
     return count
 
 
-def restart_start(k, arm, shift, out):  # noqa: ANN001, ANN201
+def restart_start(k, arm, shift, out):
     """out (N) <- the start of restart k ≥ 1, computed when needed (nothing is allocated per restart).
 
     Point k of a Halton sequence (joint j: base ``hbase[j]``, index ``k + hoff[j]``),
@@ -183,7 +183,7 @@ def restart_start(k, arm, shift, out):  # noqa: ANN001, ANN201
 # --------------------------------------------------------------------------- kinematics, task error, Jacobian
 
 
-def kinematics(q, arm, axes):  # noqa: ANN001, ANN201
+def kinematics(q, arm, axes):
     """FK of the DH rows at q (:func:`rmms_cli.kinematics.fk.column_step`): the tool pose and the joint axes.
 
     Fills ``axes[i] = (z_x, z_y, z_z, o_x, o_y, o_z)``, the unit axis of joint i
@@ -217,7 +217,7 @@ def kinematics(q, arm, axes):  # noqa: ANN001, ANN201
             x2 * t00 + y2 * t10 + z2 * t20, x2 * t01 + y2 * t11 + z2 * t21, x2 * t02 + y2 * t12 + z2 * t22)
 
 
-def rotation_log(r00, r01, r02, r10, r11, r12, r20, r21, r22):  # noqa: ANN001, ANN201
+def rotation_log(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     """Rotation vector (axis · angle, radians, angle in [0, π]) of a rotation given row-major.
 
     First-order ``vee(R − R^T)/2`` scaled by θ / sin θ below π/2; above it, the
@@ -254,7 +254,7 @@ def rotation_log(r00, r01, r02, r10, r11, r12, r20, r21, r22):  # noqa: ANN001, 
     return theta * a0, theta * a1, theta * a2
 
 
-def task_error(q, target, arm, axes, e):  # noqa: ANN001, ANN201
+def task_error(q, target, arm, axes, e):
     """The scaled task error e (M) at q; returns ``(|e|², max |e_k|, pose)`` and fills ``axes`` (:func:`kinematics`).
 
     ``target`` is the desired pose, 16 numbers row-major. Rows 0-2:
@@ -293,7 +293,7 @@ def task_error(q, target, arm, axes, e):  # noqa: ANN001, ANN201
     return f, err, pose
 
 
-def jacobian(pose, axes, arm, Jt):  # noqa: ANN001, ANN201
+def jacobian(pose, axes, arm, Jt):
     """The scaled task Jacobian, transposed: ``Jt[i]`` = column i of J (M numbers), from the pose and axes of :func:`kinematics`.
 
     Column i: ``[z_i × (p − o_i) / s ; z_i]`` (revolute) or ``[z_i ; 0]``
@@ -339,7 +339,7 @@ def jacobian(pose, axes, arm, Jt):  # noqa: ANN001, ANN201
 # --------------------------------------------------------------------------- one iteration
 
 
-def newton_step(target, q, f, pose, axes, e, arm, opts, omega_prev, ws, q_t, axes_t, e_t):  # noqa: ANN001, ANN201
+def newton_step(target, q, f, pose, axes, e, arm, opts, omega_prev, ws, q_t, axes_t, e_t):
     """One Newton-Raphson iteration from q: direction, active set, step, backtracking line search.
 
     The accepted trial point is left in q_t, axes_t, e_t. Returns ``(accepted,
@@ -395,7 +395,7 @@ def newton_step(target, q, f, pose, axes, e, arm, opts, omega_prev, ws, q_t, axe
 
 
 def record(trace, n_trace, attempt, it, kind, err, f, omega, lam, step, alpha, trials, singular, n_blocked, blocked, q,
-           n):  # noqa: ANN001, ANN201
+           n):
     """Write one trace row (:data:`TRACE_COLUMNS`, then blocked (N), then q (N)) if there is room; returns the row count."""
     width = TRACE_FIXED + 2 * n
     if (n_trace + 1) * width > len(trace):
@@ -410,7 +410,7 @@ def record(trace, n_trace, attempt, it, kind, err, f, omega, lam, step, alpha, t
     return n_trace + 1
 
 
-def run_attempt(target, q, arm, opts, attempt, ws, bufs, trace, n_trace):  # noqa: ANN001, ANN201
+def run_attempt(target, q, arm, opts, attempt, ws, bufs, trace, n_trace):
     """One attempt from q (inside the limits): iterate until converged, stalled or out of iterations.
 
     Returns ``(q, e, it, f, converged, last_lam, n_trace)``: the buffers that
@@ -460,7 +460,7 @@ def run_attempt(target, q, arm, opts, attempt, ws, bufs, trace, n_trace):  # noq
     return q, e, it, f, converged, last_lam, n_trace
 
 
-def solve_target(target, q0, arm, opts, shift, trace, out):  # noqa: ANN001, ANN201
+def solve_target(target, q0, arm, opts, shift, trace, out):
     """The solver for one target (16 numbers, row-major) from q0 (N): attempts, restarts and the reported result.
 
     Attempt 0 starts at q0, attempt k ≥ 1 at :func:`restart_start` k; both are
@@ -508,7 +508,7 @@ def solve_target(target, q0, arm, opts, shift, trace, out):  # noqa: ANN001, ANN
     finish(best_q, best_e, best_it, best_att if converged else restarts, converged, best_lam, n_trace, arm, ws, bufs, out)
 
 
-def finish(q, e, it, restarts_used, converged, last_lam, n_trace, arm, ws, bufs, out):  # noqa: ANN001, ANN201
+def finish(q, e, it, restarts_used, converged, last_lam, n_trace, arm, ws, bufs, out):
     """out <- q and the result entries (:data:`OUT_COLUMNS`): the errors in m and rad, ω of the task rows at q."""
     n, m, scale, rows = arm[0], arm[1], arm[4], arm[10]
     pos = 0.0
@@ -533,7 +533,7 @@ def finish(q, e, it, restarts_used, converged, last_lam, n_trace, arm, ws, bufs,
     out[n + 7] = n_trace
 
 
-def solve_targets(targets, q0s, arm, opts, shift, traces, outs):  # noqa: ANN001, ANN201
+def solve_targets(targets, q0s, arm, opts, shift, traces, outs):
     """:func:`solve_target` for B targets (B, 16) from q0s (B, N) into outs (B, N + N_OUT), one after the other."""
     for t in range(len(outs)):
         solve_target(targets[t], q0s[t], arm, opts, shift, traces[t], outs[t])

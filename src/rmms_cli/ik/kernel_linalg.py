@@ -39,17 +39,17 @@ from rmms_cli.ik.options import (
 MODE_SR, MODE_PINV, MODE_FIXED = 0, 1, 2
 
 
-def new_floats(n):  # noqa: ANN001, ANN201
+def new_floats(n):
     """A work buffer of n floats: a list here; the compiled build makes it a numpy array."""
     return [0.0] * n
 
 
-def new_matrix(rows, cols):  # noqa: ANN001, ANN201
+def new_matrix(rows, cols):
     """A buffer of ``rows`` rows of ``cols`` floats: a list of lists here, a (rows, cols) array compiled."""
     return [[0.0] * cols for _ in range(rows)]
 
 
-def lam_of(omega, mode, fixed, omega_prev, lambda0, mu):  # noqa: ANN001, ANN201
+def lam_of(omega, mode, fixed, omega_prev, lambda0, mu):
     """λ of the method at ω: 0 (pinv), the fixed damping, or equation (10).
 
     Equation (10): ``λ0 (1 − ω/ω_prev)`` when ``ω/ω_prev < μ``, else 0; at the
@@ -66,7 +66,7 @@ def lam_of(omega, mode, fixed, omega_prev, lambda0, mu):  # noqa: ANN001, ANN201
     return lambda0 * (1.0 - ratio) if ratio < mu else 0.0
 
 
-def normal_matrix(Jt, m, n, A, shift_factor):  # noqa: ANN001, ANN201
+def normal_matrix(Jt, m, n, A, shift_factor):
     """A (K x K) <- J J^T (m ≤ n) or J^T J (m > n) of J (m x n, given as Jt), shifted by shift_factor · max diag;
     returns max diag."""
     K = min(m, n)
@@ -98,7 +98,7 @@ def normal_matrix(Jt, m, n, A, shift_factor):  # noqa: ANN001, ANN201
     return dmax
 
 
-def cholesky(A, K, L):  # noqa: ANN001, ANN201
+def cholesky(A, K, L):
     """L (K x K) <- the lower Cholesky factor of A; returns the smallest pivot² (-inf when A is not positive definite)."""
     smallest = inf
     for j in range(K):
@@ -121,7 +121,7 @@ def cholesky(A, K, L):  # noqa: ANN001, ANN201
     return smallest
 
 
-def cho_solve(L, K, b, x):  # noqa: ANN001, ANN201
+def cho_solve(L, K, b, x):
     """x (K) <- the solution of L L^T x = b."""
     for i in range(K):
         t = b[i]
@@ -135,7 +135,7 @@ def cho_solve(L, K, b, x):  # noqa: ANN001, ANN201
         x[i] = t / L[i * K + i]
 
 
-def jacobi_svd(G, mm, kk, H, W, S, u, want_w):  # noqa: ANN001, ANN201
+def jacobi_svd(G, mm, kk, H, W, S, u, want_w):
     """One-sided (Hestenes) Jacobi SVD of G (mm x kk, mm ≥ kk): ``G W = H`` with orthogonal columns, S (kk) their norms.
 
     W (kk x kk) is orthogonal, so ``G = Σ_j S_j (H_j / S_j) W_j^T``; the
@@ -208,7 +208,7 @@ def jacobi_svd(G, mm, kk, H, W, S, u, want_w):  # noqa: ANN001, ANN201
         S[j] = sqrt(acc)
 
 
-def svd_of(Jt, m, n, e, want_w):  # noqa: ANN001, ANN201
+def svd_of(Jt, m, n, e, want_w):
     """The Jacobi SVD of J (m x n, given as Jt) as :func:`jacobi_svd` sees it: G = J^T (m ≤ n) or J (m > n).
 
     Returns ``(H, W, S, u, mm, kk)`` with u = W^T e for m ≤ n (the left singular
@@ -237,7 +237,7 @@ def svd_of(Jt, m, n, e, want_w):  # noqa: ANN001, ANN201
     return H, W, S, u, mm, kk
 
 
-def svd_direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, dq):  # noqa: ANN001, ANN201
+def svd_direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, dq):
     """dq (n) <- V g(Σ) U^T e with λ of the mode, zero below the rank cut-off; returns (ω, λ, exactly singular)."""
     H, W, S, u, mm, kk = svd_of(Jt, m, n, e, m > n)
     smax = 0.0
@@ -270,7 +270,7 @@ def svd_direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, dq):  # noq
     return omega, lam, smin <= SINGULAR_RCOND * smax
 
 
-def direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq):  # noqa: ANN001, ANN201
+def direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq):
     """dq (n) <- the Newton direction of J (m x n, given as Jt: n rows of m) and e (m); returns (ω, λ, exactly singular).
 
     A, L (K², K = min(m, n)), b (n) and y (K) are work buffers.
@@ -307,7 +307,7 @@ def direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq)
     return omega, lam, False
 
 
-def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):  # noqa: ANN001, ANN201
+def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):
     """dq (n) <- the direction of the fixed λ on the free columns of J (the joints not ``blocked``), 0 at the blocked ones.
 
     This is the step of J with the blocked columns zeroed (a zero column adds
@@ -337,7 +337,7 @@ def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):  # noqa: ANN001, 
             c += 1
 
 
-def manipulability(Jt, m, n, A, L):  # noqa: ANN001, ANN201
+def manipulability(Jt, m, n, A, L):
     """ω of J (m x n, given as Jt): the product of its singular values (sqrt(det(J J^T)) for m ≤ n), as
     :func:`rmms_cli.kinematics.jacobian.manipulability_from_jacobian`.
 

@@ -71,7 +71,7 @@ def select(private: bool = True) -> str:
     umath = None
     if private:
         try:
-            from numpy.linalg import _umath_linalg as umath  # noqa: PLC0415
+            from numpy.linalg import _umath_linalg as umath
             umath.cholesky_lo, umath.solve1  # noqa: B018 - both must exist
         except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
             umath = None
@@ -105,7 +105,7 @@ def svd_step_1(Jr: FloatArray, e: FloatArray, lam_rule: tuple) -> tuple[FloatArr
     return ((g * (e @ U)) @ Vt), omega, lam, s[-1] <= SINGULAR_RCOND * s[0]
 
 
-def direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq):  # noqa: ANN001, ANN201
+def direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq):
     """:func:`rmms_cli.ik.kernel_linalg.direction` with LAPACK (the work buffers A, L, b, y are not used)."""
     Jr = np.array(Jt if len(Jt) == n else Jt[:n], dtype=float).T
     ev = np.array(e, dtype=float)
@@ -130,7 +130,7 @@ def direction(Jt, m, n, e, mode, fixed, omega_prev, lambda0, mu, A, L, b, y, dq)
     return omega, lam, singular
 
 
-def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):  # noqa: ANN001, ANN201
+def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):
     """:func:`rmms_cli.ik.kernel_linalg.free_direction` with LAPACK: the fixed λ on the free columns of J."""
     free = [j for j in range(n) if not blocked[j]]
     for j in range(n):
@@ -143,7 +143,7 @@ def free_direction(Jt, m, n, e, blocked, n_free, lam, la, dq):  # noqa: ANN001, 
         dq[j] = v
 
 
-def manipulability(Jt, m, n, A, L):  # noqa: ANN001, ANN201
+def manipulability(Jt, m, n, A, L):
     """:func:`rmms_cli.ik.kernel_linalg.manipulability` with LAPACK: the product of the Cholesky pivots of the
     unshifted normal matrix when it passes the kernel's test, else the product of the singular values."""
     Jr = np.array(Jt if len(Jt) == n else Jt[:n], dtype=float).T

@@ -62,10 +62,10 @@ from rmms_cli.ik.steps import pose_error, sr_lambda, svd_step
 from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.kinematics.jacobian import jacobian_from_frames, task_rows
 from rmms_cli.kinematics.objectives import (
-    null_space_from_svd,
     OBJECTIVES,
     joint_limit_gradient,
     manipulability_gradient,
+    null_space_from_svd,
 )
 from rmms_cli.spatial.interpolation import substep_count, substeps
 from rmms_cli.typing import FloatArray

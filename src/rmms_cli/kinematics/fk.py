@@ -33,6 +33,9 @@ they give the same numbers, bit for bit (both take cos θ and sin θ from numpy)
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import cast
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -190,7 +193,7 @@ def _table(dh: DHTable) -> _Table:
     table = derived.get(_Table)
     if table is None:
         table = derived[_Table] = _Table(dh)
-    return table  # type: ignore[return-value]
+    return cast(_Table, table)
 
 
 def _columns_py(T: FloatArray) -> _Columns:
@@ -254,10 +257,10 @@ def _times_tool_py(cols: _Columns, plan: list[list[float] | None]) -> list[list[
         if j == 3:
             r0, r1, r2 = r0 + p0, r1 + p1, r2 + p2
         out[3 * j : 3 * j + 3] = (r0, r1, r2)
-    return _matrix_py(out)  # type: ignore[arg-type]
+    return _matrix_py(out)
 
 
-def _matrix_py(cols: _Columns) -> list[list[float]]:
+def _matrix_py(cols: Sequence[float]) -> list[list[float]]:
     """12 column floats -> the 4x4 matrix as nested lists."""
     x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = cols
     return [[x0, y0, z0, p0], [x1, y1, z1, p1], [x2, y2, z2, p2], [0.0, 0.0, 0.0, 1.0]]
@@ -292,7 +295,8 @@ def _store(cols: tuple[FloatArray, ...], plan: list[list[float] | None] | None, 
     out[:, 3, 3] = 1.0
 
 
-def _chain_block(tab: _Table, qT: FloatArray, record=None) -> tuple[FloatArray, ...]:  # noqa: ANN001
+def _chain_block(tab: _Table, qT: FloatArray,
+                 record: Callable[[int, tuple[FloatArray, ...]], None] | None = None) -> tuple[FloatArray, ...]:
     """T = base · A_1 ⋯ A_N over a block of joint vectors qT (N, B) -> its columns x, y, z, p, each (3, B).
 
     :func:`column_step` once per joint on the (3, B) column arrays (updated in
@@ -341,7 +345,8 @@ def _frames_batch(dh: DHTable, q: FloatArray) -> FloatArray:
         stop = min(start + BLOCK, B)
         scratch = scratch0[:, :, : stop - start]
 
-        def record(i: int, cols: tuple[FloatArray, ...], start: int = start, stop: int = stop) -> None:
+        def record(i: int, cols: tuple[FloatArray, ...], start: int = start, stop: int = stop,
+                   scratch: FloatArray = scratch) -> None:
             _store(cols, None, frames[start:stop, i], scratch)
 
         cols = _chain_block(tab, np.ascontiguousarray(q[start:stop].T), record)

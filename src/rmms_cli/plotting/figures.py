@@ -9,14 +9,14 @@ involved.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from rmms_cli.modular.assembly import Assembly
-from rmms_cli.plotting.geometry import (  # noqa: F401  (re-exported: the drawing's inputs)
+from rmms_cli.plotting.geometry import (  # noqa: F401 - re-exported: the drawing's inputs
     ArmGeometry,
     arm_geometry,
     cube_limits,
@@ -25,8 +25,10 @@ from rmms_cli.plotting.geometry import (  # noqa: F401  (re-exported: the drawin
     sample_joint_values,
     workspace_points,
 )
-from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
+
+if TYPE_CHECKING:
+    from rmms_cli.dh.table import DHTable
 
 #: What ``--frames`` accepts.
 FRAME_CHOICES = ("dh", "modules", "both", "none")
@@ -39,12 +41,12 @@ class MatplotlibMissing(ImportError):
     """matplotlib cannot be imported (the ``plot`` extra is not installed)."""
 
 
-def _import_matplotlib():
+def _import_matplotlib() -> tuple[Any, Any, Any]:
     try:
         import matplotlib
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
-        from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3d projection)
+        from mpl_toolkits.mplot3d import Axes3D  # noqa: F401 - registers the 3d projection
     except ImportError as exc:
         raise MatplotlibMissing(MATPLOTLIB_HINT) from exc
     return matplotlib, Figure, FigureCanvasAgg
@@ -65,7 +67,7 @@ _LABEL_FONT_PT = 8.5
 DPI = 100
 
 
-def _figure(size_px: tuple[int, int]) -> tuple[object, object]:
+def _figure(size_px: tuple[int, int]) -> tuple[Any, Any]:
     """A matplotlib figure of size_px (width, height) pixels at :data:`DPI`, and its Agg canvas."""
     _, Figure, FigureCanvasAgg = _import_matplotlib()
     fig = Figure(figsize=(size_px[0] / DPI, size_px[1] / DPI), dpi=DPI)
@@ -111,7 +113,8 @@ def place_labels(
     placed: list[FloatArray] = []  # (4,) x0 y0 x1 y1
     out = np.zeros_like(anchors)
     for k, (a, (w, h)) in enumerate(zip(anchors, sizes)):
-        best, best_cost = None, math.inf
+        best: tuple[FloatArray, FloatArray] | None = None
+        best_cost = math.inf
         for r in radii:
             for dphi in steps:
                 phi = pref[k] + dphi
@@ -131,13 +134,14 @@ def place_labels(
                     best, best_cost = (c, box), cost
             if best_cost < 1.0:  # a free place at this radius
                 break
+        assert best is not None  # every candidate costs less than inf
         c, box = best
         placed.append(box)
         out[k] = c - a
     return out
 
 
-def _triad(ax, T: FloatArray, size: float, lw: float, ls: str, alpha: float) -> None:
+def _triad(ax: Any, T: FloatArray, size: float, lw: float, ls: str | tuple[float, tuple[float, ...]], alpha: float) -> None:
     o = T[:3, 3]
     for k in range(3):
         e = o + size * T[:3, k]
@@ -146,7 +150,7 @@ def _triad(ax, T: FloatArray, size: float, lw: float, ls: str, alpha: float) -> 
 
 def render_arm(
     assembly: Assembly,
-    dh,  # DHTable
+    dh: DHTable,
     q: ArrayLike,
     output: str,
     *,
@@ -218,7 +222,7 @@ def render_arm(
         a, b = P[k], P[k + 1]
         if np.linalg.norm(b - a) < 1e-12:
             continue
-        label = {"link": "link module", "joint": "joint module", "tool": "tool transform", "base": "base transform"}[kind]
+        label: str | None = {"link": "link module", "joint": "joint module", "tool": "tool transform", "base": "base transform"}[kind]
         if label in labelled:
             label = None
         labelled.add(label)
@@ -278,7 +282,7 @@ def render_arm(
         obstacles = to_px(geo.points)
         offsets = place_labels(anchors, sizes, obstacles, preferred=[lab[3] for lab in labels])
         xy2d = ax.transData.inverted().transform(anchors)
-        for (p, text, colour, _), xy, off in zip(labels, xy2d, offsets):
+        for (_, text, colour, _), xy, off in zip(labels, xy2d, offsets):
             ax.annotate(
                 text,
                 xy=xy,

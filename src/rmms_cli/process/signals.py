@@ -24,7 +24,8 @@ import contextlib
 import signal
 import sys
 import threading
-from typing import Any, Callable, Iterator
+from collections.abc import Callable, Iterator
+from typing import Any
 
 #: Exit status of an interrupted command (128 + SIGINT), the same for SIGTERM.
 EXIT_INTERRUPTED = 130

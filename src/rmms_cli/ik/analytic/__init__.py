@@ -12,16 +12,16 @@ The pieces: :mod:`.subproblems` (the geometric subproblems, for one target or a 
 
 from __future__ import annotations
 
-import numpy as np
-
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from rmms_cli.dh.table import DHTable
 from rmms_cli.ik.analytic.classify import Classification, classify, lockable_joints, summary_line
 from rmms_cli.typing import FloatArray
 
 if TYPE_CHECKING:
-    from rmms_cli.ik.analytic.solver import EXACT_TOL, AnalyticSolver, Solutions  # noqa: F401
+    from rmms_cli.ik.analytic.solver import EXACT_TOL, AnalyticSolver, Solutions
 
 __all__ = [
     "AnalyticSolver", "Classification", "EXACT_TOL", "Solutions", "classify", "family", "lockable_joints", "solve_all",

@@ -31,7 +31,8 @@ Axes 1, 2, 3 parallel, axes 5 and 6 meet in u
 
 from __future__ import annotations
 
-from typing import Any, Callable, Iterator, List, Tuple
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +44,7 @@ Vec = sp.Vec
 #: A joint value in a candidate: ``(cos q, sin q)`` for a revolute joint, q (m) for a prismatic one.
 JointValue = Any
 #: One candidate: the 6 joint values (in the decomposition's order) and where it duplicates a sibling branch.
-Leaf = Tuple[List[JointValue], Any]
+Leaf = tuple[list[JointValue], Any]
 
 
 def _v(x: FloatArray) -> Vec:
@@ -73,12 +74,12 @@ class Target:
 
     __slots__ = ("r", "p")
 
-    def __init__(self, r: Tuple[Any, ...], p: Vec):
+    def __init__(self, r: tuple[Any, ...], p: Vec):
         self.r = r
         self.p = p
 
     @classmethod
-    def from_matrix(cls, T: FloatArray) -> "Target":
+    def from_matrix(cls, T: FloatArray) -> Target:
         """From one (4, 4) pose (floats) or a batch (B, 4, 4) (arrays)."""
         if T.ndim == 2:
             return cls.from_rows(T[:3].tolist())
@@ -86,12 +87,12 @@ class Target:
         return cls(tuple(cols[k] for k in (0, 1, 2, 4, 5, 6, 8, 9, 10)), (cols[3], cols[7], cols[11]))
 
     @classmethod
-    def from_rows(cls, rows: list) -> "Target":
+    def from_rows(cls, rows: list) -> Target:
         """One target from the rows of its pose, ``T.tolist()`` or ``T[:3].tolist()`` (Python floats)."""
         (a, b, c, x), (d, e, f, y), (g, h, i, z) = rows[:3]
         return cls((a, b, c, d, e, f, g, h, i), (x, y, z))
 
-    def inverse(self) -> "Target":
+    def inverse(self) -> Target:
         r = self.r
         rt = (r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8])
         return Target(rt, sp.neg(sp.mat_vec(rt, self.p)))
@@ -146,7 +147,7 @@ class Decomposition:
         """A world direction at q = 0 in the tool frame at q = 0 (``R_Mᵀ direction``)."""
         return _v(self._home_R.T @ direction)
 
-    def candidates(self, target: Target) -> List[Leaf]:
+    def candidates(self, target: Target) -> list[Leaf]:
         """Every branch for the target (metres; inverted first when ``inverse_target``).
 
         Prismatic values come out in units of :attr:`length` (multiply by it for metres).
@@ -203,7 +204,7 @@ class SphericalWrist(Decomposition):
         self.u6 = self.tool_dir(chain.h[5])  # R_Mᵀ h6
         self.e6 = _perpendicular(h[5])
         self.x6 = self.tool_dir(np.array(self.e6))  # R_Mᵀ e6
-        self._position: Callable[[Vec], Iterator[Tuple[List[JointValue], Any]]] = getattr(self, "_pos_" + position.replace(":", "_"))
+        self._position: Callable[[Vec], Iterator[tuple[list[JointValue], Any]]] = getattr(self, "_pos_" + position.replace(":", "_"))
         if position in ("RPP", "PPR", "PPP"):
             self._linear_setup()
 
@@ -230,7 +231,7 @@ class SphericalWrist(Decomposition):
 
     # ---- position cases: joints 1-3 take w to p (world); yield ([j1, j2, j3], duplicate)
 
-    def _pos_RRR_parallel_23(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_RRR_parallel_23(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w = self.h, self.o, self.w
         # h2 · G1⁻¹ p = h2 · w  (G2 G3 keep the component along h2 = ±h3)
         pa = sp.sub(p, o[0])
@@ -246,7 +247,7 @@ class SphericalWrist(Decomposition):
                 cs2 = sp.sp1(v, yo, h[1])
                 yield [cs1, cs2, cs3], d3
 
-    def _pos_RRR_parallel_12(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_RRR_parallel_12(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w = self.h, self.o, self.w
         # h1 · p = h1 · G3 w  (G1 G2 keep the component along h1 = ±h2)
         w3 = sp.sub(w, o[2])
@@ -261,7 +262,7 @@ class SphericalWrist(Decomposition):
                 cs1 = sp.sp1(u, po, h[0])
                 yield [cs1, cs2, cs3], d2
 
-    def _pos_RRR_intersecting_12(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_RRR_intersecting_12(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w, c = self.h, self.o, self.w, self.c
         # |p - c| = |G3 w - c|  (G1 G2 keep c)
         w3 = sp.sub(w, o[2])
@@ -271,7 +272,7 @@ class SphericalWrist(Decomposition):
             v = sp.add(sp.sub(o[2], c), sp.rot(h[2], cs3, w3))  # G3 w - c
             yield from self._two_rotations(pc, v, 0, 1, [cs3], d3, tail=True)
 
-    def _pos_RRR_intersecting_23(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_RRR_intersecting_23(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w, c = self.h, self.o, self.w, self.c
         # |G1⁻¹ p - c| = |w - c|  (G2 G3 keep c)
         pa = sp.sub(p, o[0])
@@ -281,14 +282,14 @@ class SphericalWrist(Decomposition):
             yc = sp.sub(sp.add(o[0], sp.rot_t(h[0], cs1, pa)), c)  # G1⁻¹ p - c
             yield from self._two_rotations(yc, wc, 1, 2, [cs1], d1, tail=False)
 
-    def _two_rotations(self, target: Vec, v: Vec, i: int, j: int, known: list, dup: Any, tail: bool) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _two_rotations(self, target: Vec, v: Vec, i: int, j: int, known: list, dup: Any, tail: bool) -> Iterator[tuple[list[JointValue], Any]]:
         """``R_i R_j v = target`` by SP2 (``R(−h_i, q_i) target = R(h_j, q_j) v``)."""
         h = self.h
         (ai, aj), (bi, bj), _, dupb = sp.sp2(target, sp.neg(h[i]), v, h[j])
         for csi, csj, d in ((ai, aj, dup), (bi, bj, _or(dup, dupb))):
             yield ([csi, csj] + known if tail else known + [csi, csj]), d
 
-    def _pos_RRP_intersecting_12(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_RRP_intersecting_12(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, w, c = self.h, self.w, self.c
         # |p - c| = |w + q3 h3 - c|
         pc = sp.sub(p, c)
@@ -297,7 +298,7 @@ class SphericalWrist(Decomposition):
             v = sp.add(sp.sub(w, c), sp.scale(h[2], t))
             yield from self._two_rotations(pc, v, 0, 1, [t], d3, tail=True)
 
-    def _pos_PRR_parallel_23(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_PRR_parallel_23(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w = self.h, self.o, self.w
         # h2 · (p - q1 h1) = h2 · w
         t = sp.dot(h[1], sp.sub(p, w)) / sp.dot(h[1], h[0])
@@ -309,7 +310,7 @@ class SphericalWrist(Decomposition):
             v = sp.add(sp.sub(o[2], o[1]), sp.rot(h[2], cs3, w3))
             yield [t, sp.sp1(v, yo, h[1]), cs3], d3
 
-    def _pos_PRR_intersecting_23(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_PRR_intersecting_23(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, w, c = self.h, self.w, self.c
         # |p - q1 h1 - c| = |w - c|
         ta, tb, _, dup1 = sp.line_sphere(sp.sub(p, c), sp.neg(h[0]), sp.norm2(sp.sub(w, c)))
@@ -331,20 +332,20 @@ class SphericalWrist(Decomposition):
             self._n = _v(np.cross(H[0], H[1]) / np.linalg.norm(np.cross(H[0], H[1])))
             self._pinv = np.linalg.pinv(H[:2].T)
 
-    def _solve2(self, r: Vec) -> Tuple[Any, Any]:
+    def _solve2(self, r: Vec) -> tuple[Any, Any]:
         m = self._pinv
         return (
             float(m[0, 0]) * r[0] + float(m[0, 1]) * r[1] + float(m[0, 2]) * r[2],
             float(m[1, 0]) * r[0] + float(m[1, 1]) * r[1] + float(m[1, 2]) * r[2],
         )
 
-    def _pos_PPP(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_PPP(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         m = self._inv
         r = sp.sub(p, self.w)
         q = [float(m[k, 0]) * r[0] + float(m[k, 1]) * r[1] + float(m[k, 2]) * r[2] for k in range(3)]
         yield q, False
 
-    def _pos_RPP(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_RPP(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w, n = self.h, self.o, self.w, self._n
         # n · G1⁻¹ p = n · w with n normal to h2 and h3
         pa = sp.sub(p, o[0])
@@ -354,7 +355,7 @@ class SphericalWrist(Decomposition):
             t2, t3 = self._solve2(sp.sub(y, w))
             yield [cs1, t2, t3], d1
 
-    def _pos_PPR(self, p: Vec) -> Iterator[Tuple[List[JointValue], Any]]:
+    def _pos_PPR(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w, n = self.h, self.o, self.w, self._n
         # n · G3 w = n · p with n normal to h1 and h2
         w3 = sp.sub(w, o[2])
@@ -368,11 +369,11 @@ class SphericalWrist(Decomposition):
 # --------------------------------------------------------------------------- three parallel axes
 
 
-def _signs(h: List[Vec], ref: int, idx: Tuple[int, ...]) -> List[float]:
+def _signs(h: list[Vec], ref: int, idx: tuple[int, ...]) -> list[float]:
     return [1.0 if sp.dot(h[k], h[ref]) > 0 else -1.0 for k in idx]
 
 
-def _cs_pow(cs: Tuple[Any, Any], sign: float) -> Tuple[Any, Any]:
+def _cs_pow(cs: tuple[Any, Any], sign: float) -> tuple[Any, Any]:
     return cs if sign > 0 else (cs[0], -cs[1])
 
 

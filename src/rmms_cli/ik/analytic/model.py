@@ -67,7 +67,7 @@ class ScrewChain:
         return int(self.h.shape[0])
 
     @classmethod
-    def from_dh(cls, dh: DHTable) -> "ScrewChain":
+    def from_dh(cls, dh: DHTable) -> ScrewChain:
         """The lines of a DH table (standard or modified) at q = 0."""
         from rmms_cli.kinematics.fk import dh_frames
 
@@ -80,7 +80,7 @@ class ScrewChain:
         size = float(np.sum(np.abs(dh.a)) + np.sum(np.abs(dh.d)) + np.linalg.norm(dh.tool[:3, 3]))
         return cls(h, o, dh.prismatic.copy(), frames[-1].copy(), size if size > 0 else 1.0, tuple(range(n)))
 
-    def reversed(self) -> "ScrewChain":
+    def reversed(self) -> ScrewChain:
         """The arm seen from the tool: joints in the opposite order, ``T_rev(q) = T(q)⁻¹``."""
         R, p = self.home[:3, :3], self.home[:3, 3]
         inv = np.eye(4)
@@ -101,7 +101,7 @@ class ScrewChain:
             G[:3, 3] = self.o[i] - Rq @ self.o[i]
         return G
 
-    def locked(self, i: int, q: float) -> "ScrewChain":
+    def locked(self, i: int, q: float) -> ScrewChain:
         """The arm with line i (0-based) fixed at q: N-1 lines."""
         G = self.motion(i, q)
         h = self.h.copy()

@@ -33,19 +33,19 @@ not reported twice.
 from __future__ import annotations
 
 import math
-from typing import Any, Tuple, Union
+from typing import Any
 
 import numpy as np
 
-Scalar = Union[float, np.ndarray]
+Scalar = float | np.ndarray
 
 #: Two branches of a subproblem closer than this (rad, or relative to the lengths involved) are one
 #: solution and are reported once.
 BRANCH_TOL = 1e-9
 _DOUBLE = 0.25 * BRANCH_TOL * BRANCH_TOL
 _TINY = float(np.finfo(float).tiny)
-Vec = Tuple[Any, Any, Any]
-CosSin = Tuple[Any, Any]
+Vec = tuple[Any, Any, Any]
+CosSin = tuple[Any, Any]
 
 
 # --------------------------------------------------------------------------- vector arithmetic
@@ -101,7 +101,7 @@ def rot_t(k: Vec, cs: CosSin, v: Vec) -> Vec:
     )
 
 
-def mat_vec(m: Tuple[Any, ...], v: Vec) -> Vec:
+def mat_vec(m: tuple[Any, ...], v: Vec) -> Vec:
     """``M v`` for a 3x3 matrix given row-major as 9 components."""
     return (
         m[0] * v[0] + m[1] * v[1] + m[2] * v[2],
@@ -110,7 +110,7 @@ def mat_vec(m: Tuple[Any, ...], v: Vec) -> Vec:
     )
 
 
-def mat_t_vec(m: Tuple[Any, ...], v: Vec) -> Vec:
+def mat_t_vec(m: tuple[Any, ...], v: Vec) -> Vec:
     """``Mᵀ v`` for a 3x3 matrix given row-major as 9 components."""
     return (
         m[0] * v[0] + m[3] * v[1] + m[6] * v[2],
