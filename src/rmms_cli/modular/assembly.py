@@ -28,7 +28,7 @@ import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, Protocol, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,6 +42,12 @@ if TYPE_CHECKING:  # the type only: the readers of the formats build the inertia
     from rmms_cli.dynamics.inertial import Inertial
 
 JointType = Literal["revolute", "prismatic"]
+
+
+class _Formula(Protocol):
+    """A formula of a module's parameters, in the catalog's units (:class:`rmms_cli.formats.formula.Formula`)."""
+
+    def evaluate(self, values: Mapping[str, float] | None = None) -> float: ...
 
 #: Largest module mass accepted, in kg.
 MAX_MASS = 1e4
@@ -182,11 +188,11 @@ class ParametricModule:
     joint: JointType | None = None
     limits: tuple[float, float] | None = None
     velocity: float | None = None
-    mass: float | object | None = None
+    mass: float | _Formula | None = None
     length_scale: float = 1.0
     angle_scale: float = math.pi / 180.0
     effort: float | None = None
-    com: tuple[float | object, float | object, float | object] | None = None
+    com: tuple[float | _Formula, float | _Formula, float | _Formula] | None = None
     inertial: Inertial | None = None
 
     def scale(self, param: str, length_scale: float | None = None, angle_scale: float | None = None) -> float:
@@ -227,7 +233,7 @@ class ParametricModule:
         if self.mass is None or isinstance(self.mass, float):
             return self.mass
         file_values = self._file_values(values)
-        m = self.mass.evaluate(file_values)  # type: ignore[attr-defined]
+        m = self.mass.evaluate(file_values)
         if not (0.0 <= m <= MAX_MASS):
             raise RmmsInputError(f"the mass of module {self.name!r} is {m:g} kg for parameters {file_values}; expected 0 to {MAX_MASS:g} kg")
         return m
@@ -237,12 +243,14 @@ class ParametricModule:
 
         A CoM formula sees the parameters in the catalog's units and gives the catalog's length unit.
         """
-        if self.com is None:
+        com = self.com
+        if com is None:
             return None
-        if all(isinstance(c, float) for c in self.com):
-            return self.com  # type: ignore[return-value]
+        if all(isinstance(c, float) for c in com):
+            return cast(tuple[float, float, float], com)
         file_values = self._file_values(values)
-        return tuple(c if isinstance(c, float) else c.evaluate(file_values) * self.length_scale for c in self.com)  # type: ignore[attr-defined, return-value]
+        x, y, z = (c if isinstance(c, float) else c.evaluate(file_values) * self.length_scale for c in com)
+        return (x, y, z)
 
     def inertial_of(self, values: Mapping[str, float]) -> Inertial | None:
         """The module's rigid body for SI parameter values: :attr:`inertial` with the mass and CoM of the parameters.
@@ -258,7 +266,7 @@ class ParametricModule:
         mass = self.mass_of(values)
         com = self.com_of(values)
         try:
-            return dataclasses.replace(body, mass=mass, com=body.com if com is None else np.array(com))
+            return dataclasses.replace(body, mass=body.mass if mass is None else mass, com=body.com if com is None else np.array(com))
         except RmmsInputError as exc:
             raise RmmsInputError(f"module {self.name!r} for parameters {self._file_values(values)}: {exc.message}") from None
 
@@ -277,9 +285,10 @@ class ParametricModule:
         mass = self.mass_of(values) if inertial is None else inertial.mass
         if self.kind == "link":
             return LinkModule(name=self.name, L=self.transforms["L"].evaluate(values), mass=mass, params=values, inertial=inertial)
+        assert self.joint is not None  # a joint module has its joint type (the catalog reader checks it)
         return JointModule(
             name=self.name,
-            joint=self.joint,  # type: ignore[arg-type]
+            joint=self.joint,
             Jo=self.transforms["Jo"].evaluate(values),
             Ju=self.transforms["Ju"].evaluate(values),
             limits=self.limits,
@@ -392,7 +401,7 @@ class Assembly(FrozenArrays):
     def mass(self) -> float | None:
         """The summed ``mass`` of the modules in kg, or ``None`` when a module has none."""
         masses = [s.module.mass for s in self.stages]
-        return None if any(m is None for m in masses) else float(sum(masses))  # type: ignore[arg-type]
+        return None if any(m is None for m in masses) else float(sum(m for m in masses if m is not None))
 
     def chain(self) -> ModularChain:
         """Fold the stages into a :class:`ModularChain`."""
