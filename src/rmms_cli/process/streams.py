@@ -28,6 +28,10 @@ import io
 import os
 import sys
 import unicodedata
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from typing_extensions import Buffer
 
 #: Exit status of a command whose output could not be written.
 EXIT_WRITE_ERROR = 2
@@ -113,7 +117,7 @@ class _AsciiEncoder(codecs.IncrementalEncoder):
 
 
 class _AsciiDecoder(codecs.IncrementalDecoder):
-    def decode(self, data: bytes, final: bool = False) -> str:
+    def decode(self, data: Buffer, final: bool = False) -> str:
         return bytes(data).decode("ascii", "replace")
 
 

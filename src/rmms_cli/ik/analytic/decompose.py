@@ -118,6 +118,7 @@ class Decomposition:
     """
 
     kind = ""
+    position = ""
     max_solutions = 8
 
     def __init__(self, chain: ScrewChain, inverse_target: bool):
@@ -264,6 +265,7 @@ class SphericalWrist(Decomposition):
 
     def _pos_RRR_intersecting_12(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w, c = self.h, self.o, self.w, self.c
+        assert c is not None  # the intersecting cases have their meeting point
         # |p - c| = |G3 w - c|  (G1 G2 keep c)
         w3 = sp.sub(w, o[2])
         pc = sp.sub(p, c)
@@ -274,6 +276,7 @@ class SphericalWrist(Decomposition):
 
     def _pos_RRR_intersecting_23(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, o, w, c = self.h, self.o, self.w, self.c
+        assert c is not None  # the intersecting cases have their meeting point
         # |G1⁻¹ p - c| = |w - c|  (G2 G3 keep c)
         pa = sp.sub(p, o[0])
         c1a, c1b, _, dup1 = sp.sp3_sq(pa, sp.sub(c, o[0]), sp.neg(h[0]), sp.norm2(sp.sub(w, c)))
@@ -291,6 +294,7 @@ class SphericalWrist(Decomposition):
 
     def _pos_RRP_intersecting_12(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, w, c = self.h, self.w, self.c
+        assert c is not None  # the intersecting cases have their meeting point
         # |p - c| = |w + q3 h3 - c|
         pc = sp.sub(p, c)
         ta, tb, _, dup3 = sp.line_sphere(sp.sub(w, c), h[2], sp.norm2(pc))
@@ -312,6 +316,7 @@ class SphericalWrist(Decomposition):
 
     def _pos_PRR_intersecting_23(self, p: Vec) -> Iterator[tuple[list[JointValue], Any]]:
         h, w, c = self.h, self.w, self.c
+        assert c is not None  # the intersecting cases have their meeting point
         # |p - q1 h1 - c| = |w - c|
         ta, tb, _, dup1 = sp.line_sphere(sp.sub(p, c), sp.neg(h[0]), sp.norm2(sp.sub(w, c)))
         wc = sp.sub(w, c)
@@ -321,7 +326,7 @@ class SphericalWrist(Decomposition):
 
     def _linear_setup(self) -> None:
         """Constant matrices of the cases with two or three prismatic joints."""
-        H = np.array(self.h[:3])
+        H: FloatArray = np.array(self.h[:3])
         if self.position == "PPP":
             self._inv = np.linalg.inv(H.T)  # p - w = H^T q
         elif self.position == "RPP":

@@ -33,7 +33,7 @@ not reported twice.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -164,7 +164,7 @@ def unit_cs(x: Scalar, y: Scalar) -> CosSin:
             return (1.0, 0.0)
         r = math.sqrt(r2)
         return (x / r, y / r)
-    zero = r2 < _TINY
+    zero = cast(np.ndarray, r2 < _TINY)  # r2 is an array here
     if zero.any():
         inv = 1.0 / np.sqrt(np.where(zero, 1.0, r2))
         return (np.where(zero, 1.0, x * inv), y * inv)
