@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -21,6 +21,9 @@ from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik.options import IKOptions, IKResult
 from rmms_cli.modular.assembly import Assembly, ModularChain
 from rmms_cli.typing import FloatArray
+
+if TYPE_CHECKING:
+    from rmms_cli.dynamics.inertial import Inertial
 
 #: The methods of :meth:`Arm.ik`.
 IK_METHODS = ("auto", "analytic", "sr", "pinv")
@@ -44,6 +47,7 @@ class Arm:
     chain: ModularChain
     dh: DHTable
     _solvers: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _bodies: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def n(self) -> int:
@@ -205,6 +209,117 @@ class Arm:
                                 method="analytic"))
         return out
 
+    # ------------------------------------------------------------------ statics and dynamics
+
+    @property
+    def effort(self) -> FloatArray:
+        """The effort limit of every joint, (N,): N·m (revolute) or N (prismatic), ``inf`` where the module gives none."""
+        return np.array([np.inf if m.effort is None else m.effort for m in self.assembly.joints], dtype=float)
+
+    def link_inertials(self, payload: Any = None) -> tuple[Inertial, ...]:
+        """The rigid body of every DH link (the base, then links 1..N), each in its DH frame, kept on the arm.
+
+        Parameters
+        ----------
+        payload
+            See :meth:`torque`; it rides on link N.
+
+        Returns
+        -------
+        tuple of N + 1 :class:`~rmms_cli.dynamics.inertial.Inertial`
+            From :func:`rmms_cli.dynamics.links.link_inertials`. A module with a mass and no inertial is a
+            point mass at the origin of its input frame. A module before the first joint may have no
+            mass: it rides on the fixed base and moves no torque.
+
+        Raises
+        ------
+        RmmsInputError
+            A module after the first joint without a mass (the message names it and the file), or a
+            payload that is not a body.
+        """
+        body = _payload_body(payload)
+        key = None if body is None else (body.mass, *body.com.tolist(), *body.inertia.ravel().tolist())
+        kept = self._bodies.get("links")
+        if kept is not None and kept[0] == key:
+            return kept[1]
+        from rmms_cli.dynamics.inertial import Inertial, point_mass
+        from rmms_cli.dynamics.links import link_inertials, link_of_stage
+
+        modules = []
+        for stage, link in zip(self.assembly.stages, link_of_stage(self.assembly)):
+            m = stage.module
+            if m.inertial is not None:
+                modules.append(m.inertial)
+            elif m.mass is not None:
+                modules.append(point_mass(m.mass))
+            else:
+                modules.append(Inertial(0.0) if link == 0 else None)
+        try:
+            links = link_inertials(self.assembly, modules, self.dh, body)
+        except RmmsInputError as exc:
+            raise exc.with_context(source=self.assembly.source) from None
+        self._bodies["links"] = (key, links)
+        return links
+
+    def torque(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike | None = None,
+        qdd: ArrayLike | None = None,
+        payload: Any = None,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
+    ) -> FloatArray:
+        """What each joint must apply to hold the arm at q (gravity torque), or to move it (inverse dynamics).
+
+        Parameters
+        ----------
+        q
+            (N,) or a batch (B, N): rad (revolute), m (prismatic).
+        qd, qdd
+            Joint velocities (rad/s, m/s) and accelerations (rad/s², m/s²), the shape of q; ``None``
+            for zero. With neither, the gravity torque τ_g(q).
+        payload
+            A body held at the tool: ``None``, a mass in kg (at the tool point), ``(mass, com)`` with the
+            CoM (3,) in m in the tool frame, or an :class:`~rmms_cli.dynamics.inertial.Inertial` in the
+            tool frame.
+        gravity
+            (3,) m/s² in the world frame of the assembly.
+
+        Returns
+        -------
+        (N,) or (B, N)
+            τ = M(q) q̈ + C(q, q̇) q̇ + g(q), N·m (revolute) or N (prismatic): the sign of Pinocchio's
+            ``rnea`` and HEBI's gravity-compensation efforts. Compare with :attr:`effort` (:meth:`load`).
+
+        Raises
+        ------
+        RmmsInputError
+            A module without a mass (see :meth:`link_inertials`), arrays of the wrong shape or values
+            that are not finite (naming the argument), a payload or gravity that is not one.
+        """
+        from rmms_cli.dynamics.rnea import gravity_torque, inverse_dynamics
+
+        Q = _finite(q, "q", f"({self.n},) or (B, {self.n})")
+        if Q.ndim not in (1, 2) or Q.shape[-1] != self.n:
+            raise RmmsInputError(f"expected shape ({self.n},) or (B, {self.n}), got {Q.shape}", source="q")
+        rates = [None if v is None else _finite(v, name, f"that of q, {Q.shape}") for name, v in (("qd", qd), ("qdd", qdd))]
+        for name, v in zip(("qd", "qdd"), rates):
+            if v is not None and v.shape != Q.shape:
+                raise RmmsInputError(f"expected the shape of q, {Q.shape}, got {v.shape}", source=name)
+        g = _finite(gravity, "gravity", "3 numbers (m/s^2, world frame)")
+        if g.shape != (3,):
+            raise RmmsInputError(f"expected 3 numbers (m/s^2, world frame), got shape {g.shape}", source="gravity")
+        links = self.link_inertials(payload)
+        if rates[0] is None and rates[1] is None:
+            return gravity_torque(self.dh, links, Q, g)
+        return inverse_dynamics(self.dh, links, Q, rates[0], rates[1], g)
+
+    def load(self, tau: ArrayLike) -> FloatArray:
+        """|τ| as a fraction of each joint's effort limit: (N,) or (B, N) -> the same shape, NaN where a joint has no limit."""
+        effort = self.effort
+        with np.errstate(invalid="ignore"):
+            return np.where(np.isfinite(effort), np.abs(np.asarray(tau, dtype=float)) / effort, np.nan)
+
     # ------------------------------------------------------------------ variants
 
     def with_tool(self, tool: ArrayLike | str) -> Arm:
@@ -234,6 +349,33 @@ def _tool_matrix(tool: ArrayLike | str) -> FloatArray:
     if defect:
         raise RmmsInputError(f"not a rigid transform: {defect}", source="tool")
     return T
+
+
+def _finite(value: ArrayLike, name: str, what: str) -> FloatArray:
+    """``value`` as a float array; RmmsInputError naming the argument for what is not numbers or not finite."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise RmmsInputError(f"expected numbers: {what}", source=name) from None
+    if not np.all(np.isfinite(a)):
+        raise RmmsInputError("expected finite numbers", source=name)
+    return a
+
+
+def _payload_body(payload: Any) -> Inertial | None:
+    """The payload of :meth:`Arm.torque` as a body in the tool frame (``None`` stays ``None``)."""
+    from rmms_cli.dynamics.inertial import Inertial, point_mass
+
+    if payload is None or isinstance(payload, Inertial):
+        return payload
+    try:
+        if isinstance(payload, (tuple, list)) and len(payload) == 2:
+            return point_mass(payload[0], np.asarray(payload[1], dtype=float))
+        return point_mass(payload)
+    except RmmsInputError as exc:
+        raise exc.with_context(source="payload") from None
+    except (TypeError, ValueError):
+        raise RmmsInputError(f"expected a mass in kg, (mass, com) or an Inertial, got {type(payload).__name__}", source="payload") from None
 
 
 def load(path: str, base: str | None = None, tip: str | None = None, tool: ArrayLike | str | None = None) -> Arm:
