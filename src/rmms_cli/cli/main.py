@@ -32,6 +32,7 @@ _LAZY: dict[str, str] = {
     "hrdf": "rmms_cli.cli.cmd_hrdf:export_hrdf",
     "search": "rmms_cli.cli.cmd_search:search",
     "track": "rmms_cli.cli.cmd_track:track",
+    "torque": "rmms_cli.cli.cmd_torque:torque",
 }
 
 
