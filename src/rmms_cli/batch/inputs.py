@@ -25,6 +25,7 @@ import json
 import math
 import os
 import re
+import sys
 import unicodedata
 from dataclasses import dataclass
 from typing import IO, Callable, Iterator, Sequence
@@ -47,8 +48,18 @@ MATRIX_COLUMNS = tuple(f"m{i}{j}" for i in range(4) for j in range(4))
 # Input lines
 
 
+#: The input file name that means standard input.
+STDIN = "-"
+
+
 def open_input(path: str) -> IO[bytes]:
-    """Open a batch input file for reading (bytes); raises RmmsInputError naming the file."""
+    """Open a batch input file for reading (bytes), ``-`` standard input; raises RmmsInputError naming the file.
+
+    Lines are numbered the same way whatever the file is (see :func:`data_lines`): the
+    same text gives the same line numbers from a file, a pipe or standard input.
+    """
+    if path == STDIN:
+        return sys.stdin.buffer
     try:
         if os.path.isdir(path):
             raise RmmsInputError("is a directory, expected a file", source=path)
@@ -402,9 +413,9 @@ def row_digests(values: FloatArray, kind: str) -> list[str]:
 
 
 def count_lines(path: str, limit: int) -> int | None:
-    """The number of lines of a regular file, counting at most ``limit`` (None for a pipe or a device: unknown)."""
+    """The number of lines of a regular file, counting at most ``limit`` (None for a pipe, a device or ``-``: unknown)."""
     try:
-        if not os.path.isfile(path):
+        if path == STDIN or not os.path.isfile(path):
             return None
         count = 0
         with open(path, "rb") as fh:

@@ -17,6 +17,7 @@ from rmms_cli.cli.common import (
     matrix_table,
     natural_width,
     new_table,
+    print_table,
     styled,
     user_errors,
 )
@@ -26,6 +27,15 @@ def _fmt(x: float, digits: int = 6) -> str:
     return fmt_number(x, digits)
 
 
+def _joint_variable(i: int, offset: float, digits: int) -> str:
+    """The cell of joint ``i``'s variable: ``q3``, ``q3 + 90.0000``, ``q3 - 0.0500``; an offset that prints as zero
+    at ``digits`` decimals is left out (``q3``, never ``q3 - 0.0000``)."""
+    shown = _fmt(abs(offset), digits)
+    if float(shown) == 0.0:
+        return f"q{i + 1}"
+    return f"q{i + 1} {'+' if offset >= 0 else '-'} {shown}"
+
+
 def _dh_rows(arm: Arm, dh) -> list[list[str]]:
     rows = []
     for i in range(dh.n_joints):
@@ -33,9 +43,9 @@ def _dh_rows(arm: Arm, dh) -> list[list[str]]:
         theta = math.degrees(dh.theta[i])
         if prismatic:
             theta_s = _fmt(theta, 4)
-            d_s = f"q{i + 1}" + (f" {'+' if dh.d[i] >= 0 else '-'} {_fmt(abs(dh.d[i]))}" if dh.d[i] != 0 else "")
+            d_s = _joint_variable(i, dh.d[i], 6)
         else:
-            theta_s = f"q{i + 1}" + (f" {'+' if theta >= 0 else '-'} {_fmt(abs(theta), 4)}" if theta != 0 else "")
+            theta_s = _joint_variable(i, theta, 4)
             d_s = _fmt(dh.d[i])
         lo, hi = dh.limits[i]
         if np.isfinite(lo) or np.isfinite(hi):
@@ -144,12 +154,17 @@ def _print_dh(arm: Arm, dh) -> None:
         from rmms_cli.ik.analytic.classify import summary_line
 
         out.print(Text(summary_line(dh)))
-    out.print(matrix_table(dh.base, "base: world -> DH frame 0"))
-    out.print(matrix_table(dh.tool, f"tool: DH frame {dh.n_joints} -> tool point"))
+    print_table(out, matrix_table(dh.base, "base: world -> DH frame 0"))
+    print_table(out, matrix_table(dh.tool, f"tool: DH frame {dh.n_joints} -> tool point"))
 
 
 def dh_json(arm: Arm, dh) -> dict:
-    """The ``rmms dh --json`` object (SI units); ``analytic`` is the closed-form family of the arm or None."""
+    """The ``rmms dh --json`` object (SI units); ``analytic`` is the closed-form family of the arm or None.
+
+    Each joint: its ``name``, ``type`` (``"revolute"`` or ``"prismatic"``), the DH
+    parameters ``theta``, ``d``, ``a``, ``alpha`` (rad, m) and ``limits``: ``[lower,
+    upper]`` in rad or m, a side without a bound null, or null when neither has one.
+    """
     from rmms_cli.ik.analytic import family
 
     return {
@@ -158,11 +173,18 @@ def dh_json(arm: Arm, dh) -> dict:
         "base": dh.base,
         "tool": dh.tool,
         "joints": [
-            {"type": t, "theta": dh.theta[i], "d": dh.d[i], "a": dh.a[i], "alpha": dh.alpha[i]}
+            {"name": arm.chain.joint_names[i], "type": t, "theta": dh.theta[i], "d": dh.d[i], "a": dh.a[i],
+             "alpha": dh.alpha[i], "limits": _json_limits(dh.limits[i])}
             for i, t in enumerate(dh.joint_types())
         ],
         "analytic": family(arm.dh),
     }
+
+
+def _json_limits(limits) -> list[float | None] | None:  # noqa: ANN001
+    """``[lower, upper]`` (SI) of one joint for JSON, an infinite bound as null; null when both are infinite."""
+    bounds = [float(v) if math.isfinite(v) else None for v in limits]
+    return None if bounds == [None, None] else bounds
 
 
 @click.command("dh")

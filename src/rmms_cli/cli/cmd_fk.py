@@ -8,6 +8,7 @@ import click
 import numpy as np
 
 from rmms_cli.cli.common import (
+    STDOUT_DASH_HELP,
     Arm,
     UserError,
     config_options,
@@ -19,6 +20,8 @@ from rmms_cli.cli.common import (
     load_arm,
     matrix_table,
     new_table,
+    print_table,
+    stdout_dash,
     styled,
     user_errors,
     warn,
@@ -48,7 +51,8 @@ def pose_summary(T: np.ndarray) -> dict:
 @click.option("--frames", is_flag=True, help="Also list every DH frame.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SI units).")
 @click.option("--q-file", type=click.Path(dir_okay=False), help="CSV or JSON Lines file of joint vectors: batch FK, one result per row.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="With --q-file: write results here (CSV if it ends in .csv, else JSON Lines).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
+              help=f"With --q-file: write results here (CSV if it ends in .csv, else JSON Lines; {STDOUT_DASH_HELP}).")
 @click.option(
     "--on-error",
     type=click.Choice(["fail", "skip"]),
@@ -120,7 +124,7 @@ def fk_command(
         return
     out = console()
     out.print(styled((arm.assembly.name, "bold"), f": tool pose at q = {_fmt_q(arm, q)}"))
-    out.print(matrix_table(T, "T (world -> tool, m)"))
+    print_table(out, matrix_table(T, "T (world -> tool, m)"))
     p, rpy, quat = summary["position"], np.degrees(summary["rpy"]), summary["quaternion"]
     out.print(f"position (m):         {'  '.join(_fmt(v) for v in p)}")
     out.print(f"roll pitch yaw (deg): {'  '.join(_fmt(v, 4) for v in rpy)}")
@@ -134,7 +138,7 @@ def fk_command(
             label = "tool" if i == len(F) - 1 else f"{{i={i}}}"
             r = np.degrees(matrix_to_rpy(Fi[:3, :3]))
             table.add_row(label, *(_fmt(v) for v in Fi[:3, 3]), *(_fmt(v, 3) for v in r))
-        out.print(table)
+        print_table(out, table)
 
 
 def _fmt_q(arm: Arm, q: np.ndarray) -> str:

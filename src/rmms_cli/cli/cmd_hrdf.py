@@ -7,7 +7,16 @@ from pathlib import Path
 
 import click
 
-from rmms_cli.cli.common import config_options, load_arm, report_written, user_errors, write_text_output, warn
+from rmms_cli.cli.common import (
+    STDOUT_DASH_HELP,
+    config_options,
+    load_arm,
+    report_written,
+    stdout_dash,
+    user_errors,
+    warn,
+    write_text_output,
+)
 
 
 def _catalog_reference(output: str | None) -> str:
@@ -34,7 +43,8 @@ def _catalog_reference(output: str | None) -> str:
 
 @click.command("import-hrdf")
 @click.argument("hrdf_file", metavar="KIT.hrdf", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the assembly YAML here (default: stdout).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
+              help=f"Write the assembly YAML here (default: stdout; {STDOUT_DASH_HELP}).")
 @user_errors
 def import_hrdf(hrdf_file: str, output: str | None) -> None:
     """Turn a HEBI HRDF kit into an assembly YAML on modules_db/hebi.yaml.
@@ -64,7 +74,8 @@ def import_hrdf(hrdf_file: str, output: str | None) -> None:
 
 @click.command("hrdf")
 @click.argument("config", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the HRDF here (default: stdout).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
+              help=f"Write the HRDF here (default: stdout; {STDOUT_DASH_HELP}).")
 @config_options
 @user_errors
 def export_hrdf(config: str, output: str | None, urdf_base: str | None, urdf_tip: str | None) -> None:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import io
 import os
 import re
+import sys
 
 import click
 
@@ -39,7 +41,7 @@ def _parse_size(text: str) -> tuple[int, int]:
 @click.argument("config", type=click.Path(dir_okay=False))
 @click.option("--q", "q_text", metavar='"q1 q2 ..."', help="Joint values: degrees (revolute) and metres (prismatic). Default: home (all 0).")
 @click.option("--rad", is_flag=True, help="Revolute values in --q are radians.")
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Picture file (.png, .svg or .pdf).")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Picture file (.png, .svg or .pdf); - writes a PNG to stdout.")
 @click.option(
     "--frames",
     type=click.Choice(["dh", "modules", "both", "none"]),
@@ -69,11 +71,12 @@ def plot(
     """Draw CONFIG at joint values --q: modules, joint axes, DH and modular frames (paper, Figure 3)."""
     from rmms_cli.plotting.figures import MatplotlibMissing, render_arm
 
-    suffix = os.path.splitext(output)[1].lower()
+    to_stdout = output == "-"
+    suffix = ".png" if to_stdout else os.path.splitext(output)[1].lower()
     if suffix not in _FORMATS:
         raise UserError(f"-o/--output {output}: unknown picture format {suffix or '(none)'!r}; use .png, .svg or .pdf")
     directory = os.path.dirname(os.path.abspath(output))
-    if not os.path.isdir(directory):
+    if not to_stdout and not os.path.isdir(directory):
         raise UserError(f"-o/--output {output}: directory {directory} does not exist")
     size = _parse_size(size_text)
     view = (22.0, -58.0)
@@ -84,10 +87,15 @@ def plot(
     q = joint_values_option(arm, q_text, "--q", rad)
     for line in limit_violations(arm, q):
         warn(line)
+    target = io.BytesIO() if to_stdout else output
     try:
-        render_arm(arm.assembly, arm.dh, q, output, frames=frames, workspace=workspace, size_px=size, view=view, seed=seed)
+        render_arm(arm.assembly, arm.dh, q, target, frames=frames, workspace=workspace, size_px=size, view=view, seed=seed)  # type: ignore[arg-type]  # matplotlib writes a PNG to a file object
     except MatplotlibMissing as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:
         raise UserError(f"-o/--output {output}: cannot write the picture: {exc.strerror or exc}") from None
+    if isinstance(target, io.BytesIO):
+        sys.stdout.buffer.write(target.getvalue())
+        sys.stdout.buffer.flush()
+        return
     report_written(output, f"{arm.assembly.name}, {size[0]}x{size[1]} px")

@@ -21,7 +21,7 @@ import click
 
 from rmms_cli.batch.outputs import DoneLine, done_lines, scan_output
 from rmms_cli.batch.runner import BatchInterrupted, BatchSpec, Chunk, _SignalGuard, run_batch
-from rmms_cli.cli.common import UserError, console, note, styled, user_errors
+from rmms_cli.cli.common import UserError, console, note, note_numpy_backend, print_table, styled, user_errors
 from rmms_cli.errors import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, RmmsInputError
 
 #: Bounds of the numeric options.
@@ -248,7 +248,8 @@ def _write_top(search: Any, count: int, directory: str) -> list[str]:
 @click.argument("search_file", type=click.Path(dir_okay=False))
 @click.option("--top", "top", type=int, default=10, show_default=True, help="Rank this many arms.")
 @click.option("--json", "as_json", is_flag=True, help="Print the ranking as JSON Lines (SI units), best first.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Stream every evaluated candidate to this JSON Lines file.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="Stream every evaluated candidate to this JSON Lines file (- is stdout; the ranking then goes to stderr).")
 @click.option("--resume", is_flag=True, help="With -o: continue an interrupted search; candidates in the file are not evaluated again.")
 @click.option("--write-top", nargs=2, type=(int, click.Path(file_okay=False)), default=None, metavar="K DIR", help="Write the K best as assembly YAML files into DIR.")
 @click.option("--workers", type=int, default=None, help="Local worker processes. Default: all cores.")
@@ -284,11 +285,14 @@ def search(
     from rmms_cli.design.space import load_search
     from rmms_cli.design.strategies import DEFAULT_BUDGET
 
-    _check_search_options(search_file, top, output, resume, write_top, workers, scheduler, connect_timeout,
+    _check_search_options(search_file, top, as_json, output, resume, write_top, workers, scheduler, connect_timeout,
                           max_candidates, budget, seed)
     problem = load_search(search_file).with_seed(seed)
     k = max(top, write_top[0] if write_top else 0)
     layout = CandidateLayout(problem)
+    to_stdout = output == "-"
+    if to_stdout:
+        output = None
     done = _kept(output, layout) if output is not None and resume and os.path.exists(output) else None
     progress = _Progress(enabled=True)
     executor = _executor(workers, scheduler, connect_timeout)
@@ -304,15 +308,15 @@ def search(
         progress=progress,
     )
     progress.search = run
-    interrupted = _run_search(run, executor, progress, layout, search_file, output, resume)
-    _report(run, problem, top, as_json, output, write_top, interrupted)
+    interrupted = _run_search(run, executor, progress, layout, search_file, output, resume, to_stdout)
+    _report(run, problem, top, as_json, output, write_top, interrupted, to_stdout)
     if interrupted is not None:
         click.get_current_context().exit(EXIT_INTERRUPTED)
     if not run.any_reaches_all():
         click.get_current_context().exit(EXIT_NOT_CONVERGED)
 
 
-def _check_search_options(search_file: str, top: int, output: str | None, resume: bool,
+def _check_search_options(search_file: str, top: int, as_json: bool, output: str | None, resume: bool,
                           write_top: tuple[int, str] | None, workers: int | None, scheduler: str | None,
                           connect_timeout: float, max_candidates: int, budget: int | None, seed: int) -> None:
     """Every option within its bounds, and the combinations that make sense (in the order of the help text)."""
@@ -327,20 +331,24 @@ def _check_search_options(search_file: str, top: int, output: str | None, resume
         raise RmmsInputError(f"expected seconds from 0.1 to {MAX_CONNECT_TIMEOUT:g}, got {connect_timeout:g}", source="--connect-timeout")
     if write_top is not None:
         _check_range("--write-top", write_top[0], 1, MAX_TOP)
-    if resume and output is None:
+    if resume and output in (None, "-"):
         raise UserError("--resume needs -o/--output FILE (the output file of the search to continue)")
+    if output == "-" and as_json:
+        raise UserError("-o - writes the candidates on stdout, where --json would print the ranking; give -o a file name")
+    if write_top is not None and write_top[1] == "-":
+        raise UserError("--write-top K DIR writes assembly files into the directory DIR; - (stdout) is not one")
     if workers is not None and scheduler is not None:
         raise UserError("--workers and --scheduler do not go together (a cluster has its own workers)")
-    if output is not None and os.path.isdir(output):
+    if output not in (None, "-") and os.path.isdir(output):
         raise RmmsInputError("is a directory, expected an output file name", source=output)
-    if output is not None and os.path.exists(output) and os.path.exists(search_file) and os.path.samefile(output, search_file):
+    if output not in (None, "-") and os.path.exists(output) and os.path.exists(search_file) and os.path.samefile(output, search_file):
         raise UserError(f"{output}: the output file is the search file")
 
 
 def _run_search(run: object, executor: object, progress: object, layout: object, search_file: str,
-                output: str | None, resume: bool) -> int | None:
-    """Evaluate the candidates (into the output file through the batch runner, if any); the signal number that
-    interrupted the run (0: named by the runner's summary), or None."""
+                output: str | None, resume: bool, to_stdout: bool = False) -> int | None:
+    """Evaluate the candidates (into the output file, or stdout with ``to_stdout``, through the batch runner); the
+    signal number that interrupted the run (0: named by the runner's summary), or None."""
     interrupted: int | None = None
 
     def chunks() -> Iterator[Chunk]:
@@ -351,7 +359,7 @@ def _run_search(run: object, executor: object, progress: object, layout: object,
 
     cancel = True
     try:
-        if output is not None:
+        if output is not None or to_stdout:
             spec = BatchSpec(
                 source=chunks(),
                 compute=lambda chunk: chunk.values,
@@ -381,8 +389,9 @@ def _run_search(run: object, executor: object, progress: object, layout: object,
 
 
 def _report(run: object, problem: object, top: int, as_json: bool, output: str | None,
-            write_top: tuple[int, str] | None, interrupted: int | None) -> None:
-    """The ranking (a table, or JSON Lines), the --write-top files and the summary lines on stderr."""
+            write_top: tuple[int, str] | None, interrupted: int | None, to_stdout: bool = False) -> None:
+    """The ranking (a table, or JSON Lines; on stderr when stdout carries the candidates), the --write-top files and
+    the summary lines on stderr."""
     from rmms_cli.design.records import dumps, to_record
 
     if output is not None and run.done and interrupted is None:  # type: ignore[attr-defined]
@@ -399,9 +408,12 @@ def _report(run: object, problem: object, top: int, as_json: bool, output: str |
         what = "arms" if run.stats.strategy == "exhaustive" else "arms evaluated"  # type: ignore[attr-defined]
         title = (f"{problem.name}: best {len(ranking)} of {run.stats.distinct:,} {what} "  # type: ignore[attr-defined]
                  f"(objective: {', '.join(problem.objective)})")  # type: ignore[attr-defined]
-        console().print(_table(run, ranking, title))
+        out = console(stderr=to_stdout)
+        print_table(out, _table(run, ranking, title))
     if write_top is not None and interrupted is None:
         paths = _write_top(run, write_top[0], write_top[1])
         note(f"wrote {len(paths)} assembly file{'s' if len(paths) != 1 else ''} to {write_top[1]}")
     for line in _summary(run, interrupted):
         note(line)
+    if run.stats.evaluated > run.stats.analytic:  # type: ignore[attr-defined]  # some arms were solved numerically
+        note_numpy_backend()

@@ -24,6 +24,8 @@ import numpy as np
 
 from rmms_cli.cli.common import (
     EXIT_NOT_CONVERGED,
+    PLOT_INSTALL_HINT,
+    STDOUT_DASH_HELP,
     Arm,
     UserError,
     config_options,
@@ -32,6 +34,7 @@ from rmms_cli.cli.common import (
     parse_numbers,
     report_written,
     start_option,
+    stdout_dash,
     stdout_is_broken,
     user_errors,
     warn,
@@ -148,7 +151,8 @@ class _Writer:
 @click.argument("config", type=click.Path(dir_okay=False))
 @click.option("--path", "path_file", type=click.Path(dir_okay=False), help="CSV of waypoints: x,y,z,roll,pitch,yaw (m, deg) or m00..m33, and optionally t (s, increasing).")
 @click.option("--line", "line", nargs=2, metavar='"START" "END"', help='A straight segment between two poses "x y z roll pitch yaw" (m, deg).')
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the rows here: CSV if it ends in .csv, else JSON Lines.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
+              help=f"Write the rows here: CSV if it ends in .csv, else JSON Lines ({STDOUT_DASH_HELP}).")
 @click.option("--json", "as_json", is_flag=True, help="JSON Lines on stdout (the default without -o).")
 @click.option("--q0", "q0_text", metavar='"q1 q2 ..."', help="Start joint values (deg | m). Default: home (all 0).")
 @click.option("--rad", is_flag=True, help="Angles of --line and revolute values of --q0 are radians.")
@@ -233,11 +237,13 @@ def _track_options(path_file: str | None, line: tuple[str, str] | None, output: 
         raise UserError("--json prints the rows on stdout; it does not go with -o")
     if compare and plot_path is None:
         raise UserError("--compare goes with --plot")
+    if plot_path == "-":
+        raise UserError("--plot -: the picture needs a file name (stdout carries the rows)")
     if plot_path is not None:
         try:
             import matplotlib  # noqa: F401
         except ImportError:
-            raise UserError("--plot needs matplotlib, which is not installed: pip install 'rmms_cli[plot]' (or pip install matplotlib)") from None
+            raise UserError(f"--plot needs matplotlib, which is not installed: {PLOT_INSTALL_HINT}") from None
     for name, value in (("--step", step), ("--angle-step", angle_step), ("--max-joint-step", max_joint_step), ("--null-gain", null_gain)):
         if not math.isfinite(value):
             raise UserError(f"{name}: expected a finite number, got {value!r}")

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import click
 
-from rmms_cli.cli.common import config_options, load_arm, report_written, user_errors, write_text_output
+from rmms_cli.cli.common import STDOUT_DASH_HELP, config_options, load_arm, report_written, stdout_dash, user_errors, write_text_output
 
 
 @click.command("import-urdf")
 @click.argument("urdf_file", metavar="FILE.urdf", type=click.Path(dir_okay=False))
 @click.option("--base", "base_link", metavar="LINK", help="First link of the chain (default: the root link).")
 @click.option("--tip", "tip_link", metavar="LINK", help="Last link of the chain (default: the only leaf).")
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the assembly YAML here (default: stdout).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
+              help=f"Write the assembly YAML here (default: stdout; {STDOUT_DASH_HELP}).")
 @user_errors
 def import_urdf(urdf_file: str, base_link: str | None, tip_link: str | None, output: str | None) -> None:
     """Turn the serial chain BASE -> TIP of a URDF into a self-contained assembly YAML.
@@ -38,7 +39,8 @@ def import_urdf(urdf_file: str, base_link: str | None, tip_link: str | None, out
 
 @click.command("urdf")
 @click.argument("config", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the URDF here (default: stdout).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
+              help=f"Write the URDF here (default: stdout; {STDOUT_DASH_HELP}).")
 @config_options
 @user_errors
 def export_urdf(config: str, output: str | None, urdf_base: str | None, urdf_tip: str | None) -> None:

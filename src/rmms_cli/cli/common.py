@@ -83,6 +83,11 @@ def config_options(func: Callable) -> Callable:
 
 _SPLIT = re.compile(r"[\s,;]+")
 
+#: How to install an optional extra, in words that work from the package index and from a clone of rmms
+#: (the distribution rmms_cli is not on the package index: an extra of it installs only from a clone).
+PLOT_INSTALL_HINT = "pip install matplotlib (or, from a clone of rmms: pip install '.[plot]')"
+FAST_INSTALL_HINT = "pip install numba (or, from a clone of rmms: pip install '.[fast]')"
+
 
 #: The arguments of rmms_cli.ik (IKOptions fields, ``q0``) and the flags of ``rmms ik`` that set them: the library's
 #: errors name the argument, the command line's the flag (:func:`flag_errors`).
@@ -251,7 +256,26 @@ def console(stderr: bool = False):  # -> rich.console.Console
     if not con.is_terminal:
         # Piped output (files, CI logs) is not limited to 80 columns: keep tables on one line each.
         con = cls(width=120, **options)
+    elif con.is_dumb_terminal:
+        # rich takes a dumb terminal (TERM=dumb) to be 80x25, whatever COLUMNS or the terminal says.
+        width, height = _terminal_size(sys.stderr if stderr else sys.stdout)
+        con = cls(width=width, height=height, **options)
     return con
+
+
+def _terminal_size(stream: Any) -> tuple[int, int]:
+    """Columns and lines of a terminal: COLUMNS and LINES when they are numbers, else what the terminal reports,
+    else 80 x 25."""
+    import os
+
+    try:
+        columns, lines = os.get_terminal_size(stream.fileno())
+    except (AttributeError, ValueError, OSError):
+        columns, lines = 0, 0
+    env = [os.environ.get(name, "") for name in ("COLUMNS", "LINES")]
+    columns = int(env[0]) if env[0].isdigit() and int(env[0]) > 0 else columns or 80
+    lines = int(env[1]) if env[1].isdigit() and int(env[1]) > 0 else lines or 25
+    return columns, lines
 
 
 def styled(*parts: str | tuple[str, str]):  # -> rich.text.Text
@@ -296,6 +320,103 @@ def natural_width(out, renderable) -> int:
     return out.measure(renderable, options=out.options.update_width(1 << 20)).maximum
 
 
+def print_table(out, table) -> None:
+    """Print a rich table so that no word of a cell (a number, a name) is ever cut, whatever the console width.
+
+    The table as it is when rich's own layout at this width keeps every word whole
+    (a wide terminal or a pipe: unchanged output); else the same table with column
+    widths chosen so that only headers and cells of several words wrap, between
+    words; else the same in a compact style (no borders but a line under the
+    headers, columns two spaces apart, then one); else one block per row
+    (:func:`_print_rows`).
+    """
+    widths, needs, _ = _column_widths(out, table)
+    if all(w >= n for w, n in zip(widths, needs)):
+        out.print(table)
+        return
+    for candidate in (table, _compact_copy(table, 2), _compact_copy(table, 1)):
+        if _fit_columns(out, candidate):
+            out.print(candidate)
+            return
+    _print_rows(out, table)
+
+
+def _column_widths(out, table) -> tuple[list[int], list[int], list[int]]:
+    """For each column of a table (padding included): the width rich gives it on this console, the least width
+    at which no word of its cells is cut, and its width when nothing wraps."""
+    options = out.options.update_width(max(out.width - table._extra_width, 1))
+    widths = table._calculate_column_widths(out, options)
+    wide = out.options.update_width(1 << 20)
+    measures = [table._measure_column(out, wide, column) for column in table.columns]
+    return widths, [m.minimum for m in measures], [m.maximum for m in measures]
+
+
+def _fit_columns(out, table) -> bool:
+    """Fix the width of every column so that the table fits the console and no word is cut; False when it cannot."""
+    if any(column.width is not None for column in table.columns):
+        return False
+    _, needs, maxima = _column_widths(out, table)
+    spare = out.width - table._extra_width - sum(needs)
+    if spare < 0:
+        return False
+    widths = list(needs)
+    for k in sorted(range(len(widths)), key=lambda k: maxima[k] - needs[k]):  # whole columns first, the narrowest need first
+        extra = min(spare, maxima[k] - needs[k])
+        widths[k] += extra
+        spare -= extra
+    for k, column in enumerate(table.columns):
+        column.width = max(widths[k] - table._get_padding_width(k), 1)
+    return True
+
+
+def _compact_copy(table, gap: int):  # -> rich.table.Table
+    """The same table without its borders: a line under the headers, columns ``gap`` (1 or 2) spaces apart."""
+    from rich import box
+    from rich.table import Table
+
+    copy = Table(title=table.title, show_header=table.show_header, box=box.SIMPLE_HEAD if table.box else None,
+                 show_edge=False, pad_edge=False, padding=(0, 0, 0, gap - 1) if table.box else (0, 1))
+    for column in table.columns:
+        copy.add_column(column.header, justify=column.justify, style=column.style, header_style=column.header_style,
+                        overflow=column.overflow, no_wrap=column.no_wrap)
+    for row in zip(*(list(column.cells) for column in table.columns)):
+        copy.add_row(*row)
+    return copy
+
+
+def _print_rows(out, table) -> None:
+    """A table as one block per row, for a console too narrow for any table of it.
+
+    A block starts with the row's first cell (after its header) and goes on with
+    ``header: value`` for the other cells, as many on a line as the width holds,
+    the next lines indented: ``# 1  q1 (deg): 11.3099  q2 (deg): -90.6125 ...``.
+    """
+    from rich.text import Text
+
+    def text(cell: Any) -> Text:
+        return cell.copy() if isinstance(cell, Text) else Text(str(cell))
+
+    if table.title:
+        out.print(text(table.title), style="italic")
+    headers = [text(column.header).plain if table.show_header else "" for column in table.columns]
+    width = out.width
+    for r, row in enumerate(zip(*(list(column.cells) for column in table.columns)), 1):
+        if table.show_header:
+            line = (Text(f"{headers[0]} ") if headers[0] else Text()) + text(row[0])
+            pairs = [Text(f"{label}: ") + text(cell) for label, cell in zip(headers[1:], row[1:]) if text(cell).plain.strip()]
+        else:
+            line = Text(f"row {r}:")
+            pairs = [text(cell) for cell in row]
+        indent = " " * (line.cell_len + 2 if line.cell_len + 2 <= width // 3 else 2)
+        for pair in pairs:
+            if line.cell_len + 2 + pair.cell_len <= width:
+                line = line + Text("  ") + pair
+            else:
+                out.print(line)
+                line = Text(indent) + pair
+        out.print(line)
+
+
 _UNSAFE_IN_FILE_NAME = re.compile(r"[^A-Za-z0-9._-]+")
 
 
@@ -307,6 +428,30 @@ def file_stem(name: str, limit: int = 100) -> str:
     """
     stem = _UNSAFE_IN_FILE_NAME.sub("_", str(name)).lstrip(".")[:limit]
     return stem or "_"
+
+
+#: The line said once when a batch or a search solves IK on the numpy backend because numba is missing. The
+#: speed-up is that of ``rmms ik --targets`` per target, numba over numpy (measured: see docs/batch.md).
+NUMPY_BACKEND_NOTE = (
+    "note: IK runs on the numpy backend; pip install numba (or '.[fast]' from a clone of rmms) for the compiled "
+    "one, about 20-40x faster per target in a batch"
+)
+_NOTED: set[str] = set()
+
+
+def numba_missing() -> bool:
+    """Whether IK with ``backend="auto"`` runs on numpy because numba cannot be used (not because RMMS_IK_BACKEND
+    asks for numpy)."""
+    from rmms_cli.ik import backend, requested_backend
+
+    return requested_backend()[0] != "numpy" and backend() == "numpy"
+
+
+def note_numpy_backend() -> None:
+    """Say :data:`NUMPY_BACKEND_NOTE` on stderr, once per run, when :func:`numba_missing`."""
+    if "numpy-backend" not in _NOTED and numba_missing():
+        _NOTED.add("numpy-backend")
+        note(NUMPY_BACKEND_NOTE)
 
 
 def note(message: str) -> None:
@@ -347,6 +492,19 @@ def stdout_is_broken() -> bool:
         return False
     except BrokenPipeError:
         return True
+
+
+#: What ``-o -`` means, said in the help of every ``-o/--output`` that takes it.
+STDOUT_DASH_HELP = "- is stdout"
+
+
+def stdout_dash(_ctx: click.Context | None, _param: click.Parameter | None, value: str | None) -> str | None:
+    """Click callback of an ``-o/--output`` whose default is stdout: ``-o -`` is the same as no ``-o`` (None).
+
+    Every command that writes a file to ``-o`` or else to stdout takes its ``-o`` through
+    this one function, so ``-`` never becomes a file named ``-``.
+    """
+    return None if value == "-" else value
 
 
 def write_text_output(text: str, output: str | None, what: str) -> None:

@@ -24,6 +24,7 @@ from rmms_cli.cli.common import (
     fmt_number,
     joint_values_to_user,
     new_table,
+    print_table,
     styled,
 )
 from rmms_cli.arm.solve import all_json, analytic_result, choose_method, batch_chunk, NUMERIC_OPTIONS  # noqa: F401  (the command's names)
@@ -125,7 +126,7 @@ def _print_one(arm: Arm, solver: Any, result: Any, count: int, q0_given: bool) -
     table = new_table(title, [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")])
     for j in range(arm.n):
         table.add_row(str(j + 1), arm.chain.joint_names[j], "P" if arm.chain.prismatic[j] else "R", _joint_cell(arm, j, float(result.q[j])))
-    out.print(table)
+    print_table(out, table)
     closest = f"; this one is the closest to {'--q0' if q0_given else 'home'}" if count > 1 else ""
     out.print(f"solutions:         {count} inside the joint limits{closest} (--all lists them)")
     out.print(f"position error:    {result.position_error:.3e} m")
@@ -147,7 +148,7 @@ def _print_all(arm: Arm, solver: Any, obj: dict, result: Any, q0_given: bool) ->
     for k, s in enumerate(sols):
         cells = [_joint_cell(arm, j, s["q"][j]).rstrip("°").removesuffix(" m") for j in range(arm.n)]
         table.add_row(str(k + 1), *cells, f"{s['position_error']:.1e}", f"{s['orientation_error']:.1e}", "yes" if s["in_limits"] else "no")
-    out.print(table)
+    print_table(out, table)
     if not obj["converged"]:
         out.print(styled(("No solution:", "bold red"), f" {result.message}."))
 
