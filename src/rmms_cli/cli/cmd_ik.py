@@ -14,7 +14,9 @@ import numpy as np
 
 from rmms_cli.cli.common import (
     EXIT_NOT_CONVERGED,
+    FAST_INSTALL_HINT,
     IK_FLAGS,
+    STDOUT_DASH_HELP,
     Arm,
     UserError,
     config_options,
@@ -26,8 +28,11 @@ from rmms_cli.cli.common import (
     load_arm,
     new_table,
     note,
+    note_numpy_backend,
+    print_table,
     parse_numbers,
     start_option,
+    stdout_dash,
     styled,
     user_errors,
 )
@@ -74,7 +79,7 @@ def _print_result(arm: Arm, result, options, rows: np.ndarray) -> None:
             "P" if prismatic else "R",
             f"{fmt_number(user_q[j], 6)} m" if prismatic else f"{fmt_number(user_q[j], 4)}°",
         )
-    out.print(table)
+    print_table(out, table)
     out.print(f"iterations:        {result.iterations}")
     out.print(f"restarts used:     {result.restarts_used}")
     out.print(f"position error:    {result.position_error:.3e} m")
@@ -106,7 +111,7 @@ def _print_trace(trace: list[dict]) -> None:
             f"{t['lambda']:.3e}",
             f"{t['step']:.3e}",
         )
-    console().print(table)
+    print_table(console(), table)
 
 
 def _warm_up(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
@@ -116,7 +121,7 @@ def _warm_up(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
     try:
         from rmms_cli.ik import compiled
     except ImportError:
-        raise UserError("--warm-up: numba is not installed (pip install 'rmms_cli[fast]'); the numpy backend needs no "
+        raise UserError(f"--warm-up: numba is not installed ({FAST_INSTALL_HINT}); the numpy backend needs no "
                         "compiling") from None
     if not compiled.is_cached():
         click.echo(f"rmms: {compiled.NOTICE}", err=True)
@@ -165,7 +170,8 @@ def _interrupt_report(params: dict):  # noqa: ANN202
 @click.option("--target", metavar='"x y z roll pitch yaw"', help="Target pose: position (m) and URDF roll-pitch-yaw (deg; rad with --rad).")
 @click.option("--target-matrix", metavar='"16 numbers"', help="Target pose as a 4x4 matrix, row-major (m).")
 @click.option("--targets", "targets_path", type=click.Path(dir_okay=False), help="CSV of targets (header x,y,z,roll,pitch,yaw in m/deg, or m00..m33): one result per row.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="With --targets: write results here (CSV if it ends in .csv, else JSON Lines).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
+              help=f"With --targets: write results here (CSV if it ends in .csv, else JSON Lines; {STDOUT_DASH_HELP}).")
 @click.option("--on-error", type=click.Choice(["fail", "skip"]), default="fail", show_default=True, help="With --targets: stop at a bad row, or skip it.")
 @click.option("--resume", is_flag=True, help="With --targets and -o: continue an interrupted run.")
 @click.option("--chunk-size", type=int, default=None, metavar="N", help=f"With --targets: targets solved and written together (default {DEFAULT_CHUNK_SIZE}).")
@@ -310,6 +316,8 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
 
     if analytic is not None:
         solve_chunk = ik_analytic.batch_chunk(arm, analytic, q0, want_all)
+    elif backend == "auto":  # a batch large enough for the compiled backend, or a pipe
+        note_numpy_backend()
     return run_ik_targets(
         arm,
         targets_path,
