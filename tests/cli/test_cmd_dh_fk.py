@@ -42,7 +42,7 @@ def test_dh_json_contract_and_reconstruction(config):
     chain = asm.chain()
     assert len(obj["joints"]) == chain.n_joints
     for row, prismatic in zip(obj["joints"], chain.prismatic):
-        assert set(row) == {"type", "theta", "d", "a", "alpha"}
+        assert set(row) == {"name", "type", "theta", "d", "a", "alpha", "limits"}
         assert row["type"] == ("prismatic" if prismatic else "revolute")
     # Rebuild the FK from the printed JSON alone and compare with the modular chain.
     base, tool = np.array(obj["base"]), np.array(obj["tool"])

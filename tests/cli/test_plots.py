@@ -188,7 +188,7 @@ def test_missing_matplotlib_is_a_clear_exit_2(tmp_path, monkeypatch):
     res = run_cli("plot", CONFIGS / "fig3_3dof.yaml", "-o", out)
     assert res.exit_code == 2, res
     assert res.stderr.strip() == f"Error: {MATPLOTLIB_HINT}"
-    assert "pip install 'rmms_cli[plot]'" in res.stderr
+    assert "pip install matplotlib" in res.stderr and "pip install '.[plot]'" in res.stderr
     assert not out.exists()
 
 
