@@ -169,6 +169,20 @@ def test_dash_output_of_plot_is_a_png_on_stdout(tmp_path: Path, monkeypatch: pyt
     assert tuple(int.from_bytes(png[k:k + 4], "big") for k in (16, 20)) == (300, 200)
 
 
+def test_plot_to_a_terminal_is_refused(tmp_path: Path) -> None:
+    """-o - on a terminal would print PNG bytes on the screen: exit 2, and no file."""
+    import os
+    import pty
+
+    master, slave = pty.openpty()
+    proc = subprocess.run([sys.executable, "-m", "rmms_cli", "plot", str(C6), "-o", "-"], stdout=slave,
+                          stderr=subprocess.PIPE, cwd=tmp_path, timeout=120, check=False)
+    os.close(slave)
+    os.close(master)
+    assert proc.returncode == 2 and b"stdout is a terminal" in proc.stderr, proc.stderr
+    assert not (tmp_path / "-").exists()
+
+
 def test_dash_output_of_search_streams_the_candidates_and_the_ranking_goes_to_stderr(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     search = CONFIGS / "search_tiny.yaml"
     result = _invoke(["search", search, "--workers", "1", "--top", "2", "-o", "-"], tmp_path, monkeypatch)

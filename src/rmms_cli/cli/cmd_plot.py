@@ -72,6 +72,8 @@ def plot(
     from rmms_cli.plotting.figures import MatplotlibMissing, render_arm
 
     to_stdout = output == "-"
+    if to_stdout and sys.stdout.isatty():
+        raise UserError("-o -: stdout is a terminal, not a place for a PNG; redirect it (> arm.png) or give a file name")
     suffix = ".png" if to_stdout else os.path.splitext(output)[1].lower()
     if suffix not in _FORMATS:
         raise UserError(f"-o/--output {output}: unknown picture format {suffix or '(none)'!r}; use .png, .svg or .pdf")

@@ -330,7 +330,11 @@ def print_table(out, table) -> None:
     headers, columns two spaces apart, then one); else one block per row
     (:func:`_print_rows`).
     """
-    widths, needs, _ = _column_widths(out, table)
+    try:
+        widths, needs, _ = _column_widths(out, table)
+    except AttributeError:  # a rich without the measures used here: its own layout
+        out.print(table)
+        return
     if all(w >= n for w, n in zip(widths, needs)):
         out.print(table)
         return
