@@ -242,18 +242,14 @@ class Arm:
         kept = self._bodies.get("links")
         if kept is not None and kept[0] == key:
             return kept[1]
-        from rmms_cli.dynamics.inertial import Inertial, point_mass
-        from rmms_cli.dynamics.links import link_inertials, link_of_stage
+        from rmms_cli.dynamics.links import link_inertials, module_inertials
 
-        modules = []
-        for stage, link in zip(self.assembly.stages, link_of_stage(self.assembly)):
-            m = stage.module
-            if m.inertial is not None:
-                modules.append(m.inertial)
-            elif m.mass is not None:
-                modules.append(point_mass(m.mass))
-            else:
-                modules.append(Inertial(0.0) if link == 0 else None)
+        modules = module_inertials(self.assembly)
+        why = self.assembly.metadata.get("missing_inertials", {})  # a reader's reason (URDF: an inertial no body has)
+        for k, module_body in enumerate(modules):
+            if module_body is None and k in why:
+                name = self.assembly.stages[k].module.name
+                raise RmmsInputError(f"module {name!r} (stage {k + 1}) has no mass: {why[k]}", source=self.assembly.source)
         try:
             links = link_inertials(self.assembly, modules, self.dh, body)
         except RmmsInputError as exc:

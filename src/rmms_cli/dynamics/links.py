@@ -39,7 +39,7 @@ import numpy as np
 
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.dh.table import DHTable
-from rmms_cli.dynamics.inertial import Inertial, combine
+from rmms_cli.dynamics.inertial import Inertial, combine, point_mass
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.modular.assembly import Assembly, JointModule, modular_fk
@@ -80,6 +80,33 @@ def link_of_stage(assembly: Assembly) -> list[int]:
     for stage in assembly.stages:
         out.append(joints)
         joints += isinstance(stage.module, JointModule)
+    return out
+
+
+def module_inertials(assembly: Assembly) -> list[Inertial | None]:
+    """Each module's rigid body in its input frame, from what the module carries, per stage.
+
+    Parameters
+    ----------
+    assembly
+        The arm.
+
+    Returns
+    -------
+    list of Inertial or None, one per stage
+        The module's ``inertial``; a point mass at the origin of its input frame for a module with a
+        ``mass`` only; the zero body for a module without a mass before the first joint (it rides on
+        the fixed base and moves no joint); ``None`` for any other module without a mass.
+    """
+    out: list[Inertial | None] = []
+    for stage, link in zip(assembly.stages, link_of_stage(assembly)):
+        m = stage.module
+        if m.inertial is not None:
+            out.append(m.inertial)
+        elif m.mass is not None:
+            out.append(point_mass(m.mass))
+        else:
+            out.append(Inertial(0.0) if link == 0 else None)
     return out
 
 
