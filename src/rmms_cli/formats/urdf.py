@@ -10,10 +10,27 @@ Import
     :class:`~rmms_cli.assembly.Assembly` (world = base link frame, tool = tip
     link frame) equals the URDF's FK for every q.
 
+    A joint's ``<limit effort velocity>`` become the module's effort and velocity
+    limits (0, which many files write for "none", is none). The ``<inertial>`` of
+    the links become the modules' rigid bodies: each module rides on the link
+    before its joint (a joint module's body is its housing, on its input side), so
+    the module of path joint k carries the parent link of that joint, in that
+    link's frame (its input frame). Links off the path (a camera, a gripper's
+    fingers) are carried by the path link they hang from, with the joints off the
+    path at zero (Pinocchio's torques with those joints held at 0); the tip link's
+    body is added to the last module when it is a fixed joint, else carried by a
+    link module with no extent, named after the tip link, appended to the sequence.
+    A chain of which no link has an ``<inertial>`` gives modules without a mass; a
+    link's inertial that no body can have (URDFs often hold such numbers) leaves
+    its module without a mass, and the reason goes in ``metadata["missing_inertials"]``.
+
 Export
     :func:`assembly_to_urdf` writes one link per module (with a cylinder
     visual sized from the module geometry), the twist sigma folded into the
-    joint origins, and fixed joints for the base and tool transforms.
+    joint origins, and fixed joints for the base and tool transforms. With the
+    modules' masses, every link gets the ``<inertial>`` of the modules it
+    carries (a link module's body on its own link, a joint module's housing on
+    the link before the joint), and every joint its effort and velocity limits.
     :func:`assembly_to_yaml` writes a self-contained assembly YAML.
 
 Safety
@@ -38,16 +55,18 @@ import os
 import re
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rmms_cli.dynamics.inertial import Inertial, combine
+from rmms_cli.dynamics.links import module_inertials
 from rmms_cli.errors import RmmsInputError, printable, quote, shorten, suggest
 from rmms_cli.formats.xml_reader import parse_untrusted_xml
-from rmms_cli.limits import MAX_FILE_BYTES, check_arm_size, read_input_file
-from rmms_cli.modular.assembly import Assembly, JointModule, LinkModule, Module, Stage
+from rmms_cli.limits import MAX_FILE_BYTES, MAX_VELOCITY, check_arm_size, read_input_file
+from rmms_cli.modular.assembly import MAX_EFFORT, Assembly, JointModule, LinkModule, Module, Stage
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -91,6 +110,8 @@ class UrdfJoint:
         ``(lower, upper)`` in rad or m, or ``None`` when the file gives none.
     mimic
         Name of the joint this one mimics, or ``None``.
+    effort, velocity
+        ``<limit effort velocity>``: N·m or N, rad/s or m/s; ``None`` when absent or 0.
     """
 
     name: str
@@ -101,16 +122,23 @@ class UrdfJoint:
     axis: FloatArray | None
     limits: tuple[float, float] | None
     mimic: str | None
+    effort: float | None = None
+    velocity: float | None = None
 
 
 @dataclass(frozen=True)
 class UrdfRobot:
-    """The kinematic tree of a URDF: link names, joints, and the file it came from."""
+    """The kinematic tree of a URDF: link names, joints, and the file it came from.
+
+    ``inertials`` maps a link with an ``<inertial>`` to its body in the link frame, or to the
+    reason why no body has its numbers (a phrase: the file is still read, its kinematics used).
+    """
 
     name: str
     links: tuple[str, ...]
     joints: tuple[UrdfJoint, ...]
     source: str
+    inertials: Mapping[str, Inertial | str] = field(default_factory=dict)
 
     def parent_joint(self) -> dict[str, UrdfJoint]:
         """child link -> the joint that carries it."""
@@ -260,15 +288,42 @@ def _parse_joint(elem: ET.Element, source: str, links: set[str]) -> UrdfJoint:
     norm = float(np.linalg.norm(axis_raw))
     axis = axis_raw / norm if norm > 1e-12 else None
     limits = None
+    rates: dict[str, float | None] = {"effort": None, "velocity": None}
     lim = elem.find("limit")
     if lim is not None:
         lower = _float_attr(lim, "lower", source, where)
         upper = _float_attr(lim, "upper", source, where)
         if lower is not None or upper is not None:
             limits = (lower or 0.0, upper or 0.0)
+        for attr, bound in (("effort", MAX_EFFORT), ("velocity", MAX_VELOCITY)):
+            value = _float_attr(lim, attr, source, where)
+            if value is not None and not 0.0 <= value <= bound:
+                raise RmmsInputError(f"limit {attr}={value:g}: expected 0 (none) to {bound:g}", source=source, key_path=where)
+            rates[attr] = value or None
     m = elem.find("mimic")
     mimic = (m.get("joint") or "?") if m is not None else None
-    return UrdfJoint(name=name, type=jtype, parent=ends["parent"], child=ends["child"], origin=origin, axis=axis, limits=limits, mimic=mimic)
+    return UrdfJoint(name=name, type=jtype, parent=ends["parent"], child=ends["child"], origin=origin, axis=axis, limits=limits, mimic=mimic,
+                     **rates)
+
+
+def _parse_inertial(link: ET.Element, source: str) -> Inertial | str | None:
+    """A link's ``<inertial>`` as a body in the link frame; a phrase saying why when no body has its numbers;
+    ``None`` without one. Numbers that are not numbers are an error, as everywhere in the file."""
+    elem = link.find("inertial")
+    if elem is None:
+        return None
+    where = f"link {quote(link.get('name') or '')}"
+    origin = _origin(elem, source, where)
+    m = elem.find("mass")
+    mass = _float_attr(m, "value", source, where) if m is not None else None
+    i = elem.find("inertia")
+    six = [(_float_attr(i, k, source, where) or 0.0) if i is not None else 0.0 for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")]
+    if mass is None:
+        return "its <inertial> has no <mass value=...>"
+    try:
+        return Inertial(mass, np.zeros(3), np.array(six)).transformed(origin)
+    except RmmsInputError as exc:
+        return f"its <inertial> is not a body: {exc.message}"
 
 
 def parse_urdf(raw: bytes, source: str) -> UrdfRobot:
@@ -294,6 +349,7 @@ def parse_urdf(raw: bytes, source: str) -> UrdfRobot:
         raise RmmsInputError(f"the root element is <{quote(root.tag)[1:-1]}>, expected <robot>", source=source)
     links: list[str] = []
     link_set: set[str] = set()
+    inertials: dict[str, Inertial | str] = {}
     for e in root.findall("link"):
         name = e.get("name")
         if not name:
@@ -302,6 +358,9 @@ def parse_urdf(raw: bytes, source: str) -> UrdfRobot:
             raise RmmsInputError(f"link {quote(name)} is defined twice", source=source)
         links.append(name)
         link_set.add(name)
+        body = _parse_inertial(e, source)
+        if body is not None:
+            inertials[name] = body
     joints: list[UrdfJoint] = []
     names: set[str] = set()
     parent_of: dict[str, str] = {}
@@ -320,7 +379,7 @@ def parse_urdf(raw: bytes, source: str) -> UrdfRobot:
         joints.append(j)
     if not links:
         raise RmmsInputError("the robot has no <link>", source=source)
-    return UrdfRobot(name=root.get("name") or Path(source).stem, links=tuple(links), joints=tuple(joints), source=source)
+    return UrdfRobot(name=root.get("name") or Path(source).stem, links=tuple(links), joints=tuple(joints), source=source, inertials=inertials)
 
 
 
@@ -460,6 +519,8 @@ def joint_to_module(j: UrdfJoint, source: str) -> Module:
         Jo=j.origin @ R,
         Ju=se3.inv(R),
         limits=limits,
+        effort=j.effort,
+        velocity=j.velocity,
     )
 
 
@@ -475,12 +536,64 @@ def urdf_to_assembly(robot: UrdfRobot, base_link: str | None = None, tip_link: s
     modules = [joint_to_module(j, robot.source) for j in path]
     if not any(isinstance(m, JointModule) for m in modules):
         raise RmmsInputError(f"no moving joint between {quote(base)} and {quote(tip)}: an arm needs at least one joint", source=robot.source)
+    metadata: dict = {"urdf": {"base_link": base, "tip_link": tip}}
+    modules, missing = _with_bodies(robot, base, path, modules)
+    if missing:
+        metadata["missing_inertials"] = missing
     return Assembly(
         name=robot.name,
         stages=tuple(Stage(module=m) for m in modules),
         source=robot.source,
-        metadata={"urdf": {"base_link": base, "tip_link": tip}},
+        metadata=metadata,
     )
+
+
+def _carried(robot: UrdfRobot, link: str, skip: str | None) -> tuple[list[Inertial], list[str]]:
+    """The bodies rigid with ``link`` when the joints off the path are at zero: its own and those of the links
+    below it except through the path link ``skip``, each in ``link``'s frame; and the reasons of the bodies
+    that have none (``link 'x': ...``)."""
+    children = robot.children()
+    bodies: list[Inertial] = []
+    problems: list[str] = []
+    stack: list[tuple[str, FloatArray]] = [(link, np.eye(4))]
+    while stack:
+        name, T = stack.pop()
+        body = robot.inertials.get(name)
+        if isinstance(body, str):
+            problems.append(f"link {quote(name)}: {body}")
+        elif body is not None:
+            bodies.append(body.transformed(T))
+        stack.extend((j.child, T @ j.origin) for j in children[name] if j.child != skip)
+    return bodies, problems
+
+
+def _with_bodies(robot: UrdfRobot, base: str, path: list[UrdfJoint], modules: list[Module]) -> tuple[list[Module], dict[int, str]]:
+    """The modules with their rigid bodies (see the module docstring), and stage -> why a module has none."""
+    if not robot.inertials:
+        return modules, {}
+    links = [base] + [j.child for j in path]  # links[k] is the parent of path joint k; links[-1] the tip
+    carried = [_carried(robot, link, links[k + 1] if k + 1 < len(links) else None) for k, link in enumerate(links)]
+    if not any(bodies or problems for bodies, problems in carried):
+        return modules, {}
+    tip_bodies, tip_problems = carried.pop()
+    if isinstance(modules[-1], LinkModule):  # the tip is rigid with the parent link of the last (fixed) joint
+        L = modules[-1].L
+        carried[-1] = (carried[-1][0] + [b.transformed(L) for b in tip_bodies], carried[-1][1] + tip_problems)
+    elif tip_problems or (tip_bodies and combine(tip_bodies).mass > 0.0):
+        modules = [*modules, LinkModule(name=links[-1], L=np.eye(4))]
+        carried.append((tip_bodies, tip_problems))
+    out, missing = [], {}
+    for k, (m, (bodies, problems)) in enumerate(zip(modules, carried)):
+        if problems:
+            missing[k] = "; ".join(problems)
+            out.append(m)
+            continue
+        try:
+            out.append(replace(m, inertial=combine(bodies)))
+        except RmmsInputError as exc:  # heavier than any module may be
+            missing[k] = exc.message
+            out.append(m)
+    return out, missing
 
 
 def load_urdf_assembly(path: str | os.PathLike, base_link: str | None = None, tip_link: str | None = None) -> Assembly:
@@ -747,6 +860,16 @@ class _Names:
         return out
 
 
+def _inertial_element(body: Inertial) -> ET.Element:
+    """``<inertial>`` of a body in a link's frame: the CoM as the origin (axes of the link), the inertia about it."""
+    elem = ET.Element("inertial")
+    ET.SubElement(elem, "origin", xyz=" ".join(fmt_float(v) for v in body.com), rpy="0 0 0")
+    ET.SubElement(elem, "mass", value=fmt_float(body.mass))
+    I = body.inertia
+    ET.SubElement(elem, "inertia", {f"i{'xyz'[a]}{'xyz'[b]}": fmt_float(I[a, b]) for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))})
+    return elem
+
+
 def assembly_to_urdf(assembly: Assembly) -> str:
     """A URDF of the assembly (SI), readable by any URDF parser.
 
@@ -757,8 +880,17 @@ def assembly_to_urdf(assembly: Assembly) -> str:
     into the origin); a joint module is a revolute/prismatic joint (``continuous``
     when it has no limits) with axis z, whose child link frame is the joint
     origin. Visuals are cylinders sized from the module geometry (the housing of
-    a joint, along its axis, sits on the parent link). Effort and velocity
-    limits are placeholders (the module database has none).
+    a joint, along its axis, sits on the parent link).
+
+    Physics: when every module after the first joint has a mass
+    (:func:`rmms_cli.dynamics.links.module_inertials`), every link carrying a
+    module gets an ``<inertial>`` (mass, CoM as its origin, inertia about the
+    CoM in the link's axes): a link module's body on its own link, a joint
+    module's housing on the link before its joint, combined. Each joint's
+    ``<limit>`` has the module's ``effort`` and ``velocity``; a module without
+    them gets the placeholders 100 and 1 (URDF requires both), which a reader
+    takes for limits. A ``continuous`` joint gets a ``<limit>`` only when its
+    module has an effort or a velocity.
     """
     chain = assembly.chain()
     scale = chain.length_scale()
@@ -773,6 +905,13 @@ def assembly_to_urdf(assembly: Assembly) -> str:
         ET.SubElement(ET.SubElement(robot, "material", name=mat), "color", rgba=rgba)
 
     link_elems: dict[str, ET.Element] = {}
+    stage_bodies = module_inertials(assembly)
+    physics = all(b is not None for b in stage_bodies)
+    carried: dict[str, list[Inertial]] = {}  # URDF link -> the module bodies it carries, in its frame
+
+    def carry(link: str, k: int, link_T_input: FloatArray) -> None:
+        if physics:
+            carried.setdefault(link, []).append(stage_bodies[k].transformed(link_T_input))  # type: ignore[union-attr]
 
     def add_link(name: str) -> None:
         link_elems[name] = ET.SubElement(robot, "link", name=name)
@@ -814,22 +953,28 @@ def assembly_to_urdf(assembly: Assembly) -> str:
             add_link(lname)
             add_joint(jname, "fixed", parent, lname, connector)
             add_segment(lname, zero, m.L[:3, 3], radius, "rmms_link")
+            carry(lname, k, np.eye(4))
             P = m.L
         else:
             origin = connector @ m.Jo
             # the housing: lower connector -> joint origin on the parent, a drum along the axis
             add_segment(parent, connector[:3, 3], origin[:3, 3], radius, "rmms_joint")
+            carry(parent, k, connector)
             add_link(lname)
             continuous = m.joint == "revolute" and m.limits is None
             j = add_joint(jname, "continuous" if continuous else m.joint, parent, lname, origin)
             ET.SubElement(j, "axis", xyz="0 0 1")
+            rates = {"effort": "100" if m.effort is None else fmt_float(m.effort),
+                     "velocity": "1" if m.velocity is None else fmt_float(m.velocity)}
             if not continuous:
                 if m.limits is None:  # a prismatic joint read from HRDF, which gives no travel; URDF needs limits
                     j.append(ET.Comment(" the source gives no travel for this prismatic joint: -1 to 1 m written; set its limits "))
                     lo, hi = -1.0, 1.0
                 else:
                     lo, hi = m.limits
-                ET.SubElement(j, "limit", lower=fmt_float(lo), upper=fmt_float(hi), effort="100", velocity="1")
+                ET.SubElement(j, "limit", {"lower": fmt_float(lo), "upper": fmt_float(hi), **rates})
+            elif m.effort is not None or m.velocity is not None:
+                ET.SubElement(j, "limit", rates)
             add_segment(lname, np.array([0.0, 0.0, -1.4 * radius]), np.array([0.0, 0.0, 1.4 * radius]), 1.3 * radius, "rmms_joint")
             add_segment(lname, zero, m.Ju[:3, 3], radius, "rmms_joint")
             P = m.Ju
@@ -837,6 +982,8 @@ def assembly_to_urdf(assembly: Assembly) -> str:
     add_link("tool0")
     add_joint("tool_joint", "fixed", parent, "tool0", P @ assembly.tool)
     add_segment(parent, P[:3, 3], (P @ assembly.tool)[:3, 3], 0.5 * radius, "rmms_base")
+    for link, bodies in carried.items():
+        link_elems[link].insert(0, _inertial_element(combine(bodies)))
 
     # links first, then joints, as URDF files usually read
     for child in list(robot):
