@@ -9,8 +9,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -321,14 +323,16 @@ def test_forked_child_after_a_threaded_batch_still_solves(compiled):
 
 def test_first_compile_is_announced_once_on_stderr(compiled, arms, monkeypatch, capsys):
     """Before numba compiles (no cached code), one line on stderr says so and names ``rmms ik --warm-up``."""
-    monkeypatch.setattr(compiled, "_cached", lambda fn: False)
-    monkeypatch.setattr(compiled, "_LOADED", set())
+    answers = iter([False])  # not cached before the first call, cached after it
+    monkeypatch.setattr(compiled, "is_cached", lambda: next(answers, True))
+    monkeypatch.setattr(compiled, "_LOADED", threading.Event())
     arm = arms["rmms_6dof"]
     target = fk(arm.dh, np.full(arm.n, 0.3))
     solve(arm.dh, target, None, IKOptions(), backend="numba")
     solve(arm.dh, target, None, IKOptions(), backend="numba")
     err = capsys.readouterr().err
     assert err.count("compiling the IK kernel with numba") == 1 and "rmms ik --warm-up" in err
+    assert "could not keep" not in err
 
 
 def test_warm_up_flag_compiles_and_exits_0(compiled):
@@ -338,19 +342,14 @@ def test_warm_up_flag_compiles_and_exits_0(compiled):
     assert "the IK kernel is compiled and cached" in out.stderr
 
 
-def test_functions_compiled_without_reference_counting_only_borrow_arrays(compiled):
-    """A kernel function outside compiled.OWNERS (compiled without numba's reference counting) neither allocates nor
-    calls a function that returns an array: such a reference would never be released (or released once too often)."""
-    from rmms_cli.ik import builds
+def test_the_entry_point_unpacks_the_arm_tuple_in_the_kernels_order(compiled):
+    """compiled._entry unpacks ``arm`` by position (to borrow its tables): its names are kernel.ARM_FIELDS, in order."""
+    from rmms_cli.ik import kernel
 
-    array_makers = {"new_floats", "new_matrix", "svd_of", "run_attempt"}  # the functions that return arrays
-    assert array_makers <= compiled.OWNERS
-    for module, names in builds.KERNEL:
-        for name in names:
-            if name in compiled.OWNERS:
-                continue
-            used = set(getattr(module, name).__code__.co_names)
-            assert not used & array_makers, f"{name} uses {sorted(used & array_makers)} but is not in compiled.OWNERS"
+    code = compiled._entry.__code__
+    assert code.co_varnames[: code.co_argcount] == ("targets", "q0s", "arm", "opts", "shift", "traces", "outs")
+    names = code.co_varnames[code.co_argcount: code.co_argcount + len(kernel.ARM_FIELDS)]
+    assert names == kernel.ARM_FIELDS
 
 
 LEAK_SCRIPT = r"""
@@ -381,8 +380,9 @@ print(after.alloc - before.alloc, after.free - before.free, after.mi_alloc - bef
 
 
 def test_compiled_kernel_releases_every_array_it_allocates(compiled, tmp_path):
-    """numba's allocation counters (NUMBA_NRT_STATS) balance over solves that take every path of the kernel: a
-    missing or extra reference count in the functions compiled without it would show as a leak or a double free."""
+    """numba's allocation counters (NUMBA_NRT_STATS) balance over solves that take every path of the kernel: every
+    work buffer it allocates is freed, and the borrowed views of the caller's arrays (compiled.borrow) allocate
+    nothing and free nothing."""
     script = tmp_path / "leak.py"
     script.write_text(LEAK_SCRIPT.format(path=str(ARM_PATHS["rmms_6dof"])))
     env = dict(os.environ, NUMBA_NRT_STATS="1")
@@ -423,3 +423,182 @@ def test_parallel_pieces_cover_every_target_once_and_stop_on_an_error(compiled):
     with pytest.raises(KeyboardInterrupt):
         compiled._parallel(failing, 10_000, 2)
     assert len(calls) < 50, "the worker went on after the calling thread stopped"
+
+
+# --------------------------------------------------------------------------- numba's cache, by public means
+
+
+def test_a_changed_kernel_source_names_another_cache_directory(compiled, monkeypatch):
+    """The fingerprint covers every file of the kernel (not only the file of the compiled entry point): a change of
+    any of them gives another fingerprint, hence another cache directory, where numba finds nothing and compiles."""
+    import inspect
+
+    from rmms_cli.ik import builds, kernel, kernel_linalg, options
+    from rmms_cli.kinematics import fk as fk_module
+
+    assert compiled._fingerprint() == compiled.FINGERPRINT  # the same sources: the same directory
+    real = inspect.getsource
+    for module in (kernel, kernel_linalg, fk_module, options, builds, compiled):
+        with monkeypatch.context() as mp:
+            mp.setattr(inspect, "getsource", lambda m, module=module: real(m) + ("\n# edited" if m is module else ""))
+            changed = compiled._fingerprint()
+        assert changed != compiled.FINGERPRINT, module.__name__
+        assert compiled.cache_dir(changed, "/c") != compiled.cache_dir(compiled.FINGERPRINT, "/c")
+    assert compiled.cache_dir("abc", "/c").parent == Path("/c")
+
+
+def test_numba_keeps_the_compiled_kernel_in_the_fingerprint_directory(compiled):
+    """After the first solve, numba's index file of the entry point is in compiled.CACHE_DIR (and is_cached says so)."""
+    assert compiled.FINGERPRINT in compiled.CACHE_DIR.name
+    assert list(compiled.CACHE_DIR.rglob("compiled._entry-*.nbi"))
+    assert compiled.is_cached()
+
+
+CACHE_SCRIPT = (
+    "import numba, sys\n"
+    "from rmms_cli.ik import compiled\n"
+    "print(compiled.CACHE_DIR, numba.config.CACHE_DIR or '-', compiled.is_cached(), compiled._LOADED.is_set())\n"
+)
+
+
+def test_a_users_numba_cache_dir_is_the_parent_and_stays_numbas_setting(tmp_path):
+    """NUMBA_CACHE_DIR set: the kernel's directory is inside it, and numba.config.CACHE_DIR is the user's again after
+    the import; not set: the directory is in the user's cache directory and numba's setting stays empty. Importing
+    compiles nothing, and a new directory holds no cached kernel."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    users = tmp_path / "numba-cache"
+    out = subprocess.run([sys.executable, "-c", CACHE_SCRIPT], capture_output=True, text=True, check=True, cwd=REPO,
+                         env={**env, "NUMBA_CACHE_DIR": str(users)})
+    where, setting, cached, loaded = out.stdout.split()
+    assert Path(where).parent == users and Path(where).name.startswith("rmms-ik-")
+    assert (setting, cached, loaded) == (str(users), "False", "False")
+    if sys.platform.startswith("linux"):
+        xdg = tmp_path / "xdg"
+        out = subprocess.run([sys.executable, "-c", CACHE_SCRIPT], capture_output=True, text=True, check=True, cwd=REPO,
+                             env={**env, "XDG_CACHE_HOME": str(xdg)})
+        where, setting, cached, loaded = out.stdout.split()
+        assert Path(where).parent == xdg / "rmms_cli"
+        assert (setting, cached, loaded) == ("-", "False", "False")
+
+
+def test_a_cache_directory_that_cannot_be_made_is_reported(compiled, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    problem = compiled._cache_problem(blocker / "cache")
+    assert problem is not None and re.match(r"^\w+Error: ", problem)
+    assert compiled._cache_problem(tmp_path / "fine" / "cache") is None
+
+
+# --------------------------------------------------------------------------- when the compiled backend cannot be used
+
+IK_ONE = ["ik", "configs/rmms_6dof.yaml", "--target", "0.3 0.1 0.4 180 0 0", "--method", "sr", "--json"]
+
+
+def _run_blocked(code: str, env_backend: str | None, path: Path | None = None) -> subprocess.CompletedProcess:
+    """Python code run with numba blocked (sys.modules['numba'] = None, as if not installed) or, with ``path``, with
+    a broken numba package first on sys.path (installed, but its import fails)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("RMMS_IK_BACKEND", "RMMS_NO_NUMBA")}
+    if env_backend is not None:
+        env["RMMS_IK_BACKEND"] = env_backend
+    head = f"import sys; sys.path.insert(0, {str(path)!r})\n" if path else "import sys; sys.modules['numba'] = None\n"
+    return subprocess.run([sys.executable, "-c", head + code], capture_output=True, text=True, cwd=REPO, env=env,
+                          timeout=300)
+
+
+def test_numba_asked_for_but_blocked_is_one_line_with_the_reason():
+    """RMMS_IK_BACKEND=numba without a usable numba: exit status 2 and one line that says why (the import error)."""
+    code = f"from rmms_cli.cli.main import main\nmain({IK_ONE!r})\n"
+    out = _run_blocked(code, "numba")
+    assert out.returncode == 2, out
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert lines[0].startswith("Error: ") and "numba backend was asked for" in lines[0]
+    assert "(ModuleNotFoundError: import of numba halted" in lines[0]
+    assert out.stdout == ""
+
+
+def test_a_plain_install_without_numba_says_nothing_of_it():
+    """numba not installed (blocked) and RMMS_IK_BACKEND unset: the numpy backend, not a word about compiled code."""
+    code = ("from rmms_cli import ik\nfrom rmms_cli.arm import load_arm\nfrom rmms_cli.kinematics.fk import fk\n"
+            "import numpy as np\narm = load_arm('configs/rmms_6dof.yaml')\n"
+            "T = fk(arm.dh, np.full(arm.n, 0.3))\n"
+            "print(ik.backend(), ik.solve_batch(arm.dh, np.repeat(T[None], 80, axis=0)), file=sys.stdout)\n")
+    out = _run_blocked(code, None)
+    assert out.returncode == 0, out
+    assert out.stdout.startswith("numpy ") and out.stderr == "", out
+
+
+def test_a_broken_numba_is_said_once_and_numpy_solves(tmp_path):
+    """numba installed but its import fails, RMMS_IK_BACKEND unset (auto): one note on stderr with the reason, however
+    often the backend is asked for; the solves run on numpy."""
+    (tmp_path / "numba").mkdir()
+    (tmp_path / "numba" / "__init__.py").write_text("raise ImportError('a broken numba, for the test')\n")
+    code = ("from rmms_cli import ik\nfrom rmms_cli.arm import load_arm\nfrom rmms_cli.kinematics.fk import fk\n"
+            "import numpy as np\narm = load_arm('configs/rmms_6dof.yaml')\n"
+            "T = fk(arm.dh, np.full(arm.n, 0.3))\n"
+            "rs = [ik.backend(), ik.backend(), ik.solve(arm.dh, T).converged, ik.solve_batch(arm.dh, T[None])[0].converged]\n"
+            "print(*rs)\n")
+    out = _run_blocked(code, None, tmp_path)
+    assert out.returncode == 0, out
+    assert out.stdout.split() == ["numpy", "numpy", "True", "True"]
+    assert out.stderr.splitlines() == [
+        "note: the compiled IK backend is not available (ImportError: a broken numba, for the test); using numpy"]
+
+
+def test_a_compile_error_is_said_once_and_numpy_takes_over(compiled, arms, monkeypatch, capsys):
+    """A failure of numba on the first compiled solve of the process (compile, or load of its cache): one note with
+    the reason, then the numpy backend for this solve and the next ones; asked for numba, an error that says why."""
+    from numba.core.errors import TypingError
+
+    from rmms_cli.errors import RmmsInputError
+
+    def failing(*args):
+        raise TypingError("Failed in nopython mode pipeline (for the test)\nmore lines")
+
+    arm = arms["rmms_6dof"]
+    target = fk(arm.dh, np.full(arm.n, 0.3))
+    monkeypatch.delenv(ik.BACKEND_ENV, raising=False)
+    monkeypatch.setattr(compiled, "ENTRY", failing)
+    monkeypatch.setattr(compiled, "_LOADED", threading.Event())
+    monkeypatch.setattr(ik, "_COMPILED", compiled)
+    monkeypatch.setattr(ik, "_WARNED", set())
+    capsys.readouterr()
+    assert solve(arm.dh, target, None, IKOptions()).converged
+    assert all(r.converged for r in solve_batch(arm.dh, np.repeat(target[None], 80, axis=0)))
+    assert ik.backend() == "numpy"
+    err = capsys.readouterr().err
+    assert err.splitlines() == ["note: the compiled IK backend is not available (TypingError: Failed in nopython mode "
+                                "pipeline (for the test)); using numpy"], err
+    monkeypatch.setattr(ik, "_COMPILED", compiled)
+    with pytest.raises(RmmsInputError, match=r"not available \(TypingError: Failed in nopython mode pipeline"):
+        solve(arm.dh, target, None, IKOptions(), backend="numba")
+
+
+# --------------------------------------------------------------------------- rmms --version
+
+
+VERSION_SCRIPT = (
+    "from rmms_cli.cli.main import main\n"
+    "try:\n    main(['--version'])\nexcept SystemExit as e:\n    assert not e.code, e.code\n"
+    "m = sys.modules.get('rmms_cli.ik.compiled')\n"
+    "print('compiled:', bool(m and m._LOADED.is_set()), file=sys.stderr)\n"
+)
+
+
+def test_version_names_the_ik_backend_without_compiling(compiled):
+    env = {k: v for k, v in os.environ.items() if k not in ("RMMS_IK_BACKEND", "RMMS_NO_NUMBA")}
+    runs = {}
+    for name, extra in (("auto", {}), ("numpy", {"RMMS_IK_BACKEND": "numpy"})):
+        runs[name] = subprocess.run([sys.executable, "-c", "import sys\n" + VERSION_SCRIPT], capture_output=True,
+                                    text=True, cwd=REPO, env={**env, **extra}, timeout=300)
+    runs["blocked"] = _run_blocked(VERSION_SCRIPT, None)
+    for out in runs.values():
+        assert out.returncode == 0 and out.stderr == "compiled: False\n", out
+    import numba
+
+    from rmms_cli import __version__
+
+    head = re.escape(f"rmms, version {__version__} (IK backend: ")
+    assert re.fullmatch(head + re.escape(f"numba {numba.__version__})") + "\n", runs["auto"].stdout)
+    assert re.fullmatch(head + r"numpy, as RMMS_IK_BACKEND asks\)\n", runs["numpy"].stdout)
+    assert re.fullmatch(head + r"numpy; pip install numba for the compiled one\)\n", runs["blocked"].stdout)

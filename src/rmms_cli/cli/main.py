@@ -81,8 +81,37 @@ class _LazyGroup(click.Group):
         raise click.exceptions.Exit(code)
 
 
+def _ik_backend() -> str:
+    """The IK backend that solves use (``rmms_cli.ik.backend``), for ``--version``: numba is imported, nothing compiled."""
+    from rmms_cli import ik
+    from rmms_cli.errors import RmmsInputError
+
+    try:
+        name = ik.backend()
+    except RmmsInputError as exc:
+        return f"IK backend: none, {exc}"
+    if name == "numba":
+        import numba
+
+        return f"IK backend: numba {numba.__version__}"
+    if ik.requested_backend()[0] == "numpy":
+        return f"IK backend: numpy, as {ik.BACKEND_ENV} asks"
+    if importlib.util.find_spec("numba") is not None:
+        return "IK backend: numpy; numba is installed but cannot be used"
+    return "IK backend: numpy; pip install numba for the compiled one"
+
+
+def _version(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
+    """``--version``: the version of rmms and its IK backend."""
+    if not value or ctx.resilient_parsing:
+        return
+    click.echo(f"rmms, version {__version__} ({_ik_backend()})")
+    ctx.exit()
+
+
 @click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="rmms")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True, callback=_version,
+              help="Show the version and exit.")
 def main() -> None:
     """Kinematics of reconfigurable modular manipulators (Kelmar & Khosla).
 

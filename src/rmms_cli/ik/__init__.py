@@ -177,6 +177,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import warnings
 
 import numpy as np
@@ -308,10 +309,8 @@ def solve(
     target = check_targets(world_T_target)
     check_gimbal(target, task_tuple(options.task))
     start = _start(dh, q0, None)
-    fast = _compiled(dh, backend)
-    if fast is not None:
-        result = fast.solve_one(dh, target[0], start, options)
-    else:
+    result = _on_compiled(dh, backend, "solve_one", target[0], start, options)
+    if result is None:
         from rmms_cli.ik.builds import solve_one_plain
 
         result = solve_one_plain(dh, target[0], start, options)
@@ -364,10 +363,8 @@ def solve_batch(
     start = _start(dh, q0, B)
     if B == 0:
         return []
-    fast = _compiled(dh, backend)
-    if fast is not None:
-        results = fast.solve_many(dh, targets, np.ascontiguousarray(start), options)
-    else:
+    results = _on_compiled(dh, backend, "solve_many", targets, np.ascontiguousarray(start), options)
+    if results is None:
         from rmms_cli.ik.vectorized import solve_many
 
         results = solve_many(dh, targets, start, options)
@@ -394,7 +391,9 @@ BACKEND_ENV = "RMMS_IK_BACKEND"
 NO_NUMBA_ENV = "RMMS_NO_NUMBA"
 #: Values of the ``backend`` argument of :func:`solve` and :func:`solve_batch` (and of RMMS_IK_BACKEND).
 BACKENDS = ("auto", "numpy", "numba")
-_COMPILED: object = None  # rmms_cli.ik.compiled once imported, False when it cannot be, None before the first try
+_COMPILED: object = None  # rmms_cli.ik.compiled once imported, False when it cannot be used, None before the first try
+_WHY = ""  # why it cannot be used, when _COMPILED is False
+_UNUSABLE_NOTE = "compiled-unusable"  # in _WARNED once the note is said (or needs no saying: numba is not installed)
 _WARNED: set[str] = set()
 
 
@@ -428,34 +427,79 @@ def requested_backend() -> tuple[str, bool]:
     return ("numba", False) if legacy == "0" else ("numpy", False)
 
 
-def _compiled_module():  # noqa: ANN202
-    """:mod:`rmms_cli.ik.compiled`, imported on first use, or None (numba missing or unusable)."""
+def _why(exc: BaseException) -> str:
+    """``"TypeName: first line of the message"`` of an exception, at most 200 characters (for a one-line note)."""
+    lines = str(exc).strip().splitlines()
+    text = f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def _unusable(why: str, strict: bool) -> None:
+    """The compiled backend cannot be used (why: one line): recorded; said once on stderr unless the caller insists
+    on numba (it raises an error that says why) or numba is not installed (a plain install: nothing to say)."""
+    global _COMPILED, _WHY
+    _COMPILED, _WHY = False, why
+    if not strict and _UNUSABLE_NOTE not in _WARNED:
+        _WARNED.add(_UNUSABLE_NOTE)
+        print(f"note: the compiled IK backend is not available ({why}); using numpy", file=sys.stderr, flush=True)
+
+
+def _compiled_module(strict: bool = False):  # noqa: ANN202
+    """:mod:`rmms_cli.ik.compiled`, imported on first use, or None (numba not installed, or not importable)."""
     global _COMPILED
     if _COMPILED is None:
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings():  # numba's own warnings on import (deprecations) are not the user's business
                 warnings.simplefilter("ignore")
                 from rmms_cli.ik import compiled
+        except ImportError as exc:
+            if isinstance(exc, ModuleNotFoundError) and exc.name == "numba":  # not installed: the numpy backend, quietly
+                _WARNED.add(_UNUSABLE_NOTE)
+            _unusable(_why(exc), strict)
+        else:
             _COMPILED = compiled
-        except Exception:  # noqa: BLE001 - no numba, a broken install, or no place for its cache: numpy path
-            _COMPILED = False
+    elif _COMPILED is False and _WHY:
+        _unusable(_WHY, strict)
     return _COMPILED or None
 
 
-def _compiled(dh: DHTable, backend: str = "auto"):  # noqa: ANN202
-    """The compiled module for this call, or None (the numpy backend)."""
+def _not_available(source: str) -> RmmsInputError:
+    return RmmsInputError(f"the numba backend was asked for but is not available ({_WHY or 'numba is not installed'}); pip install numba, or from "
+                          "a clone of rmms: pip install '.[fast]'", source=source)
+
+
+def _compiled(dh: DHTable, backend: str = "auto") -> tuple[object, bool]:
+    """The compiled module for this call, or None (the numpy backend), and whether the caller insists on it."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if dh.n_joints == 0:
-        return None
+        return None, False
     choice, strict = (backend, True) if backend != "auto" else requested_backend()
     if choice == "numpy":
+        return None, False
+    strict = strict and choice == "numba"
+    module = _compiled_module(strict)
+    if module is None and strict:
+        raise _not_available(BACKEND_ENV if backend == "auto" else "backend")
+    return module, strict
+
+
+def _on_compiled(dh: DHTable, backend: str, function: str, *args: object):  # noqa: ANN202
+    """``compiled.<function>(dh, *args)`` when this call runs on the compiled backend, else None (the numpy backend).
+
+    A compile or cache error of numba on the first solve of the process (compiled.Unavailable) is said once on
+    stderr and the numpy backend takes over, or, when the caller insists on numba, raised as an RmmsInputError.
+    """
+    module, strict = _compiled(dh, backend)
+    if module is None:
         return None
-    module = _compiled_module()
-    if module is None and choice == "numba" and strict:
-        raise RmmsInputError("the numba backend was asked for but numba is not installed or not usable "
-                             "(pip install numba, or from a clone of rmms: pip install '.[fast]')", source=BACKEND_ENV if backend == "auto" else "backend")
-    return module
+    try:
+        return getattr(module, function)(dh, *args)
+    except module.Unavailable as exc:  # type: ignore[attr-defined]
+        _unusable(str(exc), strict)
+        if strict:
+            raise _not_available(BACKEND_ENV if backend == "auto" else "backend") from exc
+        return None
 
 
 def backend() -> str:
@@ -463,14 +507,19 @@ def backend() -> str:
 
     Asking imports numba when the environment allows it (not the compiled code,
     which is loaded or compiled on the first solve).
+
+    Raises
+    ------
+    RmmsInputError
+        RMMS_IK_BACKEND=numba, and the compiled backend is not available (the message says why).
     """
     choice, strict = requested_backend()
     if choice == "numpy":
         return "numpy"
-    module = _compiled_module()
-    if module is None and choice == "numba" and strict:
-        raise RmmsInputError("the numba backend was asked for but numba is not installed or not usable "
-                             "(pip install numba, or from a clone of rmms: pip install '.[fast]')", source=BACKEND_ENV)
+    strict = strict and choice == "numba"
+    module = _compiled_module(strict)
+    if module is None and strict:
+        raise _not_available(BACKEND_ENV)
     return "numba" if module is not None else "numpy"
 
 

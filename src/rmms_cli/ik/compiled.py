@@ -15,11 +15,38 @@ thread and ``numba.get_num_threads() - 1`` worker threads take one at a time
 (the compiled code releases the GIL); each target gets exactly what it gets
 alone (the targets are independent).
 
-numba's on-disk cache keys a function on its own source file; the kernel
-spans several files (and the constants of :mod:`rmms_cli.ik.options` are
-frozen into the machine code), so the cache index of every function also
-holds :data:`FINGERPRINT`, a hash of all of them: editing any of them
-recompiles.
+Speed, with numba's public options only
+---------------------------------------
+numba counts references to every array a compiled function is given (an
+atomic increment on entry and a decrement on exit); the kernel passes its
+arrays down a deep tree of small functions, and those counts cost 20-40 % of a
+solve. Two things remove most of them:
+
+* every kernel function is compiled with ``forceinline=True``, so that the whole
+  kernel is one function under :data:`ENTRY`, where numba's reference-count
+  pruning sees an increment and its decrement together and drops the pair;
+* the arrays that come from Python (targets, starts, the arm's tables, the
+  shift, the result rows and traces) reach the kernel as views made by
+  ``numba.carray`` over their memory (:func:`borrow`), which numba does not
+  count references of. They are the caller's: :func:`run` holds them for the
+  whole call, and the kernel writes into the outputs and returns nothing.
+
+The work buffers that the kernel allocates (``new_floats``, ``new_matrix``)
+are numba arrays as usual, freed when a target is done (numba's allocation
+counters, ``NUMBA_NRT_STATS``, balance: tests/ik/test_compiled.py).
+
+The on-disk cache
+-----------------
+numba keys its cache of a function on that function's own source file; the
+kernel spans several files, and the constants of :mod:`rmms_cli.ik.options`
+are frozen into the machine code. So the cache lives in a directory of its
+own, :data:`CACHE_DIR`, named by :data:`FINGERPRINT` (a hash of all those
+sources, of numba's version and of Python's): editing any of them names
+another directory, and the next solve compiles. The directory is inside the
+one a user gave numba (``NUMBA_CACHE_DIR``, i.e. ``numba.config.CACHE_DIR``),
+else inside the user's cache directory (``~/.cache/rmms_cli`` on Linux);
+``numba.config.CACHE_DIR`` points at it while :data:`ENTRY` is made (numba
+reads it then) and is set back afterwards.
 """
 
 from __future__ import annotations
@@ -30,60 +57,95 @@ import inspect
 import itertools
 import os
 import sys
+import tempfile
 import threading
 import time
 import warnings
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numba
 import numpy as np
+from numba import types
+from numba.extending import intrinsic
 
 from rmms_cli.dh.table import DHTable
-from rmms_cli.ik import builds, kernel, kernel_linalg
+from rmms_cli.ik import _why, builds, kernel, kernel_linalg
 from rmms_cli.ik import options as options_module
 from rmms_cli.ik.options import IKOptions, IKResult, failure_message, seed_of
 from rmms_cli.kinematics import fk
+
+
+class Unavailable(RuntimeError):
+    """The compiled kernel could not be compiled or loaded from numba's cache; the message says why, in one line."""
 
 
 def _fingerprint() -> str:
     digest = hashlib.sha256()
     for module in (kernel, kernel_linalg, fk, options_module, builds, sys.modules[__name__]):  # this one: the flags
         digest.update(inspect.getsource(module).encode())
-    digest.update(numba.__version__.encode())
+    digest.update(f"numba {numba.__version__} {sys.implementation.cache_tag}{getattr(sys, 'abiflags', '')}".encode())
     return digest.hexdigest()[:16]
 
 
-#: Hash of every source the compiled code depends on (part of numba's cache key).
+#: Hash of every source the compiled code depends on, of numba's version and of Python's (names :data:`CACHE_DIR`).
 FINGERPRINT = _fingerprint()
 
 
-def _enable_cache(dispatcher: object) -> object:
-    """numba's on-disk cache for a dispatcher, keyed also on :data:`FINGERPRINT` (see the module docstring)."""
+def _user_cache_home() -> Path:
+    """The platform's cache directory of the user: %LOCALAPPDATA%, ~/Library/Caches, $XDG_CACHE_HOME or ~/.cache."""
+    if sys.platform == "win32":
+        local = os.environ.get("LOCALAPPDATA")
+        return Path(local) if local else Path.home() / "AppData" / "Local"
+    if sys.platform == "darwin":
+        return Path.home() / "Library" / "Caches"
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    return Path(xdg) if os.path.isabs(xdg) else Path.home() / ".cache"
+
+
+def cache_dir(fingerprint: str, parent: str = "") -> Path:
+    """The directory of numba's cache of the kernel of a fingerprint.
+
+    Parameters
+    ----------
+    fingerprint
+        :data:`FINGERPRINT` (or another, to ask where it would be).
+    parent
+        The user's ``NUMBA_CACHE_DIR`` (``numba.config.CACHE_DIR``); empty: the user's cache directory + ``rmms_cli``.
+
+    Returns
+    -------
+    Path
+        ``<parent>/rmms-ik-<fingerprint>``.
+    """
+    root = Path(parent) if parent else _user_cache_home() / "rmms_cli"
+    return root / f"rmms-ik-{fingerprint}"
+
+
+_numba_config: Any = numba.config  # its settings are made at run time, from the environment (no static types)
+#: Where numba keeps the compiled kernel (see the module docstring).
+CACHE_DIR = cache_dir(FINGERPRINT, _numba_config.CACHE_DIR)
+
+
+def _cache_problem(path: Path) -> str | None:
+    """None if numba can keep its cache in path (made if missing), else why not (one line)."""
     try:
-        from numba.core.caching import FunctionCache
-
-        class _KernelCache(FunctionCache):
-            def _index_key(self, sig, codegen):  # noqa: ANN001, ANN202
-                return (*super()._index_key(sig, codegen), FINGERPRINT)
-
-        dispatcher._cache = _KernelCache(dispatcher.py_func)  # type: ignore[attr-defined]
-    except Exception:  # noqa: BLE001 - another numba layout, or no writable cache directory: compile every run
-        pass
-    return dispatcher
+        path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()  # numba's own test of a cache directory
+    except OSError as exc:
+        return _why(exc)
+    return None
 
 
-#: The kernel functions that own arrays: they allocate work buffers or return arrays to their callers, and are
-#: compiled with numba's reference counting (NRT). The others only borrow the arrays that their callers own and
-#: are compiled without it: with it, every call increfs and decrefs each array argument (an atomic operation,
-#: contended when threads share the arm's tables), which was a third of the kernel's time.
-OWNERS = frozenset({"new_floats", "new_matrix", "svd_of", "svd_direction", "manipulability", "run_attempt", "solve_target",
-                    "solve_targets"})
+_CACHE_PROBLEM = _cache_problem(CACHE_DIR)
 
 
-def _njit(name: str, fn: object) -> object:
-    # Every flag explicit: numba gives a callee the flags its first caller had for those it leaves unset.
-    owner = name in OWNERS
-    return _enable_cache(numba.njit(nogil=True, _nrt=owner, forceinline=not owner)(fn))
+def _kernel_njit(name: str, fn: Callable) -> Callable:
+    """A kernel function compiled to be inlined into its callers (every flag explicit: numba gives a callee the
+    flags of its first caller for those it leaves unset)."""
+    del name
+    return numba.njit(nogil=True, forceinline=True, cache=False)(fn)
 
 
 def _new_floats(n):  # noqa: ANN001, ANN202
@@ -96,9 +158,55 @@ def _new_matrix(rows, cols):  # noqa: ANN001, ANN202
 
 #: The kernel compiled: every function of builds.KERNEL by name, as numba dispatchers.
 COMPILED = builds.build(
-    decorate=_njit,
-    extra={"new_floats": _njit("new_floats", _new_floats), "new_matrix": _njit("new_matrix", _new_matrix)},
+    decorate=_kernel_njit,
+    extra={"new_floats": _kernel_njit("new_floats", _new_floats), "new_matrix": _kernel_njit("new_matrix", _new_matrix)},
 )
+_solve_targets = COMPILED.solve_targets
+
+
+@intrinsic
+def _pointer(typingctx, address, like):  # noqa: ANN001, ANN202 - numba's signature of an intrinsic
+    """The integer ``address`` as a pointer to elements of the array type of ``like`` (numba.extending.intrinsic,
+    as in numba's own example of one)."""
+    if not (isinstance(address, types.Integer) and isinstance(like, types.Array) and like.layout == "C"):
+        return None  # numba: no implementation for these types (a borrowed view is of a C-contiguous array only)
+    signature = types.CPointer(like.dtype)(address, like)
+
+    def codegen(context, builder, sig, args):  # noqa: ANN001, ANN202
+        return builder.inttoptr(args[0], context.get_value_type(sig.return_type))
+
+    return signature, codegen
+
+
+@numba.njit(nogil=True, forceinline=True, cache=False)
+def borrow(a):  # noqa: ANN001, ANN201
+    """A view of the C-contiguous array ``a`` that numba does not count references of: ``numba.carray`` over its
+    memory. ``a`` must outlive the view (the kernel's inputs and outputs: the caller holds them)."""
+    return numba.carray(_pointer(a.ctypes.data, a), a.shape)
+
+
+def _entry(targets, q0s, arm, opts, shift, traces, outs):  # noqa: ANN001, ANN202
+    """:func:`rmms_cli.ik.kernel.solve_targets` on borrowed views (:func:`borrow`) of the arrays from Python."""
+    n, m, modified, euler, scale, joints, limits, starts, base, tool, rows, nudge = arm  # kernel.ARM_FIELDS
+    view = (n, m, modified, euler, scale, borrow(joints), borrow(limits), borrow(starts), base, tool, borrow(rows),
+            nudge)
+    _solve_targets(borrow(targets), borrow(q0s), view, opts, borrow(shift), borrow(traces), borrow(outs))
+
+
+def _entry_point() -> Callable:
+    """:func:`_entry` compiled, with numba's cache in :data:`CACHE_DIR` (without a cache if it cannot be written)."""
+    if _CACHE_PROBLEM is not None:
+        return numba.njit(nogil=True, forceinline=False, cache=False)(_entry)
+    users = _numba_config.CACHE_DIR
+    _numba_config.CACHE_DIR = str(CACHE_DIR)  # read when the dispatcher is made (its cache locator)
+    try:
+        return numba.njit(nogil=True, forceinline=False, cache=True)(_entry)
+    finally:
+        _numba_config.CACHE_DIR = users
+
+
+#: The compiled entry point: ``ENTRY(targets (B, 16), q0s (B, N), arm, opts, shift (N,), traces, outs)``.
+ENTRY = _entry_point()
 
 #: Batches of at least this many targets run on several threads (when numba.get_num_threads() > 1).
 PARALLEL_MIN_TARGETS = 64
@@ -110,40 +218,57 @@ SERIAL_PIECE = 4096
 _POOL: concurrent.futures.ThreadPoolExecutor | None = None
 _POOL_KEY: tuple[int, int] | None = None  # (process id, workers): a forked child makes its own pool
 _POOL_LOCK = threading.Lock()
-_LOADED: set[str] = set()
+_LOADED = threading.Event()  # ENTRY compiled or loaded in this process
 _LOAD_LOCK = threading.Lock()
 #: Said on stderr before the first compile of a process (once); None keeps quiet.
 NOTICE = "compiling the IK kernel with numba (once per installation, about a minute; `rmms ik --warm-up` does it ahead)"
 
 
-def _cached(dispatcher: object) -> bool:
-    """Whether numba's cache holds compiled code of this dispatcher (a load, not a compile)."""
-    try:
-        cache = dispatcher._cache  # type: ignore[attr-defined]
-        index = cache._cache_file._load_index()
-        return any(isinstance(key, tuple) and key and key[-1] == FINGERPRINT for key in index)
-    except Exception:  # noqa: BLE001
-        return False
-
-
 def is_cached() -> bool:
-    """Whether numba's on-disk cache holds the compiled entry point (the next solve loads it, in about a second)."""
-    return _cached(COMPILED.solve_targets)
+    """Whether numba's cache holds the compiled entry point (the next solve loads it, in about a second): whether
+    :data:`CACHE_DIR` holds an index file of numba's (``*.nbi``)."""
+    return _CACHE_PROBLEM is None and any(CACHE_DIR.rglob("*.nbi"))
 
 
-def _call(fn: object, args: tuple, quiet: bool = False) -> None:
-    """fn(*args); the first call of each function (compile or cache load) keeps numba's warnings quiet."""
-    name = fn.__name__  # type: ignore[attr-defined]
-    if name in _LOADED:
-        fn(*args)  # type: ignore[operator]
+def _first_call(args: tuple, quiet: bool) -> None:
+    """ENTRY(*args) for the first time in this process: numba compiles it, or loads it from its cache.
+
+    Raises
+    ------
+    Unavailable
+        If numba fails to compile or load it (any exception of numba's, said in one line).
+    """
+    cached = is_cached()
+    if not quiet and NOTICE and not cached:
+        print(f"rmms: {NOTICE}", file=sys.stderr, flush=True)
+    with warnings.catch_warnings(record=True) as seen:  # numba's warnings while compiling: one line below if it matters
+        warnings.simplefilter("always")
+        try:
+            ENTRY(*args)
+        except Exception as exc:  # numba's compile or cache error, of any type: rmms_cli.ik says it and uses numpy
+            raise Unavailable(_why(exc)) from exc
+    if cached:
         return
-    with _LOAD_LOCK:
-        if not quiet and NOTICE and not _cached(fn):
-            print(f"rmms: {NOTICE}", file=sys.stderr, flush=True)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            fn(*args)  # type: ignore[operator]
-        _LOADED.add(name)
+    if _CACHE_PROBLEM is not None:
+        why = _CACHE_PROBLEM
+    elif not is_cached():
+        message = seen[0].message if seen else None
+        why = _why(message) if isinstance(message, Warning) else "numba wrote no index file"
+    else:
+        return
+    print(f"note: numba could not keep the compiled IK kernel in {CACHE_DIR} ({why}); it is compiled again in every "
+          "process (NUMBA_CACHE_DIR names another place)", file=sys.stderr, flush=True)
+
+
+def _call(args: tuple, quiet: bool = False) -> None:
+    """ENTRY(*args); the first call of the process compiles or loads it (:func:`_first_call`), once."""
+    if not _LOADED.is_set():
+        with _LOAD_LOCK:
+            if not _LOADED.is_set():
+                _first_call(args, quiet)
+                _LOADED.set()
+                return
+    ENTRY(*args)
 
 
 def _buffers(options: IKOptions, n: int, B: int) -> tuple[np.ndarray, np.ndarray]:
@@ -202,17 +327,16 @@ def run(dh: DHTable, targets: np.ndarray, q_starts: np.ndarray, options: IKOptio
     flat = np.ascontiguousarray(np.asarray(targets, dtype=float).reshape(B, 16))
     q_starts = np.ascontiguousarray(q_starts, dtype=float)
     traces, outs = _buffers(options, n, B)
-    fn = COMPILED.solve_targets
 
     def solve(a: int, b: int) -> None:
-        _call(fn, (flat[a:b], q_starts[a:b], arm, opts, shift, traces[a:b], outs[a:b]), quiet)
+        _call((flat[a:b], q_starts[a:b], arm, opts, shift, traces[a:b], outs[a:b]), quiet)
 
     threads = min(numba.get_num_threads(), B // (PARALLEL_MIN_TARGETS // 2)) if B >= PARALLEL_MIN_TARGETS else 1
     if threads < 2:
         for a in range(0, B, SERIAL_PIECE):
             solve(a, min(a + SERIAL_PIECE, B))
         return outs, traces
-    first = 0 if fn.__name__ in _LOADED else 1  # the first call compiles or loads, once, in this thread
+    first = 0 if _LOADED.is_set() else 1  # the first call compiles or loads, once, in this thread
     if first:
         solve(0, 1)
     _parallel(lambda a, b: solve(first + a, first + b), B - first, threads)
@@ -224,9 +348,8 @@ def solve_one(dh: DHTable, target: np.ndarray, start: np.ndarray, options: IKOpt
     packed = builds.packed_for(dh, options.task)
     n = packed.n
     traces, outs = _buffers(options, n, 1)
-    _call(COMPILED.solve_targets, (np.ascontiguousarray(target, dtype=float).reshape(1, 16),
-                                   np.ascontiguousarray(start, dtype=float).reshape(1, n), packed.arrays,
-                                   builds.pack_options(options), packed.shift(seed_of(options)), traces, outs))
+    _call((np.ascontiguousarray(target, dtype=float).reshape(1, 16), np.ascontiguousarray(start, dtype=float).reshape(1, n),
+           packed.arrays, builds.pack_options(options), packed.shift(seed_of(options)), traces, outs))
     return builds.result_from_row(outs[0], n, options, traces[0])
 
 
@@ -248,7 +371,8 @@ def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IK
 
 
 def warm_up(quiet: bool = True) -> float:
-    """Compile (or load from numba's cache) both entry points now, on a tiny 2-joint arm; returns the seconds it took."""
+    """Compile (or load from numba's cache) the entry point now, and run a tiny 2-joint arm on one thread and on
+    several; returns the seconds it took."""
     t0 = time.perf_counter()
     eye = np.eye(4)
     dh = DHTable(name="warm-up", prismatic=np.array([False, True]), theta=np.zeros(2), d=np.array([0.1, 0.0]),
