@@ -15,6 +15,7 @@ from rmms_cli.cli.common import (
     console,
     echo_json,
     flag_errors,
+    fmt_number,
     joint_values_option,
     limit_violations,
     load_arm,
@@ -112,7 +113,7 @@ def _print(arm: Arm, q: np.ndarray, tau: np.ndarray, effort: np.ndarray, load: n
         unit = _unit(arm, j)
         limit = f"{_fmt(effort[j])} {unit}" if math.isfinite(effort[j]) else "-"
         share = f"{100.0 * load[j]:.1f}" if math.isfinite(load[j]) else "-"
-        table.add_row(str(j + 1), arm.chain.joint_names[j], f"{_fmt(tau[j])} {unit}", limit, share)
+        table.add_row(str(j + 1), arm.chain.joint_names[j], f"{fmt_number(tau[j], 4)} {unit}", limit, share)
     print_table(out, table)
     known = np.isfinite(load)
     if over:
