@@ -210,7 +210,7 @@ class ColumnLayout:
             self._template = ", ".join(parts) + "}\n"
         self._prefix = re.compile(rf'\{{"{re.escape(key_name)}": (\d+), "{re.escape(digest_name)}": "([0-9a-f]{{16}})"')
         self._tokens = [f', "{f.key}": ' for f in self.fields]
-        self._counted = [(k, f) for k, f in enumerate(self.fields) if f.count]
+        self._counted = [(k, f.key, f.count) for k, f in enumerate(self.fields) if f.count]
         offset = 2
         self._csv_pos = []
         for f in self.fields:
@@ -270,12 +270,12 @@ class ColumnLayout:
         if not _HEX16.match(cells[1]):
             raise ValueError(f"{self.digest_name!r} is not 16 hexadecimal digits")
         counts: dict[str, int] = {}
-        for k, f in self._counted:
+        for k, key, count in self._counted:
             cell = cells[self._csv_pos[k]]
             if cell not in ("true", "false"):
-                raise ValueError(f"{f.key!r} is {cell!r}")
+                raise ValueError(f"{key!r} is {cell!r}")
             if cell == "false":
-                counts[f.count] = 1
+                counts[count] = 1
         return DoneLine(int(cells[0]), cells[1], counts)
 
     def partial_ok(self, text: str) -> bool:
@@ -291,9 +291,7 @@ class ColumnLayout:
 
 def _lock(fd: int) -> str | None:
     """Take an exclusive, non-blocking lock on an open file: None when taken, ``"busy"``, or why locking is not possible."""
-    try:
-        import fcntl
-    except ImportError:  # Windows
+    if sys.platform == "win32":
         import msvcrt
 
         here = os.lseek(fd, 0, os.SEEK_CUR)
@@ -305,6 +303,8 @@ def _lock(fd: int) -> str | None:
             return "busy" if exc.errno in (errno.EACCES, errno.EDEADLK) else (exc.strerror or str(exc))
         finally:
             os.lseek(fd, here, os.SEEK_SET)
+    import fcntl
+
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         return None

@@ -24,9 +24,12 @@ import collections
 import os
 import signal
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rmms_cli.errors import RmmsInputError
+
+if TYPE_CHECKING:
+    import concurrent.futures
 
 _PROBLEM: Any = None
 
@@ -91,7 +94,7 @@ class ProcessExecutor:
 
     def __init__(self, workers: int) -> None:
         self.workers = int(workers)
-        self._pool = None
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
         self._pending: set = set()
 
     def start(self, problem: Any) -> None:
@@ -106,6 +109,8 @@ class ProcessExecutor:
         )
 
     def submit(self, fn: Callable, *args: Any) -> Any:
+        if self._pool is None:
+            raise RuntimeError("submit before start")
         fut = self._pool.submit(_call, fn, *args)
         self._pending.add(fut)
         return fut
@@ -201,5 +206,5 @@ class DaskExecutor:
         if self._own:
             try:
                 self.client.close()
-            except Exception:  # noqa: BLE001
+            except Exception:  # noqa: BLE001 - closing a client of a cluster that may be gone
                 pass

@@ -53,17 +53,19 @@ def sequence_json(problem: SearchProblem, code: Sequence[int]) -> list[dict]:
 def to_record(problem: SearchProblem, code: Sequence[int], result: ArmResult, duplicates: int) -> dict:
     """The JSON object of an evaluated arm, shown with the sequence ``code``."""
     s = problem.space.structure(code)
+    joints, modules, length = s["joints"], s["modules"], s["length"]
+    assert joints is not None and modules is not None and length is not None  # known for every sequence
     bound = None
     if result.status != SCORED and result.bound is not None:
         bound = {k: _num(result.bound[k]) for k in ("reach", "manipulability", "margin")}
     return {
         "sequence": sequence_json(problem, code),
-        "joints": int(s["joints"]),
-        "modules": int(s["modules"]),
+        "joints": int(joints),
+        "modules": int(modules),
         "reach": _num(result.reach),
         "manipulability": _num(result.manipulability),
         "margin": _num(result.margin),
-        "length": float(s["length"]),
+        "length": float(length),
         "mass": _num(s["mass"]),
         "duplicates": int(duplicates),
         "status": result.status,

@@ -321,7 +321,7 @@ class Search:
             else:
                 todo.append(arm)
         for arm in kept:
-            self._count(arm, arm.result)
+            self._count(arm, self._result(arm))
             self.stats.kept += 1
         if not fixed_bar:
             for arm in kept:
@@ -373,6 +373,13 @@ class Search:
         if self._best is None or (key, order_key(arm.code)) < (self.key(self._best), order_key(self._best.code)):
             self._best = arm
 
+    @staticmethod
+    def _result(arm: Arm) -> ArmResult:
+        """The result of an arm that has been evaluated (or read back)."""
+        if arm.result is None:
+            raise AssertionError(f"arm {arm.code} has no result yet")
+        return arm.result
+
     def _count(self, arm: Arm, res: ArmResult) -> None:
         s = self.stats
         s.evaluated += 1
@@ -396,7 +403,7 @@ class Search:
             return "-"
         from rmms_cli.design.objectives import format_value
 
-        vals = arm.result.values(self.problem.space.structure(arm.code))
+        vals = self._result(arm).values(self.problem.space.structure(arm.code))
         parts = [f"{k} {format_value(k, vals.get(k))}" for k in self.problem.objective]
         return f"{self.problem.compact(arm.code)} ({', '.join(parts)})"
 

@@ -26,7 +26,7 @@ import random
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -61,7 +61,7 @@ MAX_PARAM_COMBINATIONS = 256
 #: Module options of a space: every module of ``space.modules``, a parametric one once per combination.
 MAX_SPACE_OPTIONS = 1024
 #: Default IK settings of a search (the ``ik`` section): the defaults of ``rmms ik``.
-DEFAULT_IK = {"restarts": 50, "max_iter": 50, "eps": None, "method": "sr", "analytic": True}
+DEFAULT_IK: dict[str, Any] = {"restarts": 50, "max_iter": 50, "eps": None, "method": "sr", "analytic": True}
 
 _SEARCH_KEYS = {"name", "description", "catalog", "modules", "units", "base", "tool", "task", "space", "objective", "ik"}
 _TASK_KEYS = {"targets", "task"}
@@ -268,11 +268,12 @@ class SearchSpace:
         S = len(self.sigmas)
         opts = [self.options[e // S] for e in code]
         masses = [o.mass for o in opts]
+        known = [m for m in masses if m is not None]
         return {
             "modules": float(len(opts)),
             "joints": float(sum(o.is_joint for o in opts)),
             "length": float(sum(o.length for o in opts)),
-            "mass": float(sum(masses)) if all(m is not None for m in masses) else None,
+            "mass": float(sum(known)) if len(known) == len(masses) else None,
         }
 
 
@@ -550,7 +551,7 @@ def _read_params(ctx: SchemaContext, value: Any, modules: dict[str, CatalogEntry
         if combos > MAX_PARAM_COMBINATIONS:
             raise ctx.error("space.params", f"module {name!r} has {combos} combinations of parameter values, "
                             f"more than the limit of {MAX_PARAM_COMBINATIONS}")
-        order = list(modules[name].defaults)  # type: ignore[union-attr]
+        order = list(cast(ParametricModule, modules[name]).defaults)  # only parametric modules get here
         out[name] = {k: swept[k] for k in sorted(swept, key=order.index)}
     return out
 
@@ -594,7 +595,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
     ctx = SchemaContext(source, length_scale, angle_scale, doc)
     base_dir = Path(source).parent
 
-    modules: dict[str, Module] = {}
+    modules: dict[str, CatalogEntry] = {}
     catalog_path = None
     if data.get("catalog") is not None:
         rel = ctx.string(data["catalog"], "catalog")

@@ -66,7 +66,9 @@ def capable_first(search: Search, arms: list[Arm]) -> list[Arm]:
 
     def key(arm: Arm) -> tuple:
         s = space.structure(arm.code)
-        return (-s["joints"], -round(s["length"], 9), arm.index)
+        joints, length = s["joints"], s["length"]
+        assert joints is not None and length is not None  # every sequence has them
+        return (-joints, -round(length, 9), arm.index)
 
     return sorted(arms, key=key)
 

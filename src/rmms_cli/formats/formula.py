@@ -77,7 +77,9 @@ def _tokens(text: str, allow_params: bool, what: str) -> list[tuple[str, str | f
         m = _TOKEN.match(text, pos)
         if m is None:
             raise RmmsInputError(f"{what} {_shown(text)}: unexpected character {text[pos]!r} at character {pos + 1}")
-        start = m.start(m.lastgroup)  # type: ignore[arg-type]
+        group = m.lastgroup
+        assert group is not None  # every alternative of _TOKEN is a named group
+        start = m.start(group)
         if m.lastgroup == "num":
             if m.end() < n and _WORD.match(text, m.end()):
                 raise RmmsInputError(f"{what} {_shown(text)}: {text[start:m.end() + 1]!r} at character {start + 1} is not a number")
@@ -185,7 +187,7 @@ class _Parser:
 
     def sum(self) -> None:
         self.product()
-        while self.peek()[0] == "op" and self.peek()[1] in "+-":
+        while self.peek()[0] == "op" and self.peek()[1] in ("+", "-"):
             op = self.tokens[self.i][1]
             self.i += 1
             self.product()
@@ -193,7 +195,7 @@ class _Parser:
 
     def product(self) -> None:
         self.unary()
-        while self.peek()[0] == "op" and self.peek()[1] in "*/":
+        while self.peek()[0] == "op" and self.peek()[1] in ("*", "/"):
             op = self.tokens[self.i][1]
             self.i += 1
             self.unary()
@@ -201,7 +203,7 @@ class _Parser:
 
     def unary(self) -> None:
         kind, value, _ = self.peek()
-        if kind == "op" and value in "+-":
+        if kind == "op" and value in ("+", "-"):
             self.i += 1
             self.nest()
             self.unary()

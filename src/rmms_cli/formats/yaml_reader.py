@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 import re
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 import yaml.constructor
@@ -62,12 +62,18 @@ class _Positioned:
     """
 
     __slots__ = ()
+    _pos: int  # (line << 24) | column, a slot of each node class
 
-    @property
-    def start_mark(self) -> _Positioned:
-        return self
+    if TYPE_CHECKING:  # Node's attributes, as the type checker sees them (here: read-only, the node itself)
+        start_mark: Any
+        end_mark: Any
+    else:
 
-    end_mark = start_mark
+        @property
+        def start_mark(self) -> _Positioned:
+            return self
+
+        end_mark = start_mark
 
     @property
     def line(self) -> int:
@@ -112,6 +118,14 @@ class _Composer:
     """
 
     node_limit = MAX_YAML_NODES
+
+    if TYPE_CHECKING:  # given by the parser and the resolver that a loader mixes in
+        def get_event(self) -> Any: ...
+        def peek_event(self) -> Any: ...
+        def check_event(self, *choices: Any) -> bool: ...
+        def descend_resolver(self, current_node: Any, current_index: Any) -> None: ...
+        def ascend_resolver(self) -> None: ...
+        def resolve(self, kind: Any, value: Any, implicit: Any) -> Any: ...
 
     def _compose_init(self) -> None:
         self.anchors: dict[str, Node] = {}
@@ -218,6 +232,8 @@ class _Constructor(yaml.constructor.SafeConstructor):
     duplicate.
     """
 
+    _merged: dict[int, int]  # id of a flattened mapping -> how many of its pairs were merged in (made on first use)
+
     def flatten_mapping(self, node: MappingNode) -> None:
         merged = getattr(self, "_merged", None)
         if merged is None:
@@ -247,7 +263,7 @@ def _construct_mapping(loader: _Constructor, node: MappingNode, deep: bool = Fal
     return out
 
 
-_Constructor.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_Constructor.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)  # type: ignore[type-var]  # types-PyYAML: stock loaders only
 
 #: Longest integer read (digits): far above every bound, and below Python's 4300-digit conversion limit (whose error would be shown).
 _MAX_INT_DIGITS = 4000
@@ -260,7 +276,7 @@ def _construct_int(loader: _Constructor, node: ScalarNode) -> int:
     return yaml.constructor.SafeConstructor.construct_yaml_int(loader, node)
 
 
-_Constructor.add_constructor("tag:yaml.org,2002:int", _construct_int)
+_Constructor.add_constructor("tag:yaml.org,2002:int", _construct_int)  # type: ignore[type-var]  # types-PyYAML: stock loaders only
 
 
 class _Resolver(yaml.resolver.Resolver):
@@ -287,13 +303,13 @@ class _PyLoader(_Composer, yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser
 
 _LOADERS: dict[str, type] = {"python": _PyLoader}
 if getattr(yaml, "__with_libyaml__", False):  # pragma: no branch
-    import yaml.cyaml
+    from yaml._yaml import CParser  # what yaml.cyaml's loaders are made of
 
-    class _CLoader(_Composer, yaml.cyaml.CParser, _Constructor, _Resolver):
+    class _CLoader(_Composer, CParser, _Constructor, _Resolver):
         """Events from libyaml (C); composing and construction as in :class:`_PyLoader`."""
 
         def __init__(self, text: str):
-            yaml.cyaml.CParser.__init__(self, text)
+            CParser.__init__(self, text)
             _Constructor.__init__(self)
             _Resolver.__init__(self)
 

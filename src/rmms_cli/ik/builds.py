@@ -23,7 +23,8 @@ import builtins
 import math
 import types
 import weakref
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from typing import cast
 
 import numpy as np
 
@@ -179,9 +180,9 @@ def trace_width(n: int) -> int:
 class Packed:
     """The kernel's inputs of one table and task, built once per table object (:func:`packed_for`)."""
 
-    def __init__(self, dh: DHTable, task: object):
+    def __init__(self, dh: DHTable, task: str | tuple[int, ...]):
         self.n = dh.n_joints
-        self.rows = task_rows(task)  # type: ignore[arg-type]
+        self.rows = task_rows(task)
         self._dh = weakref.ref(dh)  # it lives in dh.derived: no reference cycle (the table is freed when unused)
         self._lists: tuple | None = None
         self._arrays: tuple | None = None
@@ -214,16 +215,17 @@ class Packed:
         return hit
 
 
-def packed_for(dh: DHTable, task: object) -> Packed:
+def packed_for(dh: DHTable, task: str | Sequence[int]) -> Packed:
     """:class:`Packed` of a table and a task (name, mask or row indices), made once and kept in ``dh.derived``."""
-    key = (Packed, task if isinstance(task, str) else tuple(int(r) for r in task))  # type: ignore[union-attr]
+    rows = task if isinstance(task, str) else tuple(int(r) for r in task)
+    key = (Packed, rows)
     derived = dh.derived
     packed = derived.get(key)
     if packed is None:
-        packed = Packed(dh, task)
+        packed = Packed(dh, rows)
         if len(derived) < MAX_DERIVED:
             derived[key] = packed
-    return packed  # type: ignore[return-value]
+    return cast(Packed, packed)
 
 
 # --------------------------------------------------------------------------- the kernel's outputs

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any, cast
 
 import numpy as np
 
@@ -32,7 +33,7 @@ _EYE = [np.eye(k) for k in range(7)]  # K = min(M, N) ≤ 6
 def _public_cholesky(A: FloatArray) -> FloatArray:
     """Lower Cholesky factors of A (..., K, K) by ``np.linalg.cholesky``; a matrix that is not positive definite gives NaN."""
     try:
-        return np.linalg.cholesky(A)
+        return cast(FloatArray, np.linalg.cholesky(A))
     except np.linalg.LinAlgError:
         if A.ndim == 2:
             return np.full(A.shape, np.nan)
@@ -54,7 +55,12 @@ def _private_cholesky(gufunc: Callable) -> Callable:
 
 def _public_solve_stack(A: FloatArray, b: FloatArray) -> FloatArray:
     """x (..., K) with A x = b for A (..., K, K) and b (..., K), by ``np.linalg.solve`` (b as column vectors)."""
-    return np.linalg.solve(A, b[..., None])[..., 0]
+    return cast(FloatArray, np.linalg.solve(A, b[..., None])[..., 0])
+
+
+def _public_solve(A: FloatArray, b: FloatArray) -> FloatArray:
+    """x (K,) with A x = b for one A (K, K) and b (K,), by ``np.linalg.solve``."""
+    return cast(FloatArray, np.linalg.solve(A, b))
 
 
 def _private_solve_stack(gufunc: Callable) -> Callable:
@@ -68,16 +74,18 @@ def _private_solve_stack(gufunc: Callable) -> Callable:
 def select(private: bool = True) -> str:
     """Use numpy's private gufuncs (when they exist and ``private``) or the public functions; returns which."""
     global cholesky_lower, cholesky_one, solve_vector, solve_stack
-    umath = None
+    umath: Any = None
     if private:
         try:
-            from numpy.linalg import _umath_linalg as umath
-            umath.cholesky_lo, umath.solve1  # noqa: B018 - both must exist
+            from numpy.linalg import _umath_linalg
+
+            _umath_linalg.cholesky_lo, _umath_linalg.solve1  # noqa: B018 - both must exist
+            umath = _umath_linalg
         except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
             umath = None
     if umath is None:
         cholesky_lower = cholesky_one = _public_cholesky
-        solve_vector = np.linalg.solve
+        solve_vector = _public_solve
         solve_stack = _public_solve_stack
         return "public"
     cholesky_lower, cholesky_one, solve_vector = _private_cholesky(umath.cholesky_lo), umath.cholesky_lo, umath.solve1
@@ -157,4 +165,4 @@ def manipulability(Jt, m, n, A, L):
 
 
 #: The kernel functions these replace in the plain-Python build.
-TWINS = {"direction": direction, "free_direction": free_direction, "manipulability": manipulability}
+TWINS: dict[str, Callable[..., Any]] = {"direction": direction, "free_direction": free_direction, "manipulability": manipulability}

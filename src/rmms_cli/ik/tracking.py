@@ -54,6 +54,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError
@@ -467,7 +468,7 @@ class Tracker:
             else:
                 if (wp.t is None) != (prev.t is None):
                     raise _BadPath(k, f"{wp.label}: a waypoint {'without' if wp.t is None else 'with'} a time after one {'with' if wp.t is None else 'without'}")
-                if wp.t is not None and not wp.t > prev.t:
+                if wp.t is not None and prev.t is not None and not wp.t > prev.t:
                     raise _BadPath(k, f"{wp.label}: t = {wp.t:g} s does not come after t = {prev.t:g} s of the waypoint before (t must increase)")
                 try:
                     total = substep_count(prev.pose, wp.pose, self.options.step, self.options.angle_step)
@@ -480,7 +481,7 @@ class Tracker:
                         if done == total:
                             yield T, k, wp.t, wp.label, True
                         else:
-                            t = None if wp.t is None else prev.t + (wp.t - prev.t) * done / total
+                            t = None if wp.t is None or prev.t is None else prev.t + (wp.t - prev.t) * done / total
                             yield T, k - 1, t, wp.label, False
             prev = wp
             k += 1
@@ -562,9 +563,11 @@ class Tracker:
     # ------------------------------------------------------------------ checks and messages
 
     def _check_velocity(self, index: int, dq: FloatArray, dt: float) -> None:
+        velocity = self.velocity
+        assert velocity is not None  # called only when the arm has velocity limits
         speed = dq / dt
-        for j in np.flatnonzero(speed > self.velocity * (1.0 + 1e-12)):
-            self.violations.append(VelocityViolation(index, int(j), float(speed[j]), float(self.velocity[j])))
+        for j in np.flatnonzero(speed > velocity * (1.0 + 1e-12)):
+            self.violations.append(VelocityViolation(index, int(j), float(speed[j]), float(velocity[j])))
 
     def _fmt_joint_value(self, j: int, v: float) -> str:
         return f"{v:.4g} m" if self.dh.prismatic[j] else f"{math.degrees(v):.4g}°"
@@ -599,7 +602,8 @@ class Tracker:
         return (f"ω = {omega_prev:.3g} at the sub-step before, {omega_now:.3g} after, ω = {start:.3g} at the start; "
                 f"smallest singular value {sigma_prev:.3g}, {self.first_sigma:.3g} at the start"), singular
 
-    def _jump(self, index, waypoint, where, q_prev, q, dq, over, omega_prev, sigma_prev, v_prev, result) -> TrackStop:  # noqa: ANN001
+    def _jump(self, index: int, waypoint: int, where: str, q_prev: FloatArray, q: FloatArray, dq: FloatArray, over: NDArray[np.intp],
+              omega_prev: float, sigma_prev: float, v_prev: FloatArray | None, result: SubStep) -> TrackStop:
         moves = ", ".join(f"joint {j + 1} ({self.names[j]}) by {self._fmt_joint_value(j, dq[j])}" for j in over)
         bound = "; ".join(
             sorted({(f"{self.options.max_joint_step_prismatic:g} m" if self.dh.prismatic[j] else f"{math.degrees(self.options.max_joint_step):g}°") for j in over})
@@ -619,7 +623,8 @@ class Tracker:
         message = f"configuration jump at {where}: the solution would move {moves} in one sub-step, more than --max-joint-step {bound}; {why}"
         return TrackStop("jump", index, waypoint, message, joints, cause)
 
-    def _not_reached(self, index, waypoint, where, q, result, first, at_waypoint=True) -> TrackStop:  # noqa: ANN001
+    def _not_reached(self, index: int, waypoint: int, where: str, q: FloatArray, result: SubStep, first: bool,
+                     at_waypoint: bool = True) -> TrackStop:
         held = self._held(q)
         errors = f"position error {result.position_error:.3g} m, orientation error {result.orientation_error:.3g} rad, ω = {result.omega:.3g}"
         if held:
