@@ -148,7 +148,7 @@ def test_bad_header_and_bad_options_are_exit_2_one_line(tmp_path):
 
 def test_velocity_limits_from_the_catalog_are_reported(tmp_path):
     text = (REPO / "modules_db" / "rmms.yaml").read_text()
-    (tmp_path / "cat.yaml").write_text(text.replace("    limits: [-150, 150]\n", "    limits: [-150, 150]\n    velocity: 2\n"))
+    (tmp_path / "cat.yaml").write_text(text.replace("    limits: [-150, 150]\n    effort: 35\n    velocity: 90\n", "    limits: [-150, 150]\n    effort: 35\n    velocity: 2\n"))
     cfg = SEVEN.read_text().replace("../modules_db/rmms.yaml", "cat.yaml")
     (tmp_path / "arm.yaml").write_text(cfg)
     assert load_arm(str(tmp_path / "arm.yaml")).chain.velocity is not None
@@ -161,7 +161,7 @@ def test_velocity_limits_from_the_catalog_are_reported(tmp_path):
 
 def test_bad_velocity_key_is_an_input_error(tmp_path):
     text = (REPO / "modules_db" / "rmms.yaml").read_text()
-    (tmp_path / "cat.yaml").write_text(text.replace("    limits: [-150, 150]\n", "    limits: [-150, 150]\n    velocity: -2\n", 1))
+    (tmp_path / "cat.yaml").write_text(text.replace("    limits: [-150, 150]\n    effort: 35\n    velocity: 90\n", "    limits: [-150, 150]\n    effort: 35\n    velocity: -2\n", 1))
     (tmp_path / "arm.yaml").write_text(SEVEN.read_text().replace("../modules_db/rmms.yaml", "cat.yaml"))
     res = run_cli("track", tmp_path / "arm.yaml", "--path", PATH)
     assert res.exit_code == 2 and "velocity" in res.stderr and "pivot_c" in res.stderr, res

@@ -195,7 +195,7 @@ def _bad(tmp_path, mutate) -> tuple[Path, str]:
         (lambda d: d["space"]["sigmas"].append("ninety"), "space.sigmas[2]", "ninety"),
         (lambda d: d.update(objective=["reach", "speed"]), "objective[1]", "speed"),
         (lambda d: d["space"].update(extra=1), "space", "extra"),
-        (lambda d: d.update(objective=["mass"]), "objective[0]", "mass"),
+        (lambda d: d.update(objective=["mass"], modules={"link_200": {"kind": "link", "L": "Trans(0, 0, 0.2)"}}), "objective[0]", "mass"),
         (lambda d: d["space"].update(first=["link_400"]), "space.first[0]", "link_400"),
         (lambda d: d["space"].update(max_modules=10**9), "space.max_modules", "max_modules"),
         (lambda d: d["space"].update(params={"pivot_a.extension": [0.1]}), "space.params.pivot_a.extension", "not a parametric module"),

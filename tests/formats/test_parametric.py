@@ -192,11 +192,14 @@ def test_errors_name_the_key_path(tmp_path, case):
         assert (last_key if not last_key.isdigit() else "- ") in text, (r.stderr, text)
 
 
-def test_existing_catalogs_and_assemblies_are_unchanged():
+def test_existing_catalogs_and_assemblies_are_unchanged(tmp_path):
     """Modules without params are plain modules as before, and carry no mass unless given."""
     cat = load_catalog(CONFIGS.parent / "modules_db" / "rmms.yaml")
-    assert all(isinstance(m, (LinkModule, JointModule)) and m.mass is None and m.params is None for m in cat.values())
-    assert load_assembly(CONFIGS / "rmms_7dof.yaml").mass() is None
+    assert all(isinstance(m, (LinkModule, JointModule)) and m.params is None for m in cat.values())
+    asm = load_assembly(CONFIGS / "rmms_7dof.yaml")  # the catalog gives every module a mass (illustrative)
+    assert asm.mass() == pytest.approx(sum(cat[s.module.name].mass for s in asm.stages))
+    (tmp_path / "cat.yaml").write_text("modules:\n  j: {kind: joint, joint: revolute, Jo: I, Ju: I}\n  l: {kind: link, L: I}\n")
+    assert all(m.mass is None and m.inertial is None for m in load_catalog(tmp_path / "cat.yaml").values())
 
 
 def test_hebi_arm_mass_sums_the_catalog_masses(tmp_path):
