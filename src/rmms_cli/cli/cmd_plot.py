@@ -1,4 +1,4 @@
-"""``rmms plot``: a 3-D picture of the arm (drawing in :mod:`rmms_cli.plot`)."""
+"""``rmms plot``: a 3-D picture of the arm (drawing in :mod:`rmms_cli.plotting`)."""
 
 from __future__ import annotations
 

@@ -1,10 +1,18 @@
-"""``rmms import-urdf`` and ``rmms urdf``: URDF in and out (the math is in :mod:`rmms_cli.urdf`)."""
+"""``rmms import-urdf`` and ``rmms urdf``: URDF in and out (the math is in :mod:`rmms_cli.formats.urdf`)."""
 
 from __future__ import annotations
 
 import click
 
-from rmms_cli.cli.common import STDOUT_DASH_HELP, config_options, load_arm, report_written, stdout_dash, user_errors, write_text_output
+from rmms_cli.cli.common import (
+    STDOUT_DASH_HELP,
+    config_options,
+    load_arm,
+    report_written,
+    stdout_dash,
+    user_errors,
+    write_text_output,
+)
 
 
 @click.command("import-urdf")

@@ -187,7 +187,7 @@ def generate_dh(
     Parameters
     ----------
     chain
-        The assembly folded into segments (:meth:`rmms_cli.assembly.Assembly.chain`).
+        The assembly folded into segments (:meth:`rmms_cli.modular.assembly.Assembly.chain`).
     name
         Name stored in the table.
     rel_tol
@@ -200,7 +200,7 @@ def generate_dh(
     Returns
     -------
     DHTable
-        ``base · A_1(q_1) ⋯ A_N(q_N) · tool`` equals :func:`rmms_cli.assembly.modular_fk`
+        ``base · A_1(q_1) ⋯ A_N(q_N) · tool`` equals :func:`rmms_cli.modular.assembly.modular_fk`
         for every q; ``cases`` names the geometric case of every row.
 
     Raises

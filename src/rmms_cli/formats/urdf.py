@@ -7,7 +7,7 @@ Import
     the axis, ``Rot(axis, q) = R_a · Rot(z, q) · R_a^-1``, so the joint becomes a
     joint module with ``Jo = origin · R_a`` and ``Ju = R_a^-1``; a fixed joint
     becomes a link module with ``L = origin``. The modular FK of the resulting
-    :class:`~rmms_cli.assembly.Assembly` (world = base link frame, tool = tip
+    :class:`~rmms_cli.modular.assembly.Assembly` (world = base link frame, tool = tip
     link frame) equals the URDF's FK for every q.
 
     A joint's ``<limit effort velocity>`` become the module's effort and velocity

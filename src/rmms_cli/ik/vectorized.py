@@ -71,8 +71,8 @@ def directions(Jr: FloatArray, e: FloatArray, mode: int, fixed: float, omega_pre
     e
         (S, M) scaled task errors.
     mode, fixed, lambda0, mu
-        The λ rule (:data:`~rmms_cli.ik.kernel_linalg.MODE_SR`, ``MODE_PINV``, ``MODE_FIXED`` with ``fixed``,
-        a float or one per problem (S,)).
+        The λ rule (``MODE_SR``, ``MODE_PINV`` or ``MODE_FIXED`` of :mod:`~rmms_cli.ik.kernel_linalg`; the fixed λ
+        ``fixed`` a float or one per problem (S,)).
     omega_prev
         (S,) ω at the previous iterate of each attempt (NaN: none).
 
@@ -258,6 +258,31 @@ class BatchArm:
 class Slots:
     """The attempts running in the vector: one row per (target, attempt), with what the kernel keeps per attempt."""
 
+    # one row per attempt (S of them); N joints, M task rows
+    tgt: NDArray[np.int64]  # (S,) target index
+    att: NDArray[np.int64]  # (S,) attempt number
+    q: FloatArray  # (S, N)
+    q_t: FloatArray  # (S, N)
+    dq: FloatArray  # (S, N)
+    e: FloatArray  # (S, M)
+    J: FloatArray  # (S, M, N)
+    f: FloatArray
+    err: FloatArray
+    alpha: FloatArray
+    big: FloatArray
+    nbt: NDArray[np.int64]
+    it: NDArray[np.int64]
+    omega_prev: FloatArray
+    hist: FloatArray  # (S, STALL_WINDOW + 1)
+    fresh: NDArray[np.bool_]
+    need_dir: NDArray[np.bool_]
+    f_dir: FloatArray
+    omega: FloatArray
+    lam: FloatArray
+    singular: NDArray[np.bool_]
+    blocked: NDArray[np.bool_]  # (S, N)
+    lam_last: FloatArray
+
     def __init__(self, N: int, M: int):
         zeros = {"q": (N,), "q_t": (N,), "dq": (N,), "e": (M,), "J": (M, N), "blocked": (N,)}
         for name in self.FIELDS:
@@ -369,8 +394,9 @@ class _Run:
         self.slots.add(np.arange(B), np.zeros(B, dtype=np.int64), q0)
 
     def trace_row(self, k: int, kind: int, alpha: float, trials: int) -> None:
-        s = self.slots
-        rows = self.traces[s.tgt[k]].setdefault(int(s.att[k]), [])  # type: ignore[index]
+        s, traces = self.slots, self.traces
+        assert traces is not None  # called only when tracing
+        rows = traces[int(s.tgt[k])].setdefault(int(s.att[k]), [])
         if len(rows) >= TRACE_MAX_ROWS:
             return
         converged = kind == kernel.CONVERGED
@@ -417,15 +443,14 @@ class _Run:
         s.fresh[acc] = False
         if self.traces is not None:
             for k in np.flatnonzero(line_failed):
-                self.trace_row(k, kernel.STEP_REJECTED, 0.0, int(s.nbt[k]))
+                self.trace_row(int(k), kernel.STEP_REJECTED, 0.0, int(s.nbt[k]))
             for k in np.flatnonzero(done):
                 s.omega[k] = float(np.prod(np.linalg.svd(s.J[k], compute_uv=False)))
-                self.trace_row(k, kernel.CONVERGED, 0.0, 0)
+                self.trace_row(int(k), kernel.CONVERGED, 0.0, 0)
         ended = done | failed
         if not np.any(ended):
             return ended
-        k = np.flatnonzero(ended & ~self.resolved[s.tgt])
-        self.book.end(s, k, done)
+        self.book.end(s, np.flatnonzero(ended & ~self.resolved[s.tgt]), done)
         # A target is resolved when its lowest converged attempt has no lower attempt still running,
         # or when none converged and every attempt has ended.
         alive = ~ended

@@ -87,7 +87,7 @@ def jacobian_from_frames(frames: FloatArray, prismatic: NDArray[np.bool_], conve
     ----------
     frames
         (..., N + 2, 4, 4) world_T_dh_i for i = 0..N, then world_T_tool, as
-        returned by :func:`rmms_cli.fk.dh_frames`.
+        returned by :func:`rmms_cli.kinematics.fk.dh_frames`.
     prismatic
         (N,) True for prismatic joints.
     convention
