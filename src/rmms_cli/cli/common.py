@@ -323,15 +323,18 @@ def natural_width(out, renderable) -> int:
 def print_table(out, table) -> None:
     """Print a rich table so that no word of a cell (a number, a name) is ever cut, whatever the console width.
 
-    The table as it is when rich's own layout at this width keeps every word whole
-    (a wide terminal or a pipe: unchanged output); else the same table with column
+    The table as it is when rich's own layout at this width keeps every word of
+    the body whole and cuts no header short (a wide terminal or a pipe: the output
+    rich has always given, where a long header word of a folding column may still
+    go on over two lines); else the same table with column
     widths chosen so that only headers and cells of several words wrap, between
     words; else the same in a compact style (no borders but a line under the
     headers, columns two spaces apart, then one); else one block per row
     (:func:`_print_rows`).
     """
     try:
-        widths, needs, _ = _column_widths(out, table)
+        widths, _, _ = _column_widths(out, table)
+        needs = _needs_as_is(out, table)
     except AttributeError:  # a rich without the measures used here: its own layout
         out.print(table)
         return
@@ -353,6 +356,21 @@ def _column_widths(out, table) -> tuple[list[int], list[int], list[int]]:
     wide = out.options.update_width(1 << 20)
     measures = [table._measure_column(out, wide, column) for column in table.columns]
     return widths, [m.minimum for m in measures], [m.maximum for m in measures]
+
+
+def _needs_as_is(out, table) -> list[int]:
+    """For each column (padding included): the least width at which rich's layout loses nothing: no word of a body
+    cell is cut, and no header word either unless the column folds (the rest of the word then goes on below)."""
+    from rich.measure import Measurement
+
+    wide = out.options.update_width(1 << 20)
+    needs = []
+    for k, column in enumerate(table.columns):
+        cells = list(column.cells)
+        if table.show_header and column.overflow != "fold":
+            cells.append(column.header)
+        needs.append(max((Measurement.get(out, wide, cell).minimum for cell in cells), default=0) + table._get_padding_width(k))
+    return needs
 
 
 def _fit_columns(out, table) -> bool:
