@@ -3,8 +3,6 @@ zero, install hints, the numpy-backend note. (Narrow terminals: tests/cli/test_n
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import re

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import click
 import numpy as np
@@ -22,6 +23,12 @@ from rmms_cli.cli.common import (
     user_errors,
 )
 
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.table import Table
+
+    from rmms_cli.dh.table import DHTable
+
 
 def _fmt(x: float, digits: int = 6) -> str:
     return fmt_number(x, digits)
@@ -36,7 +43,7 @@ def _joint_variable(i: int, offset: float, digits: int) -> str:
     return f"q{i + 1} {'+' if offset >= 0 else '-'} {shown}"
 
 
-def _dh_rows(arm: Arm, dh) -> list[list[str]]:
+def _dh_rows(arm: Arm, dh: DHTable) -> list[list[str]]:
     rows = []
     for i in range(dh.n_joints):
         prismatic = bool(dh.prismatic[i])
@@ -83,7 +90,7 @@ def _headers(modified: bool) -> list[tuple[str, str]]:
     ]
 
 
-def _wide_table(title: str, rows: list[list[str]], modified: bool):  # -> rich.table.Table
+def _wide_table(title: str, rows: list[list[str]], modified: bool) -> Table:
     """The table as printed on a wide terminal or into a pipe (unchanged since 0.1)."""
     table = new_table(title, _headers(modified))
     for row in rows:
@@ -96,7 +103,7 @@ def _wide_table(title: str, rows: list[list[str]], modified: bool):  # -> rich.t
 _COMPACT = (0, 1, 3, 4, 5, 6, 7, 8)
 
 
-def _compact_table(title: str, rows: list[list[str]], modified: bool):  # -> rich.table.Table
+def _compact_table(title: str, rows: list[list[str]], modified: bool) -> Table:
     from rich import box
 
     headers = _headers(modified)
@@ -111,7 +118,7 @@ def _compact_table(title: str, rows: list[list[str]], modified: bool):  # -> ric
 _COMPACT_NOTE = "q in θ: revolute, q in d: prismatic; limits: deg (revolute), m (prismatic)"
 
 
-def _print_stacked(out, title: str, rows: list[list[str]], modified: bool) -> None:
+def _print_stacked(out: Console, title: str, rows: list[list[str]], modified: bool) -> None:
     """One short block per joint, for a terminal too narrow for any table: every value on a labelled line."""
     from rich.text import Text
 
@@ -127,7 +134,7 @@ def _print_stacked(out, title: str, rows: list[list[str]], modified: bool) -> No
         out.print(Text(f"  limits: {limits}" + (f" {unit}" if limits != "none" else "")))
 
 
-def _print_dh(arm: Arm, dh) -> None:
+def _print_dh(arm: Arm, dh: DHTable) -> None:
     """The DH table, laid out for the width of the terminal; no value is ever cut.
 
     A wide terminal or a pipe (120 columns) gets the full table, byte for byte
@@ -158,7 +165,7 @@ def _print_dh(arm: Arm, dh) -> None:
     print_table(out, matrix_table(dh.tool, f"tool: DH frame {dh.n_joints} -> tool point"))
 
 
-def dh_json(arm: Arm, dh) -> dict:
+def dh_json(arm: Arm, dh: DHTable) -> dict:
     """The ``rmms dh --json`` object (SI units); ``analytic`` is the closed-form family of the arm or None.
 
     Each joint: its ``name``, ``type`` (``"revolute"`` or ``"prismatic"``), the DH

@@ -15,7 +15,7 @@ import os
 import signal
 import sys
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -23,6 +23,9 @@ from rmms_cli.batch.outputs import DoneLine, done_lines, scan_output
 from rmms_cli.batch.runner import BatchInterrupted, BatchSpec, Chunk, _SignalGuard, run_batch
 from rmms_cli.cli.common import UserError, console, note, note_numpy_backend, print_table, styled, user_errors
 from rmms_cli.errors import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, RmmsInputError
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 #: Bounds of the numeric options.
 MAX_TOP = 1000
@@ -145,7 +148,7 @@ def _executor(workers: int | None, scheduler: str | None, timeout: float = 30.0)
     return InlineExecutor() if n == 1 else ProcessExecutor(n)
 
 
-def _table(search: Any, ranking: list, title: str):  # -> rich.table.Table
+def _table(search: Any, ranking: list, title: str) -> Table:
     from rich.table import Table
 
     from rmms_cli.design.objectives import format_value

@@ -16,8 +16,8 @@ import math
 import signal
 import sys
 import threading
-from collections.abc import Iterator
-from typing import IO
+from collections.abc import Iterable, Iterator
+from typing import IO, TYPE_CHECKING, Any
 
 import click
 import numpy as np
@@ -46,6 +46,9 @@ ROW_KEYS = ("index", "waypoint", "t", "q", "converged", "iterations", "position_
             "lambda", "max_joint_step")
 _TIME_COLUMN = "t"
 
+if TYPE_CHECKING:
+    from rmms_cli.ik.tracking import Tracker, TrackOptions, TrackRow, Waypoint
+
 
 # ----------------------------------------------------------------------------------------------- the path
 
@@ -57,7 +60,7 @@ def _pose_from_text(text: str, option: str, rad: bool) -> np.ndarray:
     return se3.pose_from_xyz_rpy(v[:3], v[3:] if rad else np.radians(v[3:]))
 
 
-def read_path(path: str) -> tuple[bool, Iterator]:
+def read_path(path: str) -> tuple[bool, Iterator[Waypoint]]:
     """(whether the file has a ``t`` column, the waypoints read lazily) of a ``--path`` CSV.
 
     The columns are those of ``rmms ik --targets`` (with their unit suffixes,
@@ -66,8 +69,8 @@ def read_path(path: str) -> tuple[bool, Iterator]:
     :class:`RmmsInputError` when the loop reaches it (the run stops there,
     exit 3, with every earlier row written).
     """
-    from rmms_cli.batch.jobs import read_targets
     from rmms_cli.batch.inputs import Column
+    from rmms_cli.batch.jobs import read_targets
     from rmms_cli.ik.tracking import Waypoint
 
     present, rows = read_targets(path, optional=(Column(_TIME_COLUMN, "number", "s"),))
@@ -83,7 +86,7 @@ def read_path(path: str) -> tuple[bool, Iterator]:
 # ----------------------------------------------------------------------------------------------- output rows
 
 
-def row_dict(row, timed: bool) -> dict:  # noqa: ANN001  (a TrackRow)
+def row_dict(row: TrackRow, timed: bool) -> dict:
     """The output object of one row (SI units), keys in :data:`ROW_KEYS` order."""
     out = {
         "index": row.index,
@@ -127,10 +130,10 @@ class _Writer:
             fh.write(",".join(csv_columns(arm, timed)) + "\n")
             fh.flush()
 
-    def write(self, row) -> None:  # noqa: ANN001
+    def write(self, row: TrackRow) -> None:
         d = row_dict(row, self.timed)
         if self.csv:
-            cells = []
+            cells: list[str] = []
             for k, v in d.items():
                 if k == "q":
                     cells.extend(repr(x) for x in v)
@@ -190,11 +193,13 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
                              null_space, null_gain, method, eps, max_iter, mu, lambda0, damping, task, restarts, seed)
     arm = load_arm(config, urdf_base, urdf_tip)
     q0 = start_option(arm, q0_text, rad)
+    waypoints: Iterable[Waypoint]
     if line is not None:
         timed = False
         waypoints = [Waypoint(_pose_from_text(line[0], "--line START", rad), None, "--line START"),
                      Waypoint(_pose_from_text(line[1], "--line END", rad), None, "--line END")]
     else:
+        assert path_file is not None  # _track_options: exactly one of --path and --line
         timed, waypoints = read_path(path_file)
     tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=arm.chain.velocity)
     history, stats, interrupted = _follow(tracker, arm, output, timed, keep_rows=plot_path is not None)
@@ -226,7 +231,7 @@ def _track_options(path_file: str | None, line: tuple[str, str] | None, output: 
                    compare: bool, plot_path: str | None, step: float, angle_step: float, max_joint_step: float,
                    null_space: str | None, null_gain: float, method: str, eps: float | None, max_iter: int | None,
                    mu: float | None, lambda0: float | None, damping: float | None, task: str, restarts: int | None,
-                   seed: int | None) -> object:
+                   seed: int | None) -> TrackOptions:
     """The checked TrackOptions of the flags (an error names the flag), after the checks of their combinations."""
     from rmms_cli.ik import IKOptions
     from rmms_cli.ik.tracking import TrackOptions, check_track_options
@@ -241,7 +246,7 @@ def _track_options(path_file: str | None, line: tuple[str, str] | None, output: 
         raise UserError("--plot -: the picture needs a file name (stdout carries the rows)")
     if plot_path is not None:
         try:
-            import matplotlib  # noqa: F401
+            import matplotlib  # noqa: F401 - only whether it imports
         except ImportError:
             raise UserError(f"--plot needs matplotlib, which is not installed: {PLOT_INSTALL_HINT}") from None
     for name, value in (("--step", step), ("--angle-step", angle_step), ("--max-joint-step", max_joint_step), ("--null-gain", null_gain)):
@@ -249,10 +254,9 @@ def _track_options(path_file: str | None, line: tuple[str, str] | None, output: 
             raise UserError(f"{name}: expected a finite number, got {value!r}")
     if damping is not None and method != "sr":
         raise UserError("--damping goes with --method sr")
-    kwargs = {"method": method, "eps": eps, "task": task, "seed": seed, "lambda0": lambda0, "damping": damping}
-    for key, value in (("max_iter", max_iter), ("mu", mu), ("restarts", restarts)):
-        if value is not None:
-            kwargs[key] = value
+    kwargs: dict[str, Any] = {"method": method, "eps": eps, "task": task, "seed": seed, "lambda0": lambda0, "damping": damping}
+    optional: dict[str, Any] = {"max_iter": max_iter, "mu": mu, "restarts": restarts}
+    kwargs.update({key: value for key, value in optional.items() if value is not None})
     options = TrackOptions(
         ik=IKOptions(**kwargs),
         step=step,
@@ -271,14 +275,14 @@ def _track_options(path_file: str | None, line: tuple[str, str] | None, output: 
     return options
 
 
-def _follow(tracker: object, arm: object, output: str | None, timed: bool, keep_rows: bool,
-            ) -> tuple[list, "_Stats", bool]:
+def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_rows: bool,
+            ) -> tuple[list, _Stats, bool]:
     """Run the tracker, writing each row whole (to -o FILE or stdout); the rows kept for a plot, the statistics and
     whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
     fh: IO[str]
     if output is not None:
         try:
-            fh = open(output, "w", encoding="utf-8", newline="")
+            fh = open(output, "w", encoding="utf-8", newline="")  # noqa: SIM115 - closed in the finally below
         except OSError as exc:
             raise UserError(f"{output}: cannot write: {exc.strerror}") from None
     else:
@@ -290,7 +294,7 @@ def _follow(tracker: object, arm: object, output: str | None, timed: bool, keep_
     signals: list[int] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
     try:
-        for row in tracker.rows():  # type: ignore[attr-defined]
+        for row in tracker.rows():
             writer.write(row)
             stats.add(row)
             if keep_rows:
@@ -315,17 +319,18 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _with_method(options, method: str):  # noqa: ANN001, ANN202
+def _with_method(options: TrackOptions, method: str) -> TrackOptions:
     from dataclasses import replace
 
     return replace(options, ik=replace(options.ik, method=method, damping=options.ik.damping if method == "sr" else None))
 
 
-def _replay(line: tuple[str, str] | None, path_file: str | None, rad: bool) -> Iterator:
+def _replay(line: tuple[str, str] | None, path_file: str | None, rad: bool) -> Iterator[Waypoint]:
     from rmms_cli.ik.tracking import Waypoint
 
     if line is not None:
         return iter([Waypoint(_pose_from_text(line[0], "--line START", rad)), Waypoint(_pose_from_text(line[1], "--line END", rad))])
+    assert path_file is not None  # _track_options: exactly one of --path and --line
     return read_path(path_file)[1]
 
 
@@ -338,7 +343,7 @@ class _Stats:
         self.smallest_omega = math.inf
         self.largest_step = 0.0
 
-    def add(self, row) -> None:  # noqa: ANN001
+    def add(self, row: TrackRow) -> None:
         self.count += 1
         self.converged += bool(row.converged)
         self.smallest_omega = min(self.smallest_omega, row.manipulability)
@@ -346,7 +351,7 @@ class _Stats:
             self.largest_step = max(self.largest_step, row.max_joint_step)
 
 
-def _summary(arm: Arm, tracker, stats: _Stats, interrupted: bool) -> str:  # noqa: ANN001
+def _summary(arm: Arm, tracker: Tracker, stats: _Stats, interrupted: bool) -> str:
     head = "Interrupted by SIGINT" if interrupted else ("Before the stop" if tracker.stop is not None else "Done")
     if stats.count == 0:
         return f"{head}: 0 sub-steps"

@@ -13,10 +13,11 @@ closed form.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rmms_cli.arm.solve import all_json, analytic_result, choose_method  # noqa: F401 - choose_method: cmd_ik takes it from here
 from rmms_cli.cli.common import (
     Arm,
     console,
@@ -27,11 +28,14 @@ from rmms_cli.cli.common import (
     print_table,
     styled,
 )
-from rmms_cli.arm.solve import all_json, analytic_result, choose_method, batch_chunk, NUMERIC_OPTIONS  # noqa: F401  (the command's names)
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.typing import FloatArray
 
-def parse_fix(arm: Arm, text: str | None, rad: bool):  # -> tuple[int, float] | None
+if TYPE_CHECKING:
+    from rich.text import Text
+
+
+def parse_fix(arm: Arm, text: str | None, rad: bool) -> tuple[int, float] | None:
     """``--fix JOINT=VALUE`` (joint number from 1 or joint name; deg | m, rad with --rad) -> (0-based joint, SI value)."""
     if text is None:
         return None
@@ -108,7 +112,7 @@ def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | 
     return 0
 
 
-def _header(arm: Arm, solver: Any, converged: bool):  # -> rich.text.Text
+def _header(arm: Arm, solver: Any, converged: bool) -> Text:
     status = ("converged", "bold green") if converged else ("NOT converged", "bold red")
     c = solver.classification
     return styled((arm.assembly.name, "bold"), f": inverse kinematics (analytic: {c.description}): ", status)

@@ -9,7 +9,7 @@ involved.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -333,7 +333,7 @@ def render_series(
 
 
 def render_track(
-    runs: dict[str, dict[str, Sequence[float]]],
+    runs: Mapping[str, Mapping[str, ArrayLike]],
     output: str,
     *,
     title: str,
