@@ -12,7 +12,7 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -229,7 +229,8 @@ def _parse_com(ctx: SchemaContext, spec: dict, path: str, params: dict[str, floa
     for k, item in enumerate(value):
         x = _number_or_formula(ctx, item, f"{cpath}[{k}]", params, "centre of mass formula")
         out.append(x * ctx.length_scale if isinstance(x, float) else x)
-    return tuple(out)  # type: ignore[return-value]
+    x, y, z = out
+    return (x, y, z)
 
 
 def _parse_inertia(ctx: SchemaContext, spec: dict, path: str) -> np.ndarray | None:
@@ -255,7 +256,7 @@ def _parse_inertial(ctx: SchemaContext, path: str, mass: float | None, com: Any,
     if mass is None:
         for key, value in (("com", com), ("inertia", inertia)):
             if value is not None:
-                raise ctx.error(_join(path, key), f"a {'centre of mass' if key == 'com' else 'inertia'} needs the module's mass: give 'mass' (kg) too")
+                raise ctx.error(_join(path, key), f"{'a centre of mass' if key == 'com' else 'an inertia'} needs the module's mass: give 'mass' (kg) too")
         return None
     try:
         return Inertial(mass, np.zeros(3) if com is None else np.array(com), np.zeros(6) if inertia is None else inertia)
@@ -277,7 +278,7 @@ def _parse_effort(ctx: SchemaContext, spec: dict, path: str) -> float | None:
 _TRANSFORM_KEYS = {"link": ("L",), "joint": ("Jo", "Ju")}
 
 
-def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind: str) -> ParametricModule:
+def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind: Literal["link", "joint"]) -> ParametricModule:
     """A module with ``params: {name: default}`` and ``{name}`` placeholders in its transforms."""
     # Everything but the transforms, the parameters and the mass is validated as for a plain module.
     plain = _parse_module(ctx, name, {**spec, "params": None, **dict.fromkeys(_PHYSICS_KEYS), **{k: "I" for k in _TRANSFORM_KEYS[kind] if k in spec}}, path)
@@ -286,7 +287,7 @@ def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind
     for key in raw:
         if not PARAM_NAME.match(key):
             raise ctx.error(_join(ppath, key), "a parameter name is a letter or '_' followed by letters, digits or '_'")
-    kinds: dict[str, str] = {}
+    kinds: dict[str, Literal["length", "angle", "number"]] = {}
     transforms: dict[str, CompiledTransform] = {}
     for key in _TRANSFORM_KEYS[kind]:
         value = spec[key]
@@ -306,9 +307,9 @@ def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind
         transforms[key] = compiled
     module = ParametricModule(
         name=name,
-        kind=kind,  # type: ignore[arg-type]
+        kind=kind,
         defaults={},
-        kinds={k: kinds.get(k, "number") for k in raw},  # type: ignore[misc]
+        kinds={k: kinds.get(k, "number") for k in raw},
         transforms=transforms,
         joint=getattr(plain, "joint", None),
         limits=getattr(plain, "limits", None),
