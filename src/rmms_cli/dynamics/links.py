@@ -160,9 +160,11 @@ def link_inertials(
     stages = assembly.stages
     if len(inertials) != len(stages):
         raise ValueError(f"link_inertials: {len(inertials)} inertials for {len(stages)} modules")
+    bodies: list[Inertial] = []
     for k, (stage, body) in enumerate(zip(stages, inertials)):
         if body is None:
             raise RmmsInputError(f"module {stage.module.name!r} (stage {k + 1}) has no mass: its inertial is needed for dynamics")
+        bodies.append(body)
     if dh is None:
         dh = generate_dh(assembly.chain(), assembly.name)
     n = dh.n_joints
@@ -172,7 +174,7 @@ def link_inertials(
     world_T_input = module_frames_home(assembly)
     per_link: list[list[Inertial]] = [[] for _ in range(n + 1)]
     for k, link in enumerate(link_of_stage(assembly)):
-        per_link[link].append(inertials[k].transformed(dh_T_world[link] @ world_T_input[k]))  # type: ignore[union-attr]
+        per_link[link].append(bodies[k].transformed(dh_T_world[link] @ world_T_input[k]))
     if payload is not None:
         per_link[n].append(payload.transformed(dh_T_world[n] @ home[n + 1]))
     return tuple(combine(bodies) for bodies in per_link)

@@ -6,6 +6,9 @@ on it (``dh.derived``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import cast
+
 import numpy as np
 
 from rmms_cli.dh.table import MAX_DERIVED, DHTable
@@ -27,7 +30,7 @@ def default_start(dh: DHTable) -> np.ndarray:
     return limits(np.zeros(dh.n_joints), dh.limits, dh.prismatic)
 
 
-def task_singularity(dh: DHTable, task: object) -> str | None:
+def task_singularity(dh: DHTable, task: str | Sequence[int]) -> str | None:
     """Why the task rows cannot be met anywhere, or None: the task Jacobian loses rank at every configuration.
 
     Looks at home and :data:`RANK_SAMPLES` restart starts (seed 0). Returns None
@@ -35,11 +38,11 @@ def task_singularity(dh: DHTable, task: object) -> str | None:
     than the arm has joints (that case has its own message). Otherwise a short
     reason: which rows no joint moves, or the rank of the rows.
     """
-    rows = task_rows(task)  # type: ignore[arg-type]
+    rows = task_rows(task if isinstance(task, str) else tuple(int(r) for r in task))
     key = ("task_singularity", task if isinstance(task, str) else tuple(int(r) for r in rows))
     derived = dh.derived
     if key in derived:
-        return derived[key]  # type: ignore[return-value]
+        return cast("str | None", derived[key])
     reason = _task_singularity(dh, rows)
     if len(derived) < MAX_DERIVED:
         derived[key] = reason

@@ -78,7 +78,7 @@ class FrozenArrays:
                 object.__setattr__(self, name, frozen_array(value, dtype))
 
     def __getstate__(self) -> dict[str, Any]:
-        names = {f.name for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+        names = {f.name for f in dataclasses.fields(self)}  # type: ignore[arg-type]  # the mixin's users are dataclasses
         return {k: v for k, v in self.__dict__.items() if k in names}
 
     def __setstate__(self, state: dict[str, Any]) -> None:

@@ -160,7 +160,7 @@ class _TaggedFileIO(io.FileIO):
         try:
             return super().write(data)
         except OSError as exc:
-            exc.rmms_stream = self.label  # type: ignore[attr-defined]
+            exc.rmms_stream = self.label  # type: ignore[attr-defined]  # the stream's name, carried by the error
             raise
 
 
@@ -182,7 +182,7 @@ class ClosedStream(io.TextIOBase):
 
     def write(self, text: str) -> int:
         exc = OSError(errno.EBADF, f"{self.label} is closed")
-        exc.rmms_stream = self.label  # type: ignore[attr-defined]
+        exc.rmms_stream = self.label  # type: ignore[attr-defined]  # the stream's name, carried by the error
         raise exc
 
     def flush(self) -> None:
@@ -310,7 +310,7 @@ def finish() -> int | None:
             stream.flush()
         except OSError as exc:
             if not hasattr(exc, "rmms_stream"):
-                exc.rmms_stream = label  # type: ignore[attr-defined]
+                exc.rmms_stream = label  # type: ignore[attr-defined]  # the stream's name, carried by the error
             got = write_failed(exc)
             code = code or got
             if label == "stderr":

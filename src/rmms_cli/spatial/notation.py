@@ -82,15 +82,16 @@ class CompiledTransform:
         KeyError
             When a parameter of the string has no value (callers check the names first).
         """
+        known: Mapping[str, float] = {} if values is None else values
         T = np.eye(4)
         for f in self.factors:
             if isinstance(f, np.ndarray):
                 T = T @ f
             elif f[0] == "trans":
-                x, y, z = (v if isinstance(v, float) else float(values[v]) for v in f[1])  # type: ignore[index]
+                x, y, z = (v if isinstance(v, float) else float(known[v]) for v in f[1])
                 T = T @ se3.trans(x, y, z)
             else:
-                a = f[2] if isinstance(f[2], float) else float(values[f[2]])  # type: ignore[index]
+                a = f[2] if isinstance(f[2], float) else float(known[f[2]])
                 T = T @ se3.rot(f[1], a)
         return T
 
@@ -138,8 +139,9 @@ def compile_transform_string(text: str, length_scale: float = 1.0, angle_scale: 
             break
         if m := _TRANS.match(text, pos):
             args = tuple(value(g, "length", "a Trans() component") for g in m.groups())
-            if all(isinstance(a, float) for a in args):
-                push(se3.trans(*args))  # type: ignore[arg-type]
+            x, y, z = args
+            if isinstance(x, float) and isinstance(y, float) and isinstance(z, float):
+                push(se3.trans(x, y, z))
             else:
                 if const is not None:
                     factors.append(const)

@@ -49,7 +49,8 @@ Leaf = tuple[list[JointValue], Any]
 
 def _v(x: FloatArray) -> Vec:
     """A constant vector as a tuple of Python floats."""
-    return tuple(float(v) for v in x)  # type: ignore[return-value]
+    a, b, c = x
+    return (float(a), float(b), float(c))
 
 
 def _perpendicular(h: Vec) -> Vec:
