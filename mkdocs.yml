@@ -44,6 +44,7 @@ nav:
       - HEBI: hebi.md
       - Batch runs: batch.md
       - Tracking: tracking.md
+      - Dynamics: dynamics.md
       - Search: search.md
       - Experiments: experiments.md
       - Benchmarks: benchmarks.md
