@@ -27,15 +27,15 @@ import json
 import math
 import re
 import sys
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from functools import wraps
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, cast
 
 import click
 import numpy as np
 
-from rmms_cli.process import streams
-
-from rmms_cli.errors import (  # noqa: F401  (re-exported for the commands)
+from rmms_cli.arm import Arm, joint_values_from_user, joint_values_to_user, limit_violations, load_arm  # noqa: F401 - the commands import them from here
+from rmms_cli.errors import (  # noqa: F401 - the commands import them from here
     EXIT_INTERRUPTED,
     EXIT_INVALID,
     EXIT_NOT_CONVERGED,
@@ -44,8 +44,14 @@ from rmms_cli.errors import (  # noqa: F401  (re-exported for the commands)
     printable,
     shorten,
 )
-from rmms_cli.arm import Arm, joint_values_from_user, joint_values_to_user, limit_violations, load_arm  # noqa: F401  (used by the commands)
+from rmms_cli.process import streams
 from rmms_cli.spatial.notation import MAX_ABS_VALUE
+
+if TYPE_CHECKING:
+    from rich.console import Console, JustifyMethod, RenderableType
+    from rich.segment import Segment
+    from rich.table import Table
+    from rich.text import Text
 
 
 class UserError(click.ClickException):
@@ -110,7 +116,7 @@ def as_flag_error(exc: RmmsInputError, flags: dict[str, str] = IK_FLAGS) -> Rmms
 
 
 @contextlib.contextmanager
-def flag_errors(flags: dict[str, str] = IK_FLAGS):  # noqa: ANN201
+def flag_errors(flags: dict[str, str] = IK_FLAGS) -> Iterator[None]:
     """Context: an RmmsInputError raised inside that names a library argument is re-raised naming its flag."""
     try:
         yield
@@ -125,7 +131,7 @@ def parse_numbers(text: str, option: str, count: int | None = None, what: str = 
     ------
     RmmsInputError
         Naming the option, for a value that is not a number, not finite or
-        larger than :data:`rmms_cli.transform_spec.MAX_ABS_VALUE` in magnitude,
+        larger than :data:`rmms_cli.limits.MAX_ABS_VALUE` in magnitude,
         or for the wrong number of values.
     """
     items = [t for t in _SPLIT.split(text.strip()) if t]
@@ -194,10 +200,9 @@ def echo_json(obj: Any) -> None:
     click.echo(dumps(obj))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _safe_console_class() -> type:
     from rich.console import Console
-
     from rich.segment import Segment
     from rich.text import Text
 
@@ -212,7 +217,7 @@ def _safe_console_class() -> type:
         (a segment of a third-party renderable) is escaped as it is rendered.
         """
 
-        def render_str(self, text: str, **kwargs: Any):  # -> rich.text.Text
+        def render_str(self, text: str, **kwargs: Any) -> Text:
             kwargs["markup"] = False
             kwargs["emoji"] = False
             text = printable(text)
@@ -223,10 +228,10 @@ def _safe_console_class() -> type:
         def on_broken_pipe(self) -> None:
             # rich exits with status 1 here; rmms ends every command alike (see rmms_cli.process.streams): 141.
             exc = BrokenPipeError(errno.EPIPE, "Broken pipe")
-            exc.rmms_stream = "stderr" if self.stderr else "stdout"  # type: ignore[attr-defined]
+            exc.rmms_stream = "stderr" if self.stderr else "stdout"  # type: ignore[attr-defined]  # the stream's name, carried by the error
             raise exc
 
-        def render(self, renderable: Any, options: Any = None):  # -> Iterable[rich.segment.Segment]
+        def render(self, renderable: Any, options: Any = None) -> Iterable[Segment]:
             if isinstance(renderable, Text) and not safe(renderable.plain):
                 renderable = Text(
                     printable(renderable.plain, keep_newlines=True),
@@ -244,7 +249,7 @@ def _safe_console_class() -> type:
     return SafeConsole
 
 
-def console(stderr: bool = False):  # -> rich.console.Console
+def console(stderr: bool = False) -> Console:
     """The rich console of the commands (imported lazily: rich is only needed for human output).
 
     Every string printed on it, in any table, title or cell, is shown as text
@@ -278,7 +283,7 @@ def _terminal_size(stream: Any) -> tuple[int, int]:
     return columns, lines
 
 
-def styled(*parts: str | tuple[str, str]):  # -> rich.text.Text
+def styled(*parts: str | tuple[str, str]) -> Text:
     """A line of rich ``Text`` from plain parts and ``(text, style)`` pairs; every text is escaped, never markup.
 
     ``styled((name, "bold"), ": tool pose")`` is the safe form of ``f"[bold]{name}[/bold]: tool pose"``.
@@ -294,14 +299,14 @@ def styled(*parts: str | tuple[str, str]):  # -> rich.text.Text
     return text
 
 
-def text_block(text: str):  # -> rich.text.Text
+def text_block(text: str) -> Text:
     """Free text from a file (a description) as rich ``Text``: its line breaks kept, other control characters escaped."""
     from rich.text import Text
 
     return Text(printable(text, keep_newlines=True))
 
 
-def new_table(title: str | None = None, columns: list[tuple[str, str]] | list[str] = (), **kwargs: Any):  # -> rich.table.Table
+def new_table(title: str | None = None, columns: Sequence[tuple[str, str] | str] = (), **kwargs: Any) -> Table:
     """A rich table whose cells never lose data to the terminal width: a cell too wide folds onto more lines.
 
     ``columns`` are ``(header, justify)`` pairs or headers (right-justified).
@@ -311,16 +316,16 @@ def new_table(title: str | None = None, columns: list[tuple[str, str]] | list[st
     table = Table(title=title, **kwargs)
     for col in columns:
         header, justify = (col, "right") if isinstance(col, str) else col
-        table.add_column(header, justify=justify, overflow="fold")
+        table.add_column(header, justify=cast("JustifyMethod", justify), overflow="fold")
     return table
 
 
-def natural_width(out, renderable) -> int:
+def natural_width(out: Console, renderable: RenderableType) -> int:
     """The width ``renderable`` takes when nothing has to wrap (rich's own measure is capped at the console width)."""
     return out.measure(renderable, options=out.options.update_width(1 << 20)).maximum
 
 
-def print_table(out, table) -> None:
+def print_table(out: Console, table: Table) -> None:
     """Print a rich table so that no word of a cell (a number, a name) is ever cut, whatever the console width.
 
     The table as it is when rich's own layout at this width keeps every word of
@@ -348,7 +353,7 @@ def print_table(out, table) -> None:
     _print_rows(out, table)
 
 
-def _column_widths(out, table) -> tuple[list[int], list[int], list[int]]:
+def _column_widths(out: Console, table: Table) -> tuple[list[int], list[int], list[int]]:
     """For each column of a table (padding included): the width rich gives it on this console, the least width
     at which no word of its cells is cut, and its width when nothing wraps."""
     options = out.options.update_width(max(out.width - table._extra_width, 1))
@@ -358,7 +363,7 @@ def _column_widths(out, table) -> tuple[list[int], list[int], list[int]]:
     return widths, [m.minimum for m in measures], [m.maximum for m in measures]
 
 
-def _needs_as_is(out, table) -> list[int]:
+def _needs_as_is(out: Console, table: Table) -> list[int]:
     """For each column (padding included): the least width at which rich's layout loses nothing: no word of a body
     cell is cut, and no header word either unless the column folds (the rest of the word then goes on below)."""
     from rich.measure import Measurement
@@ -373,7 +378,7 @@ def _needs_as_is(out, table) -> list[int]:
     return needs
 
 
-def _fit_columns(out, table) -> bool:
+def _fit_columns(out: Console, table: Table) -> bool:
     """Fix the width of every column so that the table fits the console and no word is cut; False when it cannot."""
     if any(column.width is not None for column in table.columns):
         return False
@@ -391,7 +396,7 @@ def _fit_columns(out, table) -> bool:
     return True
 
 
-def _compact_copy(table, gap: int):  # -> rich.table.Table
+def _compact_copy(table: Table, gap: int) -> Table:
     """The same table without its borders: a line under the headers, columns ``gap`` (1 or 2) spaces apart."""
     from rich import box
     from rich.table import Table
@@ -406,7 +411,7 @@ def _compact_copy(table, gap: int):  # -> rich.table.Table
     return copy
 
 
-def _print_rows(out, table) -> None:
+def _print_rows(out: Console, table: Table) -> None:
     """A table as one block per row, for a console too narrow for any table of it.
 
     A block starts with the row's first cell (after its header) and goes on with
@@ -491,7 +496,7 @@ def warn(message: str) -> None:
     note(f"Warning: {message}")
 
 
-def matrix_table(M: np.ndarray, title: str, digits: int = 6):  # -> rich.table.Table
+def matrix_table(M: np.ndarray, title: str, digits: int = 6) -> Table:
     """A rich table showing a matrix (the title is printed as text)."""
     from rich.table import Table
 
