@@ -16,13 +16,19 @@ from typing import Any, Literal
 
 import numpy as np
 
-from rmms_cli.dynamics.inertial import Inertial
 from rmms_cli.errors import RmmsInputError, quote, suggest
+from rmms_cli.formats.yaml_physics import (
+    PHYSICS_KEYS,
+    parse_com,
+    parse_effort,
+    parse_inertia,
+    parse_inertial,
+    parse_mass,
+    plain_inertial,
+)
 from rmms_cli.formats.yaml_reader import MAX_FILE_BYTES, MAX_YAML_NODES, YamlDocument, load_yaml, load_yaml_document  # noqa: F401  (re-exported)
 from rmms_cli.limits import MAX_ABS_VALUE, MAX_JOINTS, MAX_MODULES, MAX_VELOCITY, check_arm_size  # noqa: F401  (limits re-exported)
 from rmms_cli.modular.assembly import (
-    MAX_EFFORT,
-    MAX_MASS,
     Assembly,
     CatalogEntry,
     JointModule,
@@ -39,11 +45,8 @@ ANGLE_UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
 _CATALOG_KEYS = {"units", "modules", "name", "description"}
 _ASSEMBLY_KEYS = {"name", "description", "catalog", "modules", "units", "base", "sequence", "tool", "experiment"}
 _STAGE_KEYS = {"module", "sigma", "params"}
-_PHYSICS_KEYS = {"mass", "com", "inertia"}
-_LINK_KEYS = {"kind", "L", "description", "params", *_PHYSICS_KEYS}
-_JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "effort", "description", "params", *_PHYSICS_KEYS}
-#: The six numbers of ``inertia``, in the order of its list form.
-INERTIA_KEYS = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+_LINK_KEYS = {"kind", "L", "description", "params", *PHYSICS_KEYS}
+_JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "effort", "description", "params", *PHYSICS_KEYS}
 
 
 _SEQUENCE_ITEM = re.compile(r"sequence\[(\d+)\]")
@@ -74,6 +77,16 @@ class SchemaContext:
         if line is not None:
             notes.append(f"line {line}")
         return f"{path} ({', '.join(notes)})" if notes else path
+
+    @staticmethod
+    def describe(value: Any) -> str:
+        """:func:`describe_value`, for the readers of other sections (:mod:`rmms_cli.formats.yaml_physics`)."""
+        return describe_value(value)
+
+    @staticmethod
+    def join(path: str, key: str) -> str:
+        """``path.key`` (``key`` alone at the top)."""
+        return _join(path, key)
 
     def error(self, path: str, message: str) -> RmmsInputError:
         return RmmsInputError(message, source=self.source, key_path=self.where(path))
@@ -185,103 +198,13 @@ def parse_units(ctx: SchemaContext, value: Any) -> tuple[float, float]:
     return LENGTH_UNITS[length], ANGLE_UNITS[angle]
 
 
-def _number_or_formula(ctx: SchemaContext, value: Any, path: str, params: dict[str, float] | None, what: str) -> Any:
-    """A number, or a formula text (:mod:`rmms_cli.formats.formula`): a float, or (parametric modules,
-    ``params`` given) a :class:`~rmms_cli.formats.formula.Formula` over the parameters, kept to evaluate per instance."""
-    if isinstance(value, str):
-        from rmms_cli.formats.formula import parse_formula
-
-        try:
-            formula = parse_formula(value, allow_params=params is not None, what=what)
-        except RmmsInputError as exc:
-            raise exc.with_context(ctx.source, path) from None
-        unknown = sorted(formula.names - set(params or {}))
-        if unknown:
-            raise ctx.error(path, f"placeholder {{{unknown[0]}}} has no parameter (declared parameters: {', '.join(params or {}) or 'none'})")
-        if params is not None and formula.names:
-            return formula
-        value = formula.evaluate()
-    return ctx.number(value, path)
-
-
-def _parse_mass(ctx: SchemaContext, spec: dict, path: str, params: dict[str, float] | None = None) -> Any:
-    """``mass`` (kg): None, a number, or (parametric modules) a formula over the parameters."""
-    value = spec.get("mass")
-    mpath = _join(path, "mass")
-    if value is None:
-        return None
-    mass = _number_or_formula(ctx, value, mpath, params, "mass formula")
-    if isinstance(mass, float) and not 0.0 <= mass <= MAX_MASS:
-        raise ctx.error(mpath, f"expected a mass from 0 to {MAX_MASS:g} kg, got {value!r}")
-    return mass
-
-
-def _parse_com(ctx: SchemaContext, spec: dict, path: str, params: dict[str, float] | None = None) -> tuple[Any, Any, Any] | None:
-    """``com: [x, y, z]``, the centre of mass in the module's input frame, in the file's length unit: metres
-    (floats), or for a parametric module formulas over its parameters giving the length unit."""
-    value = spec.get("com")
-    if value is None:
-        return None
-    cpath = _join(path, "com")
-    if not isinstance(value, list) or len(value) != 3:
-        raise ctx.error(cpath, f"expected [x, y, z], the centre of mass in the module's input frame (length unit), got {describe_value(value)}")
-    out = []
-    for k, item in enumerate(value):
-        x = _number_or_formula(ctx, item, f"{cpath}[{k}]", params, "centre of mass formula")
-        out.append(x * ctx.length_scale if isinstance(x, float) else x)
-    x, y, z = out
-    return (x, y, z)
-
-
-def _parse_inertia(ctx: SchemaContext, spec: dict, path: str) -> np.ndarray | None:
-    """``inertia`` (kg·m² about the CoM, axes of the module's input frame): ``[ixx, iyy, izz, ixy, ixz, iyz]``
-    or a mapping of those keys (the products ``ixy ixz iyz`` default to 0) -> the six numbers."""
-    value = spec.get("inertia")
-    if value is None:
-        return None
-    ipath = _join(path, "inertia")
-    if isinstance(value, dict):
-        ctx.mapping(value, ipath, set(INERTIA_KEYS), "the inertia about the CoM, kg*m^2")
-        for key in INERTIA_KEYS[:3]:
-            ctx.require(value, key, ipath, "a principal moment, kg*m^2")
-        return np.array([ctx.number(value.get(k, 0.0), _join(ipath, k)) for k in INERTIA_KEYS])
-    if not isinstance(value, list) or len(value) != 6:
-        raise ctx.error(ipath, f"expected [ixx, iyy, izz, ixy, ixz, iyz] in kg*m^2 about the centre of mass (or a mapping of them), got {describe_value(value)}")
-    return np.array([ctx.number(v, f"{ipath}[{k}]") for k, v in enumerate(value)])
-
-
-def _parse_inertial(ctx: SchemaContext, path: str, mass: float | None, com: Any, inertia: np.ndarray | None) -> Inertial | None:
-    """The module's rigid body (SI) from its mass, CoM (default the input frame's origin) and inertia
-    (default zero: a point mass); ``None`` without a mass. Raises naming the key that is wrong."""
-    if mass is None:
-        for key, value in (("com", com), ("inertia", inertia)):
-            if value is not None:
-                raise ctx.error(_join(path, key), f"{'a centre of mass' if key == 'com' else 'an inertia'} needs the module's mass: give 'mass' (kg) too")
-        return None
-    try:
-        return Inertial(mass, np.zeros(3) if com is None else np.array(com), np.zeros(6) if inertia is None else inertia)
-    except RmmsInputError as exc:
-        raise ctx.error(_join(path, "inertia"), exc.message) from None
-
-
-def _parse_effort(ctx: SchemaContext, spec: dict, path: str) -> float | None:
-    """``effort``: the joint's largest torque (N·m) or force (N), SI whatever the file's units."""
-    if spec.get("effort") is None:
-        return None
-    epath = _join(path, "effort")
-    effort = ctx.number(spec["effort"], epath)
-    if not 0 < effort <= MAX_EFFORT:
-        raise ctx.error(epath, f"expected an effort limit > 0 of at most {MAX_EFFORT:g} (N*m for a revolute joint, N for a prismatic one), got {spec['effort']!r}")
-    return effort
-
-
 _TRANSFORM_KEYS = {"link": ("L",), "joint": ("Jo", "Ju")}
 
 
 def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind: Literal["link", "joint"]) -> ParametricModule:
     """A module with ``params: {name: default}`` and ``{name}`` placeholders in its transforms."""
     # Everything but the transforms, the parameters and the mass is validated as for a plain module.
-    plain = _parse_module(ctx, name, {**spec, "params": None, **dict.fromkeys(_PHYSICS_KEYS), **{k: "I" for k in _TRANSFORM_KEYS[kind] if k in spec}}, path)
+    plain = _parse_module(ctx, name, {**spec, "params": None, **dict.fromkeys(PHYSICS_KEYS), **{k: "I" for k in _TRANSFORM_KEYS[kind] if k in spec}}, path)
     ppath = _join(path, "params")
     raw = ctx.mapping(spec["params"], ppath, set(spec["params"]) if isinstance(spec["params"], dict) else set(), "parameter name: default value")
     for key in raw:
@@ -319,14 +242,14 @@ def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind
     )
     defaults = {k: ctx.number(v, _join(ppath, k)) * module.scale(k) for k, v in raw.items()}
     module = dataclasses.replace(module, defaults=defaults)
-    module = dataclasses.replace(module, mass=_parse_mass(ctx, spec, path, raw), com=_parse_com(ctx, spec, path, raw),
+    module = dataclasses.replace(module, mass=parse_mass(ctx, spec, path, raw), com=parse_com(ctx, spec, path, raw),
                                  effort=getattr(plain, "effort", None))
-    inertia = _parse_inertia(ctx, spec, path)
+    inertia = parse_inertia(ctx, spec, path)
     try:
         mass, com = module.mass_of(defaults), module.com_of(defaults)
     except RmmsInputError as exc:
         raise exc.with_context(ctx.source, ctx.where(path)) from None
-    module = dataclasses.replace(module, inertial=_parse_inertial(ctx, path, mass, com, inertia))
+    module = dataclasses.replace(module, inertial=parse_inertial(ctx, path, mass, com, inertia))
     try:
         module.instantiate()
     except RmmsInputError as exc:
@@ -343,7 +266,7 @@ def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> Catalo
     if kind == "link":
         ctx.mapping(spec, path, _LINK_KEYS, "a link module")
         L = ctx.transform(ctx.require(spec, "L", path, "the link transform, lower -> upper connector"), _join(path, "L"))
-        return LinkModule(name=name, L=L, inertial=_plain_inertial(ctx, spec, path))  # its mass is the inertial's
+        return LinkModule(name=name, L=L, inertial=plain_inertial(ctx, spec, path))  # its mass is the inertial's
     if kind != "joint":
         raise ctx.error(_join(path, "kind"), f"expected 'link' or 'joint', got {describe_value(kind)}{suggest(kind, ['link', 'joint'])}")
     ctx.mapping(spec, path, _JOINT_KEYS, "a joint module")
@@ -378,12 +301,8 @@ def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> Catalo
         if not 0 < velocity <= MAX_VELOCITY:
             raise ctx.error(vpath, f"expected a velocity limit > 0 (per second) of at most {MAX_VELOCITY:g} in SI, got {spec['velocity']!r}")
     return JointModule(name=name, joint=joint, Jo=Jo, Ju=Ju, limits=limits, velocity=velocity,
-                       effort=_parse_effort(ctx, spec, path), inertial=_plain_inertial(ctx, spec, path))
+                       effort=parse_effort(ctx, spec, path), inertial=plain_inertial(ctx, spec, path))
 
-
-def _plain_inertial(ctx: SchemaContext, spec: dict, path: str) -> Inertial | None:
-    """The rigid body of a module without parameters (see :func:`_parse_inertial`)."""
-    return _parse_inertial(ctx, path, _parse_mass(ctx, spec, path), _parse_com(ctx, spec, path), _parse_inertia(ctx, spec, path))
 
 
 def parse_modules(ctx: SchemaContext, value: Any, path: str) -> dict[str, CatalogEntry]:
