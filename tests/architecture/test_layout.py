@@ -1,7 +1,7 @@
-"""The package's shape: the size rules of the README's *Architecture* section, and its list of exceptions.
+"""The package's shape: the size rules of CONTRIBUTING.md's *Size rules* section, and its list of exceptions.
 
 A module over :data:`MAX_MODULE_LINES` lines or a function over
-:data:`MAX_FUNCTION_LINES` lines must be named in the README's list of
+:data:`MAX_FUNCTION_LINES` lines must be named in CONTRIBUTING.md's list of
 exceptions (with the reason there), and every name in that list must still be
 an exception: the list cannot go stale in either direction.
 """
@@ -56,21 +56,21 @@ def oversize() -> set[str]:
 
 
 def listed() -> set[str]:
-    """The exceptions the README names in its *Architecture* section."""
-    text = (REPO / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("## Architecture") :]
+    """The exceptions CONTRIBUTING.md names in its *Size rules* section."""
+    text = (REPO / "CONTRIBUTING.md").read_text(encoding="utf-8")
+    section = text[text.index("## Size rules") :]
     section = section[: section.find("\n## ", 1)]
     return {f"{m.group(1)}:{m.group(2)}" if m.group(2) else m.group(1) for m in _ITEM.finditer(section)}
 
 
 def test_every_oversize_module_and_function_is_listed_in_the_readme():
     missing = sorted(oversize() - listed())
-    assert not missing, "over the size rules and not named in the README's Architecture section: " + ", ".join(missing)
+    assert not missing, "over the size rules and not named in CONTRIBUTING.md's Size rules section: " + ", ".join(missing)
 
 
 def test_the_readme_lists_no_exception_that_is_not_one():
     stale = sorted(listed() - oversize())
-    assert not stale, "named as exceptions in the README but within the size rules (or gone): " + ", ".join(stale)
+    assert not stale, "named as exceptions in CONTRIBUTING.md but within the size rules (or gone): " + ", ".join(stale)
 
 
 def test_the_check_sees_a_long_function(tmp_path, monkeypatch):

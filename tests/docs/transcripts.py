@@ -240,5 +240,5 @@ SYBIL = Sybil(
 
 
 def documents() -> list[Path]:
-    """README.md and every page of docs/."""
-    return [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+    """README.md, CONTRIBUTING.md and every page of docs/."""
+    return [REPO / "README.md", REPO / "CONTRIBUTING.md", *sorted((REPO / "docs").glob("*.md"))]
