@@ -54,7 +54,7 @@ _SUBPACKAGES = ("spatial", "modular", "dh", "kinematics", "ik", "formats", "arm"
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):  # noqa: ANN202
+def __getattr__(name: str):  # noqa: ANN202 - any value; typing is not imported here (import rmms_cli stays cheap)
     if name in _EXPORTS:
         value = getattr(_importlib.import_module(_EXPORTS[name]), name)
         globals()[name] = value

@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from rmms_cli.arm import load_arm
 from rmms_cli.kinematics.fk import fk
@@ -193,8 +195,6 @@ def test_sigint_keeps_every_written_row(tmp_path):
     assert b"Interrupted by SIGINT" in err and f"{len(rows)} sub-steps".encode() in err
 
 
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
 import click
@@ -188,7 +189,7 @@ def dh_json(arm: Arm, dh: DHTable) -> dict:
     }
 
 
-def _json_limits(limits) -> list[float | None] | None:  # noqa: ANN001
+def _json_limits(limits: Iterable[float]) -> list[float | None] | None:
     """``[lower, upper]`` (SI) of one joint for JSON, an infinite bound as null; null when both are infinite."""
     bounds = [float(v) if math.isfinite(v) else None for v in limits]
     return None if bounds == [None, None] else bounds

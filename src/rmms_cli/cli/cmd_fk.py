@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import click
 import numpy as np
@@ -26,6 +27,9 @@ from rmms_cli.cli.common import (
     user_errors,
     warn,
 )
+
+if TYPE_CHECKING:
+    from rmms_cli.process.signals import Reporter
 
 
 def _fmt(x: float, digits: int = 6) -> str:
@@ -148,7 +152,7 @@ def _fmt_q(arm: Arm, q: np.ndarray) -> str:
     return "[" + ", ".join(parts) + "]"
 
 
-def _interrupt_report(params: dict):  # noqa: ANN202
+def _interrupt_report(params: dict) -> Reporter | None:
     """The words of an interruption before the run starts: a batch run's summary line, else the plain line."""
     if params.get("q_file") is None:
         return None
@@ -157,4 +161,4 @@ def _interrupt_report(params: dict):  # noqa: ANN202
     return fk_interrupt_reporter(params.get("output"))
 
 
-fk_command.interrupt_report = _interrupt_report
+fk_command.interrupt_report = _interrupt_report  # type: ignore[attr-defined]  # read by cli/main's wrapper

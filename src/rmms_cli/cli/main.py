@@ -53,7 +53,7 @@ def _starting(command: click.Command) -> click.Command:
         return callback(*args, **kwargs)
 
     command.callback = run
-    command._rmms_starting = True  # type: ignore[attr-defined]
+    command._rmms_starting = True  # type: ignore[attr-defined]  # marks a command wrapped once
     return command
 
 

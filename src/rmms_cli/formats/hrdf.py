@@ -534,7 +534,7 @@ def hrdf_to_assembly(robot: HrdfRobot, catalog: dict[str, CatalogEntry] | None =
     for k, el in enumerate(robot.elements, start=1):
         module: Module
         if el.tag in ("actuator", "bracket"):
-            module = catalog[el.kind]  # type: ignore[assignment]
+            module = catalog[el.kind]  # type: ignore[assignment]  # HEBI's actuators, brackets and grippers are plain modules
         elif el.tag == "link":
             entry = catalog[link_module_name(el.kind, el.values["input"], el.values["output"])]
             assert isinstance(entry, ParametricModule)
@@ -552,9 +552,9 @@ def hrdf_to_assembly(robot: HrdfRobot, catalog: dict[str, CatalogEntry] | None =
             if el.kind == "Custom":
                 tool = el.values["output"]
                 continue
-            module = catalog[el.kind]  # type: ignore[assignment]
+            module = catalog[el.kind]  # type: ignore[assignment]  # HEBI's actuators, brackets and grippers are plain modules
             if "output" in el.values:  # the output frame given in the file replaces the gripper's
-                tool = se3.inv(module.L) @ el.values["output"]  # type: ignore[union-attr]
+                tool = se3.inv(module.L) @ el.values["output"]  # type: ignore[union-attr]  # a gripper is a link module
         stages.append(Stage(module=module))
     if not any(isinstance(s.module, JointModule) for s in stages):
         raise RmmsInputError("the kit has no actuator or joint: an arm needs at least one joint", source=robot.source)
@@ -610,14 +610,14 @@ def _hebi_element(module: Module, catalog: dict[str, CatalogEntry]) -> tuple[str
     if entry is None:
         return None
     if isinstance(entry, ParametricModule) and module.name == "Custom":  # the Custom end effector
-        if not isinstance(module, LinkModule) or not module.params or not _same(entry.instantiate(module.params).L, module.L):  # type: ignore[union-attr]
+        if not isinstance(module, LinkModule) or not module.params or not _same(entry.instantiate(module.params).L, module.L):  # type: ignore[union-attr]  # the entry of a link module instantiates a link module
             return None
         return "end-effector", {"type": "Custom", **_frame_attrs(module.L)}
     if isinstance(entry, ParametricModule):
         link = _link_of_module(module.name)
         if link is None or not isinstance(module, LinkModule) or not module.params:
             return None
-        if not _same(entry.instantiate(module.params).L, module.L):  # type: ignore[union-attr]
+        if not _same(entry.instantiate(module.params).L, module.L):  # type: ignore[union-attr]  # the entry of a link module instantiates a link module
             return None
         attrs = {"type": link[0], "extension": _num(module.params["extension"]), "twist": _num(module.params["twist"])}
         if link[1] != "RightAngle":
@@ -663,7 +663,7 @@ def assembly_elements(assembly: Assembly, catalog: dict[str, CatalogEntry] | Non
                     what = "an end effector" if attrs["type"] == "Custom" else "a gripper (an end effector)"
                     raise RmmsInputError(f"{label} is {what}: it must be the last module", source=assembly.source)
                 if not _same(assembly.tool, np.eye(4), 0.0):  # the end-effector frame is the tool point
-                    attrs = {"type": attrs["type"], **_frame_attrs(m.L @ assembly.tool)}  # type: ignore[union-attr]
+                    attrs = {"type": attrs["type"], **_frame_attrs(m.L @ assembly.tool)}  # type: ignore[union-attr]  # an end effector is a link module
             out.append((tag, attrs, label))
         elif isinstance(m, LinkModule):
             attrs = {"mass": _num(m.mass or 0.0), **_frame_attrs(m.L)}

@@ -658,7 +658,7 @@ def _build_quarter_turns() -> dict[tuple[int, ...], tuple[tuple[str, int], ...]]
     """Every one of the 24 axis-aligned rotations -> a shortest product of quarter/half turns."""
     prims = [(ax, ang) for ax in "xyz" for ang in (90, -90, 180)]
     table: dict[tuple[int, ...], tuple[tuple[str, int], ...]] = {tuple(np.eye(3, dtype=int).ravel()): ()}
-    frontier = [((), np.eye(3))]
+    frontier: list[tuple[tuple[tuple[str, int], ...], FloatArray]] = [((), np.eye(3))]
     while len(table) < 24:
         nxt = []
         for seq, R in frontier:
@@ -906,21 +906,22 @@ def assembly_to_urdf(assembly: Assembly) -> str:
 
     link_elems: dict[str, ET.Element] = {}
     stage_bodies = module_inertials(assembly)
-    physics = all(b is not None for b in stage_bodies)
+    bodies = [b for b in stage_bodies if b is not None]
+    physics = len(bodies) == len(stage_bodies)
     carried: dict[str, list[Inertial]] = {}  # URDF link -> the module bodies it carries, in its frame
 
     def carry(link: str, k: int, link_T_input: FloatArray) -> None:
         if physics:
-            carried.setdefault(link, []).append(stage_bodies[k].transformed(link_T_input))  # type: ignore[union-attr]
+            carried.setdefault(link, []).append(bodies[k].transformed(link_T_input))
 
     def add_link(name: str) -> None:
         link_elems[name] = ET.SubElement(robot, "link", name=name)
 
     def add_visual(link: str, pose: FloatArray, geometry: tuple[str, dict[str, str]], material: str) -> None:
         v = ET.SubElement(link_elems[link], "visual")
-        ET.SubElement(v, "origin", **_xyz_rpy(pose))
+        ET.SubElement(v, "origin", _xyz_rpy(pose))
         g = ET.SubElement(v, "geometry")
-        ET.SubElement(g, geometry[0], **geometry[1])
+        ET.SubElement(g, geometry[0], geometry[1])
         ET.SubElement(v, "material", name=material)
 
     def add_segment(link: str, a: FloatArray, b: FloatArray, r: float, material: str) -> None:
@@ -930,7 +931,7 @@ def assembly_to_urdf(assembly: Assembly) -> str:
 
     def add_joint(name: str, jtype: str, parent: str, child: str, origin: FloatArray) -> ET.Element:
         j = ET.SubElement(robot, "joint", name=name, type=jtype)
-        ET.SubElement(j, "origin", **_xyz_rpy(origin))
+        ET.SubElement(j, "origin", _xyz_rpy(origin))
         ET.SubElement(j, "parent", link=parent)
         ET.SubElement(j, "child", link=child)
         return j

@@ -148,11 +148,11 @@ def _kernel_njit(name: str, fn: Callable) -> Callable:
     return numba.njit(nogil=True, forceinline=True, cache=False)(fn)
 
 
-def _new_floats(n):  # noqa: ANN001, ANN202
+def _new_floats(n):  # noqa: ANN001, ANN202 - compiled by numba, typed by its arguments
     return np.zeros(n)
 
 
-def _new_matrix(rows, cols):  # noqa: ANN001, ANN202
+def _new_matrix(rows, cols):  # noqa: ANN001, ANN202 - compiled by numba, typed by its arguments
     return np.zeros((rows, cols))
 
 
@@ -172,20 +172,20 @@ def _pointer(typingctx, address, like):  # noqa: ANN001, ANN202 - numba's signat
         return None  # numba: no implementation for these types (a borrowed view is of a C-contiguous array only)
     signature = types.CPointer(like.dtype)(address, like)
 
-    def codegen(context, builder, sig, args):  # noqa: ANN001, ANN202
+    def codegen(context, builder, sig, args):  # noqa: ANN001, ANN202 - numba's codegen hook
         return builder.inttoptr(args[0], context.get_value_type(sig.return_type))
 
     return signature, codegen
 
 
 @numba.njit(nogil=True, forceinline=True, cache=False)
-def borrow(a):  # noqa: ANN001, ANN201
+def borrow(a):  # noqa: ANN001, ANN201 - compiled by numba, typed by its arguments
     """A view of the C-contiguous array ``a`` that numba does not count references of: ``numba.carray`` over its
     memory. ``a`` must outlive the view (the kernel's inputs and outputs: the caller holds them)."""
     return numba.carray(_pointer(a.ctypes.data, a), a.shape)
 
 
-def _entry(targets, q0s, arm, opts, shift, traces, outs):  # noqa: ANN001, ANN202
+def _entry(targets, q0s, arm, opts, shift, traces, outs):  # noqa: ANN001, ANN202 - compiled by numba, typed by its arguments
     """:func:`rmms_cli.ik.kernel.solve_targets` on borrowed views (:func:`borrow`) of the arrays from Python."""
     n, m, modified, euler, scale, joints, limits, starts, base, tool, rows, nudge = arm  # kernel.ARM_FIELDS
     view = (n, m, modified, euler, scale, borrow(joints), borrow(limits), borrow(starts), base, tool, borrow(rows),

@@ -156,7 +156,7 @@ class _TaggedFileIO(io.FileIO):
         super().__init__(fd, "w", closefd=False)
         self.label = label
 
-    def write(self, data) -> int:  # noqa: ANN001
+    def write(self, data: Buffer) -> int:
         try:
             return super().write(data)
         except OSError as exc:
