@@ -15,7 +15,7 @@ import os
 import signal
 import sys
 from collections.abc import Iterator
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import click
 
@@ -25,7 +25,12 @@ from rmms_cli.cli.common import UserError, console, note, note_numpy_backend, pr
 from rmms_cli.errors import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, RmmsInputError
 
 if TYPE_CHECKING:
+    from rich.progress import Progress, TaskID
     from rich.table import Table
+
+    from rmms_cli.design.executors import DaskExecutor, InlineExecutor, ProcessExecutor
+    from rmms_cli.design.search import Search
+    from rmms_cli.design.space import SearchProblem
 
 #: Bounds of the numeric options.
 MAX_TOP = 1000
@@ -88,7 +93,8 @@ def _kept(path: str, layout: CandidateLayout) -> dict:
     existing = scan_output(path, layout, ordered=False)
     done: dict = {}
     lines: dict = {}
-    for lineno, line in done_lines(path, layout, existing.keep_bytes):
+    for lineno, done_line in done_lines(path, layout, existing.keep_bytes):
+        line = cast(CandidateLine, done_line)  # what layout.scan makes
         if line.key in done:
             raise RmmsInputError(f"cannot resume: the candidate of line {lines[line.key]} appears again", source=path, key_path=f"line {lineno}")
         done[line.key] = (line.result, line.duplicates, f"line {lineno}")
@@ -100,9 +106,10 @@ class _Progress:
     """Progress on stderr (rich, when stderr is a terminal): the phase, arms per second, the best so far."""
 
     def __init__(self, enabled: bool):
-        self.bar = None
-        self.task = None
-        self.phase = None
+        self.bar: Progress | None = None
+        self.task: TaskID | None = None
+        self.phase: str | None = None
+        self.search: Search | None = None
         if not (enabled and sys.stderr.isatty()):
             return
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -118,7 +125,6 @@ class _Progress:
             transient=True,
         )
         self.bar.start()
-        self.search = None
 
     def __call__(self, phase: str, done: int, total: int, best: str) -> None:
         if self.bar is None:
@@ -126,12 +132,13 @@ class _Progress:
         rate = ""
         if phase == "evaluation" and self.search is not None:
             rate = f"{self.search.scored_per_second():.0f} arms/s"
-        if phase != self.phase:
-            if self.task is not None:
-                self.bar.remove_task(self.task)
-            self.task = self.bar.add_task(phase, total=total, rate=rate, best=best)
+        task = self.task
+        if phase != self.phase or task is None:
+            if task is not None:
+                self.bar.remove_task(task)
+            task = self.task = self.bar.add_task(phase, total=total, rate=rate, best=best)
             self.phase = phase
-        self.bar.update(self.task, completed=done, total=total, rate=rate, best=best)
+        self.bar.update(task, completed=done, total=total, rate=rate, best=best)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -139,7 +146,7 @@ class _Progress:
             self.bar = None
 
 
-def _executor(workers: int | None, scheduler: str | None, timeout: float = 30.0):  # noqa: ANN202
+def _executor(workers: int | None, scheduler: str | None, timeout: float = 30.0) -> InlineExecutor | ProcessExecutor | DaskExecutor:
     from rmms_cli.design.executors import DaskExecutor, InlineExecutor, ProcessExecutor, default_workers
 
     if scheduler is not None:
@@ -348,7 +355,7 @@ def _check_search_options(search_file: str, top: int, as_json: bool, output: str
         raise UserError(f"{output}: the output file is the search file")
 
 
-def _run_search(run: object, executor: object, progress: object, layout: object, search_file: str,
+def _run_search(run: Search, executor: InlineExecutor | ProcessExecutor | DaskExecutor, progress: _Progress, layout: CandidateLayout, search_file: str,
                 output: str | None, resume: bool, to_stdout: bool = False) -> int | None:
     """Evaluate the candidates (into the output file, or stdout with ``to_stdout``, through the batch runner); the
     signal number that interrupted the run (0: named by the runner's summary), or None."""
@@ -356,7 +363,7 @@ def _run_search(run: object, executor: object, progress: object, layout: object,
 
     def chunks() -> Iterator[Chunk]:
         position = 0
-        for pairs in run.records():  # type: ignore[attr-defined]
+        for pairs in run.records():
             position += len(pairs)
             yield Chunk([arm.code for arm, _ in pairs], [None] * len(pairs), pairs, [], position)
 
@@ -385,32 +392,33 @@ def _run_search(run: object, executor: object, progress: object, layout: object,
                     interrupted = exc.signum
         cancel = interrupted is not None
     finally:
-        progress.close()  # type: ignore[attr-defined]
+        progress.close()
         with contextlib.suppress(BatchInterrupted):
-            executor.close(cancel=cancel)  # type: ignore[attr-defined]
+            executor.close(cancel=cancel)
     return interrupted
 
 
-def _report(run: object, problem: object, top: int, as_json: bool, output: str | None,
+def _report(run: Search, problem: SearchProblem, top: int, as_json: bool, output: str | None,
             write_top: tuple[int, str] | None, interrupted: int | None, to_stdout: bool = False) -> None:
     """The ranking (a table, or JSON Lines; on stderr when stdout carries the candidates), the --write-top files and
     the summary lines on stderr."""
     from rmms_cli.design.records import dumps, to_record
 
-    if output is not None and run.done and interrupted is None:  # type: ignore[attr-defined]
+    if output is not None and run.done and interrupted is None:
         note(
-            f"Warning: {len(run.done)} candidate(s) of {output} were not proposed by this search (another --seed or "  # type: ignore[attr-defined]
+            f"Warning: {len(run.done)} candidate(s) of {output} were not proposed by this search (another --seed or "
             "--budget?); they stay in the file and are left out of the ranking"
         )
-    ranking = run.ranking(top)  # type: ignore[attr-defined]
+    ranking = run.ranking(top)
     if as_json:
         for rank, arm in enumerate(ranking, 1):
+            assert arm.result is not None  # the ranking holds scored arms
             record = to_record(problem, arm.code, arm.result, arm.duplicates)
             click.echo(dumps({"rank": rank, **record}))
     else:
-        what = "arms" if run.stats.strategy == "exhaustive" else "arms evaluated"  # type: ignore[attr-defined]
-        title = (f"{problem.name}: best {len(ranking)} of {run.stats.distinct:,} {what} "  # type: ignore[attr-defined]
-                 f"(objective: {', '.join(problem.objective)})")  # type: ignore[attr-defined]
+        what = "arms" if run.stats.strategy == "exhaustive" else "arms evaluated"
+        title = (f"{problem.name}: best {len(ranking)} of {run.stats.distinct:,} {what} "
+                 f"(objective: {', '.join(problem.objective)})")
         out = console(stderr=to_stdout)
         print_table(out, _table(run, ranking, title))
     if write_top is not None and interrupted is None:
@@ -418,5 +426,5 @@ def _report(run: object, problem: object, top: int, as_json: bool, output: str |
         note(f"wrote {len(paths)} assembly file{'s' if len(paths) != 1 else ''} to {write_top[1]}")
     for line in _summary(run, interrupted):
         note(line)
-    if run.stats.evaluated > run.stats.analytic:  # type: ignore[attr-defined]  # some arms were solved numerically
+    if run.stats.evaluated > run.stats.analytic:  # some arms were solved numerically
         note_numpy_backend()
