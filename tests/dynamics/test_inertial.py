@@ -106,7 +106,7 @@ def test_arrays_are_read_only_and_the_callers_array_is_not_shared():
     with pytest.raises(ValueError):
         body.inertia[0, 0] = 0.0
     with pytest.raises(AttributeError):
-        body.mass = 2.0  # type: ignore[misc]
+        body.mass = 2.0  # type: ignore[misc]  # writing a frozen field is the point
 
 
 def test_a_thin_rod_printed_to_six_digits_is_accepted():

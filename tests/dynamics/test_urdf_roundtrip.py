@@ -178,7 +178,7 @@ ROBOTS = _robots()
     ],
 )
 def test_a_shipped_urdf_has_pinocchios_torques_with_the_other_joints_at_zero(file, base, tip):
-    path = ROBOTS / file  # type: ignore[operator]
+    path = ROBOTS / file  # type: ignore[operator]  # not None: the test is skipped without the robots
     arm = load_arm(str(path), base, tip)
     model = pin.buildModelFromUrdf(str(path))
     data = model.createData()

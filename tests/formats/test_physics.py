@@ -136,7 +136,7 @@ def test_modules_hold_their_bodies_immutably(tmp_path):
     with pytest.raises(ValueError):
         pitch.inertial.com[0] = 1.0
     with pytest.raises(dataclasses.FrozenInstanceError):
-        pitch.effort = 1.0  # type: ignore[misc]
+        pitch.effort = 1.0  # type: ignore[misc]  # writing a frozen field is the point
     again = pickle.loads(pickle.dumps(pitch))
     assert again.effort == pitch.effort and again.inertial.mass == pitch.inertial.mass
     assert not again.inertial.com.flags.writeable
