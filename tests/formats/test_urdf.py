@@ -369,7 +369,9 @@ def test_revolute_without_limits_exports_as_continuous(tmp_path):
     asm = load_urdf_assembly(DATA / "mixed_chain.urdf")
     root = ET.fromstring(assembly_to_urdf(asm))
     spin = next(j for j in root.findall("joint") if j.get("name") == "spin")
-    assert spin.get("type") == "continuous" and spin.find("limit") is None
+    limit = spin.find("limit")  # no travel, only the source's effort and velocity
+    assert spin.get("type") == "continuous" and limit.get("lower") is None and limit.get("upper") is None
+    assert (float(limit.get("effort")), float(limit.get("velocity"))) == (5.0, 2.0)
     slide = next(j for j in root.findall("joint") if j.get("name") == "slide")
     assert slide.get("type") == "prismatic"
     assert (float(slide.find("limit").get("lower")), float(slide.find("limit").get("upper"))) == (-0.05, 0.25)
