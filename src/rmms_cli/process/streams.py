@@ -236,13 +236,6 @@ def setup() -> None:
         setattr(sys, label, wrapped)
 
 
-def use_ascii_fallback(stream: io.TextIOBase) -> None:
-    """Give an existing text stream the ASCII fallback when its encoding is not UTF (e.g. a stream made by a test runner)."""
-    if not is_utf(getattr(stream, "encoding", None)) and hasattr(stream, "reconfigure"):
-        with contextlib.suppress(Exception):
-            stream.reconfigure(errors=ERROR_HANDLER)
-
-
 def silence_stdout() -> None:
     """Point descriptor 1 at the null device, so that what is still buffered for stdout goes nowhere at exit instead of failing again."""
     with contextlib.suppress(OSError, ValueError):

@@ -119,11 +119,6 @@ def mat_t_vec(m: tuple[Any, ...], v: Vec) -> Vec:
     )
 
 
-def cs_mul(a: CosSin, b: CosSin) -> CosSin:
-    """The pair of θa + θb."""
-    return (a[0] * b[0] - a[1] * b[1], a[1] * b[0] + a[0] * b[1])
-
-
 def cs_div(a: CosSin, b: CosSin) -> CosSin:
     """The pair of θa − θb."""
     return (a[0] * b[0] + a[1] * b[1], a[1] * b[0] - a[0] * b[1])
