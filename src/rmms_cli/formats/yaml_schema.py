@@ -26,8 +26,8 @@ from rmms_cli.formats.yaml_physics import (
     parse_mass,
     plain_inertial,
 )
-from rmms_cli.formats.yaml_reader import MAX_FILE_BYTES, MAX_YAML_NODES, YamlDocument, load_yaml, load_yaml_document  # noqa: F401  (re-exported)
-from rmms_cli.limits import MAX_ABS_VALUE, MAX_JOINTS, MAX_MODULES, MAX_VELOCITY, check_arm_size  # noqa: F401  (limits re-exported)
+from rmms_cli.formats.yaml_reader import MAX_FILE_BYTES, MAX_YAML_NODES, YamlDocument, load_yaml, load_yaml_document  # noqa: F401 - re-exported: the readers import them from here
+from rmms_cli.limits import MAX_ABS_VALUE, MAX_JOINTS, MAX_MODULES, MAX_VELOCITY, check_arm_size  # noqa: F401 - the limits, re-exported for the readers
 from rmms_cli.modular.assembly import (
     Assembly,
     CatalogEntry,
