@@ -27,6 +27,7 @@ from rmms_cli.arm import load_arm
 from rmms_cli.kinematics.fk import fk
 
 from tests.conftest import CONFIGS, REPO, run_cli
+from tests.support import random_q
 
 ARM6 = CONFIGS / "rmms_6dof.yaml"
 ARM_RPPR = CONFIGS / "cylindrical_rppr.yaml"
@@ -35,14 +36,6 @@ ARM_RPPR = CONFIGS / "cylindrical_rppr.yaml"
 @pytest.fixture(scope="module")
 def arm6():
     return load_arm(str(ARM6))
-
-
-def _random_q(arm, count: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
-    lo = np.where(np.isfinite(lo), lo, -np.pi)
-    hi = np.where(np.isfinite(hi), hi, np.pi)
-    return rng.uniform(0.9 * lo, 0.9 * hi, size=(count, arm.n))
 
 
 def _write_q_csv(path: Path, arm, Q: np.ndarray, comments: bool = True) -> list[int]:
@@ -85,7 +78,7 @@ def _assert_complete_lines(path: Path) -> list[dict]:
 
 
 def test_fk_q_file_csv_equals_modular_fk_row_by_row(tmp_path: Path, arm6) -> None:
-    Q = _random_q(arm6, 300, seed=1)
+    Q = random_q(arm6, 300, seed=1, inner=0.9)
     rows = _write_q_csv(tmp_path / "q.csv", arm6, Q)
     result = run_cli("fk", ARM6, "--q-file", tmp_path / "q.csv")
     assert result.exit_code == 0, result
@@ -112,7 +105,7 @@ def test_fk_q_file_single_row_equals_fk_json(tmp_path: Path, arm6) -> None:
 
 def test_fk_q_file_jsonl_is_si_and_rad_csv(tmp_path: Path) -> None:
     arm = load_arm(str(ARM_RPPR))
-    Q = _random_q(arm, 40, seed=2)
+    Q = random_q(arm, 40, seed=2, inner=0.9)
     lines = []
     for k, q in enumerate(Q):
         lines.append(json.dumps(q.tolist()) if k % 2 else json.dumps({"q": q.tolist(), "converged": True}))
@@ -134,7 +127,7 @@ def test_fk_q_file_columns_in_any_order(tmp_path: Path, arm6) -> None:
 
 
 def test_fk_csv_output_parses_back(tmp_path: Path, arm6) -> None:
-    Q = _random_q(arm6, 100, seed=3)
+    Q = random_q(arm6, 100, seed=3, inner=0.9)
     rows = _write_q_csv(tmp_path / "q.csv", arm6, Q)
     result = run_cli("fk", ARM6, "--q-file", tmp_path / "q.csv", "-o", tmp_path / "out.csv")
     assert result.exit_code == 0, result
@@ -217,7 +210,7 @@ def test_q_file_not_utf8_and_too_long_lines(tmp_path: Path) -> None:
 
 
 def test_fk_bad_rows_fail_keeps_earlier_chunks_and_skip_reports_them(tmp_path: Path, arm6) -> None:
-    Q = _random_q(arm6, 30, seed=4)
+    Q = random_q(arm6, 30, seed=4, inner=0.9)
     user = np.degrees(Q)
     lines = ["q1,q2,q3,q4,q5,q6"] + [",".join(map(repr, q.tolist())) for q in user]
     lines[12] = "1,2,3,four,5,6"
@@ -293,7 +286,7 @@ def _fake_solver(arm):
 
 
 def test_run_ik_targets_with_a_fake_solver(tmp_path: Path, arm6, capsys) -> None:
-    Q = _random_q(arm6, 50, seed=5)
+    Q = random_q(arm6, 50, seed=5, inner=0.9)
     T = fk(arm6.dh, Q)
     rows = _write_targets(tmp_path / "t.csv", T)
     code = batch.run_ik_targets(arm6, str(tmp_path / "t.csv"), str(tmp_path / "o.jsonl"), _fake_solver(arm6), chunk_size=7)
@@ -310,7 +303,7 @@ def test_run_ik_targets_with_a_fake_solver(tmp_path: Path, arm6, capsys) -> None
 
 
 def test_run_ik_targets_matrix_columns_equal_pose_columns(tmp_path: Path, arm6) -> None:
-    T = fk(arm6.dh, _random_q(arm6, 20, seed=6))
+    T = fk(arm6.dh, random_q(arm6, 20, seed=6, inner=0.9))
     seen = []
 
     def solver(world_T: np.ndarray) -> list[dict]:
@@ -332,7 +325,7 @@ def test_run_ik_targets_matrix_columns_equal_pose_columns(tmp_path: Path, arm6) 
 
 
 def test_run_ik_targets_never_writes_nan(tmp_path: Path, arm6) -> None:
-    _write_targets(tmp_path / "t.csv", fk(arm6.dh, _random_q(arm6, 5, seed=7)))
+    _write_targets(tmp_path / "t.csv", fk(arm6.dh, random_q(arm6, 5, seed=7, inner=0.9)))
 
     def bad_solver(T):
         res = _fake_solver(arm6)(T)
@@ -372,7 +365,7 @@ def test_run_ik_targets_bad_rows(tmp_path: Path, arm6, text: str, pattern: str) 
 
 
 def test_ik_targets_cli_bad_row_fail_and_skip(tmp_path: Path, arm6) -> None:
-    T = fk(arm6.dh, _random_q(arm6, 6, seed=8))
+    T = fk(arm6.dh, random_q(arm6, 6, seed=8, inner=0.9))
     _write_targets(tmp_path / "t.csv", T)
     lines = (tmp_path / "t.csv").read_text().splitlines()
     lines[3] = "0.1,0.2,0.3,0,abc,0"
@@ -405,7 +398,7 @@ def test_ik_targets_unreachable_target_is_exit_3(tmp_path: Path) -> None:
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "rmms_cli.cli", *map(str, args)]
+    return [sys.executable, "-m", "rmms_cli", *map(str, args)]
 
 
 def _env() -> dict:
@@ -522,7 +515,7 @@ def fk_job(tmp_path_factory):
     """A 10,000-row joint file and its uninterrupted result."""
     d = tmp_path_factory.mktemp("fkjob")
     arm = load_arm(str(ARM6))
-    _write_q_csv(d / "q.csv", arm, _random_q(arm, 10_000, seed=9))
+    _write_q_csv(d / "q.csv", arm, random_q(arm, 10_000, seed=9, inner=0.9))
     ref = d / "ref.jsonl"
     result = run_cli("fk", ARM6, "--q-file", d / "q.csv", "-o", ref)
     assert result.exit_code == 0, result
@@ -553,7 +546,7 @@ def test_fk_q_file_interrupt_then_resume(tmp_path: Path, fk_job, sig) -> None:
 def fk_small_job(tmp_path_factory):
     d = tmp_path_factory.mktemp("fksmall")
     arm = load_arm(str(ARM6))
-    _write_q_csv(d / "q.csv", arm, _random_q(arm, 1500, seed=13))
+    _write_q_csv(d / "q.csv", arm, random_q(arm, 1500, seed=13, inner=0.9))
     result = run_cli("fk", ARM6, "--q-file", d / "q.csv", "-o", d / "ref.jsonl")
     assert result.exit_code == 0, result
     return d / "q.csv", (d / "ref.jsonl").read_text().splitlines()
@@ -584,14 +577,14 @@ def test_resume_of_a_finished_run_adds_nothing(tmp_path: Path, fk_small_job) -> 
 
 
 def test_resume_without_an_output_file_starts_fresh(tmp_path: Path, arm6) -> None:
-    _write_q_csv(tmp_path / "q.csv", arm6, _random_q(arm6, 10, seed=10))
+    _write_q_csv(tmp_path / "q.csv", arm6, random_q(arm6, 10, seed=10, inner=0.9))
     result = run_cli("fk", ARM6, "--q-file", tmp_path / "q.csv", "-o", tmp_path / "new.csv", "--resume")
     assert result.exit_code == 0, result
     assert len((tmp_path / "new.csv").read_text().splitlines()) == 11
 
 
 def test_resume_refuses_an_output_of_another_run(tmp_path: Path, arm6) -> None:
-    Q = _random_q(arm6, 20, seed=11)
+    Q = random_q(arm6, 20, seed=11, inner=0.9)
     _write_q_csv(tmp_path / "q.csv", arm6, Q, comments=False)
     _write_q_csv(tmp_path / "other.csv", arm6, Q + 0.1, comments=False)
     run_cli("fk", ARM6, "--q-file", tmp_path / "other.csv", "-o", tmp_path / "other.jsonl")
@@ -627,7 +620,7 @@ def ik_job(tmp_path_factory):
     """400 reachable targets and an uninterrupted ``rmms ik --targets`` run."""
     d = tmp_path_factory.mktemp("ikjob")
     arm = load_arm(str(ARM6))
-    T = fk(arm.dh, _random_q(arm, 400, seed=12))
+    T = fk(arm.dh, random_q(arm, 400, seed=12, inner=0.9))
     _write_targets(d / "t.csv", T)
     ref = d / "ref.jsonl"
     result = run_cli("ik", ARM6, "--targets", d / "t.csv", "-o", ref, "--seed", "3")

@@ -4,7 +4,7 @@ Each test reproduces a failure that rmms 0.1 had: two runs on one ``-o``, a
 ``--resume`` that overwrote an unrelated file, stale IK answers kept by
 ``--resume``, write errors and closed or odd streams that gave tracebacks,
 signals during start-up, and CSV output that rmms could not read back. The
-process tests run the real command line (``python -m rmms_cli.cli``).
+process tests run the real command line (``python -m rmms_cli``).
 """
 
 from __future__ import annotations
@@ -27,18 +27,18 @@ from rmms_cli.kinematics.fk import fk
 from tests.cli.test_batch import (
     ARM6,
     _count_lines,
-    _random_q,
     _wait_for,
     _write_q_csv,
     _write_targets,
 )
 from tests.conftest import CONFIGS, REPO, run_cli
+from tests.support import random_q
 
 PLANAR = CONFIGS / "planar_3dof.yaml"
 
 
 def _cli(*args: object) -> list[str]:
-    return [sys.executable, "-m", "rmms_cli.cli", *map(str, args)]
+    return [sys.executable, "-m", "rmms_cli", *map(str, args)]
 
 
 def _env(**extra: str) -> dict:
@@ -110,7 +110,7 @@ def test_a_second_run_on_a_locked_output_is_refused_at_once(tmp_path: Path, seco
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a FIFO")
 def test_two_concurrent_resumes_of_one_partial_file_do_not_duplicate_rows(tmp_path: Path, arm6) -> None:
     q = tmp_path / "q.csv"
-    _write_q_csv(q, arm6, _random_q(arm6, 3000, seed=5), comments=False)
+    _write_q_csv(q, arm6, random_q(arm6, 3000, seed=5, inner=0.9), comments=False)
     ref = tmp_path / "ref.jsonl"
     assert run_cli("fk", ARM6, "--q-file", q, "-o", ref).exit_code == 0
     ref_lines = ref.read_text().splitlines()
@@ -138,7 +138,7 @@ def test_two_concurrent_resumes_of_one_partial_file_do_not_duplicate_rows(tmp_pa
     ],
 )
 def test_resume_refuses_a_file_without_result_lines_and_leaves_it(tmp_path: Path, arm6, name: str, content: bytes) -> None:
-    _write_q_csv(tmp_path / "q.csv", arm6, _random_q(arm6, 5, seed=1), comments=False)
+    _write_q_csv(tmp_path / "q.csv", arm6, random_q(arm6, 5, seed=1, inner=0.9), comments=False)
     target = tmp_path / name
     target.write_bytes(content)
     result = run_cli("fk", ARM6, "--q-file", tmp_path / "q.csv", "-o", target, "--resume")
@@ -149,7 +149,7 @@ def test_resume_refuses_a_file_without_result_lines_and_leaves_it(tmp_path: Path
 
 
 def test_resume_drops_a_partial_line_only_after_result_lines(tmp_path: Path, arm6) -> None:
-    _write_q_csv(tmp_path / "q.csv", arm6, _random_q(arm6, 5, seed=1), comments=False)
+    _write_q_csv(tmp_path / "q.csv", arm6, random_q(arm6, 5, seed=1, inner=0.9), comments=False)
     ref = tmp_path / "ref.jsonl"
     assert run_cli("fk", ARM6, "--q-file", tmp_path / "q.csv", "-o", ref).exit_code == 0
     lines = ref.read_text().splitlines()
@@ -169,7 +169,7 @@ def test_resume_drops_a_partial_line_only_after_result_lines(tmp_path: Path, arm
 
 @pytest.mark.parametrize("method", ["sr", "auto"])
 def test_ik_resume_refuses_a_changed_target_in_the_done_region(tmp_path: Path, arm6, method: str) -> None:
-    T = fk(arm6.dh, _random_q(arm6, 30, seed=21))
+    T = fk(arm6.dh, random_q(arm6, 30, seed=21, inner=0.9))
     targets = tmp_path / "t.csv"
     _write_targets(targets, T)
     out = tmp_path / "out.jsonl"
@@ -191,7 +191,7 @@ def test_ik_resume_refuses_a_changed_target_in_the_done_region(tmp_path: Path, a
 
 
 def test_ik_all_resume_checks_targets_too(tmp_path: Path, arm6) -> None:
-    T = fk(arm6.dh, _random_q(arm6, 12, seed=22))
+    T = fk(arm6.dh, random_q(arm6, 12, seed=22, inner=0.9))
     targets = tmp_path / "t.csv"
     _write_targets(targets, T)
     out = tmp_path / "all.jsonl"
@@ -237,7 +237,7 @@ def test_file_size_limit_then_resume(tmp_path: Path, arm6) -> None:
     import resource
 
     q = tmp_path / "q.csv"
-    _write_q_csv(q, arm6, _random_q(arm6, 400, seed=3), comments=False)
+    _write_q_csv(q, arm6, random_q(arm6, 400, seed=3, inner=0.9), comments=False)
     ref = tmp_path / "ref.jsonl"
     assert run_cli("fk", ARM6, "--q-file", q, "-o", ref).exit_code == 0
     out = tmp_path / "out.jsonl"
@@ -278,7 +278,7 @@ def interpreter_start() -> float:
 def test_a_signal_during_start_up_of_a_batch_run(tmp_path: Path, arm6, sig, delay: float, interpreter_start: float) -> None:
     """The signal comes ``delay`` seconds after rmms's handlers can exist: while numpy, click and the config load, or the run starts."""
     q = tmp_path / "q.csv"
-    _write_q_csv(q, arm6, _random_q(arm6, 2000, seed=4), comments=False)
+    _write_q_csv(q, arm6, random_q(arm6, 2000, seed=4, inner=0.9), comments=False)
     out = tmp_path / "out.jsonl"
     proc = subprocess.Popen(_cli("fk", ARM6, "--q-file", q, "-o", out), env=_env(), stderr=subprocess.PIPE, text=True)
     time.sleep(interpreter_start + delay)
@@ -349,7 +349,7 @@ def test_a_closed_stdout_is_an_error_for_every_command(tmp_path: Path, arm6) -> 
 
 def test_a_broken_pipe_ends_quietly_with_141(tmp_path: Path, arm6) -> None:
     q = tmp_path / "q.csv"
-    _write_q_csv(q, arm6, _random_q(arm6, 3000, seed=6), comments=False)
+    _write_q_csv(q, arm6, random_q(arm6, 3000, seed=6, inner=0.9), comments=False)
     for args in (("dh", ARM6), ("dh", ARM6, "--json"), ("fk", ARM6, "--q-file", q), ("fk", ARM6, "--q", "0 0 0 0 0 0")):
         proc = subprocess.Popen(_cli(*args), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         proc.stdout.read(10)
@@ -397,7 +397,7 @@ def test_a_duplicated_jsonl_key_is_refused(tmp_path: Path) -> None:
 @pytest.mark.parametrize("invisible", ["\u200b", "\ufeff", "\u00a0", "\u2060"])
 def test_an_invisible_character_in_a_header_name(tmp_path: Path, arm6, invisible: str) -> None:
     """rmms 0.1 said "unknown column 'm00' (did you mean 'm00'?)": the name held a character one cannot see."""
-    T = fk(arm6.dh, _random_q(arm6, 3, seed=8))
+    T = fk(arm6.dh, random_q(arm6, 3, seed=8, inner=0.9))
     _write_targets(tmp_path / "t.csv", T, matrix=True)
     text = (tmp_path / "t.csv").read_text()
     (tmp_path / "t.csv").write_text(text.replace("m00", invisible + "m00" if invisible != "\u00a0" else "m00" + invisible, 1))
@@ -415,7 +415,7 @@ def test_an_invisible_character_in_a_header_name(tmp_path: Path, arm6, invisible
 
 
 def test_fk_csv_output_is_ik_targets_input(tmp_path: Path, arm6) -> None:
-    Q = _random_q(arm6, 40, seed=30)
+    Q = random_q(arm6, 40, seed=30, inner=0.9)
     _write_q_csv(tmp_path / "q.csv", arm6, Q, comments=False)
     assert run_cli("fk", ARM6, "--q-file", tmp_path / "q.csv", "-o", tmp_path / "fk.csv").exit_code == 0
     header = (tmp_path / "fk.csv").read_text().splitlines()[0].split(",")
@@ -432,7 +432,7 @@ def test_fk_csv_output_is_ik_targets_input(tmp_path: Path, arm6) -> None:
 
 def test_fk_csv_output_read_by_its_pose_columns(tmp_path: Path, arm6) -> None:
     """The fk CSV without its m00..m33 columns: the targets come from x_m..yaw_rad (radians, as the header says)."""
-    Q = _random_q(arm6, 10, seed=31)
+    Q = random_q(arm6, 10, seed=31, inner=0.9)
     _write_q_csv(tmp_path / "q.csv", arm6, Q, comments=False)
     assert run_cli("fk", ARM6, "--q-file", tmp_path / "q.csv", "-o", tmp_path / "fk.csv").exit_code == 0
     lines = [line.split(",") for line in (tmp_path / "fk.csv").read_text().splitlines()]
@@ -449,7 +449,7 @@ def test_fk_csv_output_read_by_its_pose_columns(tmp_path: Path, arm6) -> None:
 @pytest.mark.parametrize("config", [ARM6, CONFIGS / "cylindrical_rppr.yaml"], ids=["rmms_6dof", "cylindrical_rppr"])
 def test_ik_csv_output_is_fk_q_file_input(tmp_path: Path, config: Path) -> None:
     arm = load_arm(str(config))
-    T = fk(arm.dh, _random_q(arm, 30, seed=32))
+    T = fk(arm.dh, random_q(arm, 30, seed=32, inner=0.9))
     _write_targets(tmp_path / "t.csv", T)
     r = run_cli("ik", config, "--targets", tmp_path / "t.csv", "-o", tmp_path / "sol.csv", "--method", "sr")
     assert r.exit_code in (0, 3), r
@@ -467,7 +467,7 @@ def test_ik_csv_output_is_fk_q_file_input(tmp_path: Path, config: Path) -> None:
 
 
 def test_units_in_input_headers(tmp_path: Path, arm6) -> None:
-    Q = _random_q(arm6, 5, seed=33)
+    Q = random_q(arm6, 5, seed=33, inner=0.9)
     deg = ["q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg"] + [",".join(repr(float(v)) for v in np.degrees(q)) for q in Q]
     rad = ["q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad"] + [",".join(repr(float(v)) for v in q) for q in Q]
     (tmp_path / "deg.csv").write_text("\n".join(deg) + "\n")

@@ -14,6 +14,7 @@ from rmms_cli.dh.table import dh_matrices
 from rmms_cli.formats.load import load_assembly
 
 from tests.conftest import CONFIGS, assembly_files, run_cli
+from tests.support import random_q
 
 SHIPPED = assembly_files(CONFIGS)
 
@@ -86,9 +87,7 @@ def test_fk_json_equals_modular_fk(config):
     asm = load_assembly(config)
     chain = asm.chain()
     rng = np.random.default_rng(1)
-    lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -math.pi)
-    hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], math.pi)
-    q = rng.uniform(lo, hi)
+    q = random_q(chain, seed=rng)
     user = np.where(chain.prismatic, q, np.degrees(q))
     res = run_cli("fk", config, "--q", " ".join(repr(float(v)) for v in user), "--json")
     assert res.exit_code == 0, res
@@ -163,7 +162,7 @@ def _bare_interpreter_run(args: list[str]) -> "subprocess.CompletedProcess[str]"
     from pathlib import Path
 
     repo = Path(__file__).resolve().parents[2]
-    paths = [str(repo), *site.getsitepackages()]
+    paths = [*site.getsitepackages(), str(repo / "src")]  # the installed package first (CI), else the source (an editable install)
     code = f"import sys; sys.path[:0] = {paths!r}; from rmms_cli.cli import main; main({args!r}, prog_name='rmms')"
     return subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True, cwd=repo, timeout=120)
 

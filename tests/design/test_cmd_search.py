@@ -94,7 +94,7 @@ def test_write_top_files_are_assemblies_that_reach_the_targets(job, tmp_path):
 
 
 def _cli(*args) -> list[str]:
-    return [sys.executable, "-m", "rmms_cli.cli", *map(str, args)]
+    return [sys.executable, "-m", "rmms_cli", *map(str, args)]
 
 
 def _env() -> dict:
