@@ -347,10 +347,24 @@ def solve_one(dh: DHTable, target: np.ndarray, start: np.ndarray, options: IKOpt
     """One target (4, 4) from start (N,) (checked inputs), compiled: :func:`run` of one target, without its slicing."""
     packed = builds.packed_for(dh, options.task)
     n = packed.n
-    traces, outs = _buffers(options, n, 1)
+    traces, outs = _buffers(options, n, 1) if options.trace else (_NO_TRACE, np.zeros((1, n + kernel.N_OUT)))
     _call((np.ascontiguousarray(target, dtype=float).reshape(1, 16), np.ascontiguousarray(start, dtype=float).reshape(1, n),
            packed.arrays, builds.pack_options(options), packed.shift(seed_of(options)), traces, outs))
-    return builds.result_from_row(outs[0], n, options, traces[0])
+    if options.trace:
+        return builds.result_from_row(outs[0], n, options, traces[0])
+    it, att, conv, pos, rot, omega, lam, _ = outs[0, n:].tolist()
+    return _result(conv != 0.0, outs[0, :n].copy(), int(it), int(att), pos, rot, omega, lam, options)
+
+
+_NO_TRACE = np.zeros((1, 0))  # the traces of one target without trace=True: no room (the kernel writes nothing)
+
+
+def _result(converged: bool, q: np.ndarray, iterations: int, restarts_used: int, pos: float, rot: float, omega: float,
+            lam: float, options: IKOptions) -> IKResult:
+    """The IKResult of a result row without a trace (:data:`rmms_cli.ik.kernel.OUT_COLUMNS`; a few µs less than
+    builds.result_from_row, which counts in a one-target solve)."""
+    message = "" if converged else failure_message(options, restarts_used, pos, rot)
+    return IKResult(converged, q, iterations, restarts_used, pos, rot, omega, options.method, None, message, lam)
 
 
 def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IKOptions) -> list[IKResult]:
@@ -365,9 +379,7 @@ def solve_many(dh: DHTable, targets: np.ndarray, starts: np.ndarray, options: IK
     atts = outs[:, n + 1].astype(np.int64).tolist()
     convs = (outs[:, n + 2] != 0.0).tolist()
     pos, rot, omega, lam = (outs[:, n + k].tolist() for k in (3, 4, 5, 6))
-    method = options.method
-    return [IKResult(c, q, it, att, p, r, w, method, None, "" if c else failure_message(options, att, p, r), la)
-            for c, q, it, att, p, r, w, la in zip(convs, Q, its, atts, pos, rot, omega, lam)]
+    return [_result(c, q, it, att, p, r, w, la, options) for c, q, it, att, p, r, w, la in zip(convs, Q, its, atts, pos, rot, omega, lam)]
 
 
 def warm_up(quiet: bool = True) -> float:
