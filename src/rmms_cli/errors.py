@@ -31,6 +31,13 @@ _SUGGEST_MAX_LEN = 100
 _SUGGEST_POOL = 200
 
 
+def exception_line(exc: BaseException) -> str:
+    """``"TypeName: first line of the message"`` of an exception, at most 200 characters (for a one-line note)."""
+    lines = str(exc).strip().splitlines()
+    text = f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
 def printable(text: object, keep_newlines: bool = False) -> str:
     """``text`` with every character that is not printable shown as a Python escape (``\\x1b``, ``\\n``, ``\\u202e``).
 

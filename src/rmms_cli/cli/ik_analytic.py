@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rmms_cli.arm.solve import all_json, analytic_result, choose_method  # noqa: F401 - choose_method: cmd_ik takes it from here
+from rmms_cli.arm.solve import all_json, analytic_result, batch_chunk, choose_method  # noqa: F401 - batch_chunk, choose_method: cmd_ik takes them from here
 from rmms_cli.cli.common import (
     Arm,
     console,

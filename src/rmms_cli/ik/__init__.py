@@ -184,6 +184,7 @@ import numpy as np
 
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError
+from rmms_cli.errors import exception_line as _why
 from rmms_cli.ik.options import (
     BACKTRACK_STEP,
     CHOL_RCOND,
@@ -425,13 +426,6 @@ def requested_backend() -> tuple[str, bool]:
         warnings.warn(f"{NO_NUMBA_ENV} is deprecated and goes in the next release; use {BACKEND_ENV}=numpy or "
                       f"{BACKEND_ENV}=numba", DeprecationWarning, stacklevel=3)
     return ("numba", False) if legacy == "0" else ("numpy", False)
-
-
-def _why(exc: BaseException) -> str:
-    """``"TypeName: first line of the message"`` of an exception, at most 200 characters (for a one-line note)."""
-    lines = str(exc).strip().splitlines()
-    text = f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
-    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def _unusable(why: str, strict: bool) -> None:

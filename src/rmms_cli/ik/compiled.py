@@ -71,7 +71,8 @@ from numba import types
 from numba.extending import intrinsic
 
 from rmms_cli.dh.table import DHTable
-from rmms_cli.ik import _why, builds, kernel, kernel_linalg
+from rmms_cli.errors import exception_line as _why
+from rmms_cli.ik import builds, kernel, kernel_linalg
 from rmms_cli.ik import options as options_module
 from rmms_cli.ik.options import IKOptions, IKResult, failure_message, seed_of
 from rmms_cli.kinematics import fk
