@@ -1,18 +1,26 @@
-"""Shared test helpers: paths and a CLI runner that reports exit status and both streams."""
+"""Shared test helpers: paths and a CLI runner that reports exit status and both streams (random joint values:
+:mod:`tests.support`). Under CI, the tests run against the installed package."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
 
+import rmms_cli
 from rmms_cli.cli import main
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIGS = REPO / "configs"
 CATALOG = REPO / "modules_db" / "rmms.yaml"
 DATA = Path(__file__).resolve().parent / "data"
+
+# CI installs the package (``pip install '.[test]'``, not editable) and must test that copy: what users get,
+# with its package data. The src layout keeps the repository from shadowing it; this says so if it ever does.
+if os.environ.get("CI"):
+    assert "site-packages" in rmms_cli.__file__, f"CI must test the installed rmms_cli, not {rmms_cli.__file__}"
 
 
 def assembly_files(directory: Path) -> list[Path]:
