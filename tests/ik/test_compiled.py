@@ -352,6 +352,13 @@ def test_the_entry_point_unpacks_the_arm_tuple_in_the_kernels_order(compiled):
     assert names == kernel.ARM_FIELDS
 
 
+def test_the_functions_kept_out_of_line_are_kernel_functions(compiled):
+    from rmms_cli.ik import builds
+
+    names = {name for _, functions in builds.KERNEL for name in functions}
+    assert compiled.NOT_INLINED <= names
+
+
 LEAK_SCRIPT = r"""
 import numpy as np
 from numba.core.runtime import rtsys

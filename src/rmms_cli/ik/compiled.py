@@ -22,9 +22,10 @@ atomic increment on entry and a decrement on exit); the kernel passes its
 arrays down a deep tree of small functions, and those counts cost 20-40 % of a
 solve. Two things remove most of them:
 
-* every kernel function is compiled with ``forceinline=True``, so that the whole
-  kernel is one function under :data:`ENTRY`, where numba's reference-count
-  pruning sees an increment and its decrement together and drops the pair;
+* every kernel function is compiled with ``forceinline=True`` (but the rare
+  paths of :data:`NOT_INLINED`), so that the kernel is one function under
+  :data:`ENTRY`, where numba's reference-count pruning sees an increment and its
+  decrement together and drops the pair;
 * the arrays that come from Python (targets, starts, the arm's tables, the
   shift, the result rows and traces) reach the kernel as views made by
   ``numba.carray`` over their memory (:func:`borrow`), which numba does not
@@ -142,11 +143,15 @@ def _cache_problem(path: Path) -> str | None:
 _CACHE_PROBLEM = _cache_problem(CACHE_DIR)
 
 
+#: Kernel functions that stay functions of their own: the rare paths (the SVD fallback of an ill-conditioned J, the
+#: trace writer). Inlined at each of their call sites they made the compile ~40 % longer, for no speed.
+NOT_INLINED = frozenset({"svd_of", "jacobi_svd", "record"})
+
+
 def _kernel_njit(name: str, fn: Callable) -> Callable:
-    """A kernel function compiled to be inlined into its callers (every flag explicit: numba gives a callee the
-    flags of its first caller for those it leaves unset)."""
-    del name
-    return numba.njit(nogil=True, forceinline=True, cache=False)(fn)
+    """A kernel function, compiled to be inlined into its callers unless it is in :data:`NOT_INLINED` (every flag
+    explicit: numba gives a callee the flags of its first caller for those it leaves unset)."""
+    return numba.njit(nogil=True, forceinline=name not in NOT_INLINED, cache=False)(fn)
 
 
 def _new_floats(n):  # noqa: ANN001, ANN202 - compiled by numba, typed by its arguments
