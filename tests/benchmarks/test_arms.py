@@ -25,6 +25,8 @@ from rmms_cli.kinematics.fk import fk
 from rmms_cli.formats.load import load_assembly
 from rmms_cli.formats.yaml_schema import parse_assembly
 
+from tests.support import random_q
+
 REPO = Path(__file__).resolve().parents[2]
 ARMS = REPO / "benchmarks" / "arms"
 PI = math.pi
@@ -111,11 +113,6 @@ def published_fk(table: dict, q: np.ndarray) -> np.ndarray:
     return T
 
 
-def _random_q(table: dict, n: int, seed: int) -> np.ndarray:
-    lim = np.array(table["limits"])
-    return np.random.default_rng(seed).uniform(lim[:, 0], lim[:, 1], size=(n, lim.shape[0]))
-
-
 @pytest.fixture(scope="module", params=sorted(PUBLISHED))
 def arm(request):
     asm = load_assembly(ARMS / f"{request.param}.yaml")
@@ -126,7 +123,7 @@ def arm(request):
 def test_shipped_arm_fk_equals_published_table(arm):
     name, chain, dh = arm
     table = PUBLISHED[name]
-    Q = _random_q(table, 300, seed=6)
+    Q = random_q(table["limits"], 300, seed=6)
     ref = published_fk(table, Q)
     assert np.abs(modular_fk(chain, Q) - ref).max() < 1e-12
     assert np.abs(fk(dh, Q) - ref).max() < 1e-12
@@ -175,5 +172,5 @@ def test_generator_reproduces_a_dh_table_without_the_toolbox(name):
     model = make_arms.DHModel(stem=name, name=name, modified=table["modified"], rows=rows, base=np.eye(4), tool=tool)
     text = make_arms.assembly_yaml(model)
     asm = parse_assembly(yaml.safe_load(text), f"{name}-generated.yaml")
-    Q = _random_q(table, 100, seed=7)
+    Q = random_q(table["limits"], 100, seed=7)
     assert np.abs(modular_fk(asm.chain(), Q) - published_fk(table, Q)).max() < 1e-12

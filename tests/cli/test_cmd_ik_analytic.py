@@ -16,6 +16,7 @@ from rmms_cli.arm import load_arm
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
 from tests.conftest import CONFIGS, DATA, run_cli
+from tests.support import random_q
 
 SIX = CONFIGS / "rmms_6dof.yaml"
 SEVEN = CONFIGS / "rmms_7dof.yaml"
@@ -146,9 +147,8 @@ def test_all_and_numeric_options_need_the_closed_form():
 def test_fix_locks_a_joint_of_the_seven_joint_arm():
     arm = load_arm(str(SEVEN))
     rng = np.random.default_rng(9)
-    lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
     for joint in (1, 2, 3, 5, 6, 7):
-        q = rng.uniform(lo, hi)
+        q = random_q(arm, seed=rng)
         T, text = target_of(arm, q)
         value = math.degrees(q[joint - 1])
         res = run_cli("ik", SEVEN, "--target-matrix", text, "--fix", f"{joint}={value!r}", "--all", "--json")
@@ -161,7 +161,7 @@ def test_fix_locks_a_joint_of_the_seven_joint_arm():
             assert s["q"][joint - 1] == pytest.approx(q[joint - 1], abs=1e-12)
         assert any(wrapped_equal(s["q"], q, arm.dh.prismatic) for s in obj["solutions"])
     # by joint name, and the one-solution form keeps today's keys
-    q = rng.uniform(lo, hi)
+    q = random_q(arm, seed=rng)
     T, text = target_of(arm, q)
     res = run_cli("ik", SEVEN, "--target-matrix", text, "--fix", f"roll_base={math.degrees(q[0])!r}", "--json")
     obj = json.loads(res.stdout)

@@ -26,6 +26,7 @@ from rmms_cli.plotting.figures import (
 )
 
 from tests.conftest import CONFIGS, DATA, run_cli
+from tests.support import random_q
 
 ARMS = ["fig3_3dof.yaml", "rmms_7dof.yaml", "cylindrical_rppr.yaml", "planar_3dof.yaml"]
 
@@ -37,10 +38,6 @@ def _png_size(path) -> tuple[int, int]:
     return struct.unpack(">II", raw[16:24])
 
 
-def _random_q(chain, rng):
-    return sample_joint_values(chain, 1, rng)[0]
-
-
 @pytest.mark.parametrize("name", ARMS)
 def test_geometry_ends_at_the_modular_fk_tool_point_and_axes_match_dh(name):
     asm = load_assembly(CONFIGS / name)
@@ -48,7 +45,7 @@ def test_geometry_ends_at_the_modular_fk_tool_point_and_axes_match_dh(name):
     dh = generate_dh(chain, asm.name)
     rng = np.random.default_rng(7)
     for _ in range(20):
-        q = _random_q(chain, rng)
+        q = random_q(chain, seed=rng)
         geo = arm_geometry(asm, q)
         T = modular_fk(chain, q)
         np.testing.assert_allclose(geo.points[-1], T[:3, 3], atol=1e-12)

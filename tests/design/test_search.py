@@ -23,7 +23,8 @@ from rmms_cli.formats.load import load_assembly
 from rmms_cli.ik import IKOptions, solve
 from rmms_cli.kinematics.jacobian import manipulability
 from rmms_cli.modular.assembly import modular_fk
-from tests.design.tiny import random_q, write_search
+from tests.design.tiny import write_search
+from tests.support import random_q
 
 N_TARGETS = 6
 
@@ -45,7 +46,7 @@ def planted_problem(tmp_path, seed: int, **kw):
             continue
         chain = problem.space.assembly(code, problem.base, problem.tool).chain()
         dh = generate_dh(chain)
-        q = random_q(chain, rng, N_TARGETS)
+        q = random_q(chain, N_TARGETS, rng, inner=0.8)
         if np.min(manipulability(dh, q, "position")) > 1e-3:
             break
     targets = modular_fk(chain, q)
@@ -128,7 +129,7 @@ def test_distance_bound_never_excludes_a_reachable_pose(tmp_path_factory, seed):
     code = problem.space.sample(rnd)
     chain = problem.space.assembly(code, problem.base, problem.tool).chain()
     rng = np.random.default_rng(seed)
-    T = modular_fk(chain, random_q(chain, rng, 50, inner=1.0))
+    T = modular_fk(chain, random_q(chain, 50, rng))
     assert np.all(reachable_mask(chain, T, [0, 1, 2], slack=0.0))
 
 
@@ -194,7 +195,7 @@ def test_arms_with_a_closed_form_are_scored_by_the_analytic_ik(tmp_path):
         names = [o.name for o in problem.space.options]
         code = tuple(problem.space.element(names.index(n), [0, 180].index(s)) for n, s in words)
         chain = problem.space.assembly(code, problem.base, problem.tool).chain()
-        targets = modular_fk(chain, random_q(chain, np.random.default_rng(8), 10))
+        targets = modular_fk(chain, random_q(chain, 10, np.random.default_rng(8), inner=0.8))
         problem = load_search(write_search(d, targets, space=space, task="full", tool="Trans(0, 0, 0.08)", ik={"restarts": 20, "analytic": analytic}))
         results[analytic] = score_arm(problem, 0, code, None)
     assert results[True].ik == "analytic" and results[False].ik == "numeric"

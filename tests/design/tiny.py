@@ -11,6 +11,7 @@ import yaml
 from rmms_cli.batch.jobs import MATRIX_COLUMNS
 from rmms_cli.modular.assembly import modular_fk
 from tests.conftest import CATALOG
+from tests.support import random_q
 
 #: A small space: three joint types, one link, two twists; 3 joints, at most 4 modules.
 SPACE: dict[str, Any] = {
@@ -56,14 +57,6 @@ def write_search(
     return path
 
 
-def random_q(chain, rng: np.random.Generator, n: int, inner: float = 0.8) -> np.ndarray:
-    """(n, N) joint values inside the middle ``inner`` part of the limits (±π where a range is unlimited)."""
-    lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -np.pi)
-    hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], np.pi)
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * inner
-    return mid + half * (2.0 * rng.random((n, chain.n_joints)) - 1.0)
-
-
 def planted_targets(chain, rng: np.random.Generator, n: int) -> np.ndarray:
     """FK (modular, the ground truth) of ``n`` random q of ``chain``: (n, 4, 4)."""
-    return modular_fk(chain, random_q(chain, rng, n))
+    return modular_fk(chain, random_q(chain, n, rng, inner=0.8))

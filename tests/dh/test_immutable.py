@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import gc
-import math
 import pickle
 import weakref
 from pathlib import Path
@@ -35,6 +34,8 @@ from rmms_cli.kinematics.fk import dh_frames, fk, link_matrices
 from rmms_cli.kinematics.jacobian import geometric_jacobian
 from rmms_cli.modular.assembly import JointModule, LinkModule, ModularChain, modular_fk
 from rmms_cli.spatial import se3
+
+from tests.support import random_q
 
 REPO = Path(__file__).resolve().parents[2]
 ARMS = ("rmms_6dof", "cylindrical_rppr")
@@ -59,12 +60,6 @@ def definition_fk(dh: DHTable, q: np.ndarray) -> np.ndarray:
     for A in link_matrices(dh, q):
         T = T @ A
     return T @ dh.tool
-
-
-def random_q(dh: DHTable, rng: np.random.Generator, count: int | None = None) -> np.ndarray:
-    lo = np.where(np.isfinite(dh.limits[:, 0]), dh.limits[:, 0], -math.pi)
-    hi = np.where(np.isfinite(dh.limits[:, 1]), dh.limits[:, 1], math.pi)
-    return rng.uniform(lo, hi, size=(dh.n_joints,) if count is None else (count, dh.n_joints))
 
 
 def use(dh: DHTable) -> None:
@@ -101,7 +96,7 @@ def test_writing_into_any_array_of_a_dh_table_raises(arm, name):
 
 def test_the_write_of_the_issue_is_refused_and_the_pose_is_that_of_the_table(arm):
     dh = arm.dh
-    q = random_q(dh, np.random.default_rng(1))
+    q = random_q(dh, seed=np.random.default_rng(1))
     T = fk(dh, q)
     with pytest.raises(ValueError):
         dh.a[1] += 0.5
@@ -123,7 +118,7 @@ def test_writing_into_the_arrays_of_a_chain_an_assembly_and_its_modules_raises(a
 
 def test_a_callers_writeable_array_is_copied_and_a_read_only_one_shared(arm):
     dh = arm.dh
-    q = random_q(dh, np.random.default_rng(2))
+    q = random_q(dh, seed=np.random.default_rng(2))
     a = dh.a.copy()
     base = dh.base.copy()
     view = base.view()
@@ -157,7 +152,7 @@ def test_a_pickled_table_is_read_only_and_evaluates_the_same(arm):
     for name in DH_ARRAYS:
         assert not getattr(copy, name).flags.writeable
     assert copy.derived == {}  # what was computed from the original is not carried along
-    Q = random_q(dh, np.random.default_rng(3), 5)
+    Q = random_q(dh, 5, np.random.default_rng(3))
     np.testing.assert_array_equal(fk(copy, Q), fk(dh, Q))
 
 
@@ -172,8 +167,8 @@ def test_fk_and_jacobian_of_a_replaced_table_are_those_of_the_new_values(arm):
     alpha = dh.alpha + rng.uniform(-0.5, 0.5, dh.n_joints)
     new = dataclasses.replace(dh, a=a, alpha=alpha)
     built = fresh(dh, a=a, alpha=alpha)
-    q = random_q(dh, rng)
-    Q = random_q(dh, rng, 7)
+    q = random_q(dh, seed=rng)
+    Q = random_q(dh, 7, rng)
     T = fk(new, q)
     np.testing.assert_allclose(T, definition_fk(built, q), atol=1e-12)
     assert np.abs(T - fk(dh, q)).max() > 1e-3  # the edit moves the tool: the old answer would be caught
@@ -196,7 +191,7 @@ def test_a_replaced_base_and_tool_agree_with_the_modular_fk(arm):
     W = se3.pose_from_xyz_rpy([0.1, -0.2, 0.3], [0.2, -0.1, 0.4])
     X = se3.pose_from_xyz_rpy([0.0, 0.05, 0.1], [0.3, 0.2, -0.5])
     new = dataclasses.replace(dh, base=W @ dh.base, tool=dh.tool @ X)
-    Q = random_q(dh, np.random.default_rng(5), 6)
+    Q = random_q(dh, 6, np.random.default_rng(5))
     np.testing.assert_allclose(fk(new, Q), W @ modular_fk(arm.chain, Q) @ X, atol=1e-12)
     np.testing.assert_allclose(fk(new, Q[0]), W @ modular_fk(arm.chain, Q[0]) @ X, atol=1e-12)
 
@@ -207,7 +202,7 @@ def test_ik_on_a_replaced_table_solves_the_new_arm(arm, backend):
     dh = arm.dh
     rng = np.random.default_rng(6)
     options = IKOptions(restarts=20)
-    q_true = random_q(dh, rng, 3)
+    q_true = random_q(dh, 3, rng)
     ik.solve(dh, fk(dh, q_true[0]), None, options, backend=backend)  # the old table is packed for the kernel first
     ik.solve_batch(dh, fk(dh, q_true), None, options, backend=backend)
     d = dh.d + np.where(dh.prismatic, 0.0, rng.uniform(-0.1, 0.1, dh.n_joints))
@@ -241,7 +236,7 @@ def test_fk_after_any_edits_equals_fk_of_a_table_built_from_scratch(arm_index, m
     dh = _ARM_TABLES[arm_index]
     dh = to_modified(dh) if modified else dh
     rng = np.random.default_rng(seed)
-    q, Q = random_q(dh, rng), random_q(dh, rng, 4)
+    q, Q = random_q(dh, seed=rng), random_q(dh, 4, rng)
     tables = [dh]
     for column, index, delta in edits:
         previous = tables[-1]

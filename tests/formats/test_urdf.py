@@ -30,6 +30,7 @@ from rmms_cli.formats.urdf import (
 )
 
 from tests.conftest import CONFIGS, DATA, assembly_files, run_cli
+from tests.support import random_q
 
 yourdfpy = pytest.importorskip("yourdfpy")
 
@@ -56,13 +57,6 @@ def _ref_fk(robot, joint_names, q, base, tip) -> np.ndarray:
     cfg.update(zip(joint_names, q))
     robot.update_cfg(cfg)
     return robot.get_transform(tip, base)
-
-
-def _random_q(chain, n, seed):
-    rng = np.random.default_rng(seed)
-    lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -math.pi)
-    hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], math.pi)
-    return rng.uniform(lo, hi, size=(n, chain.n_joints))
 
 
 def _wrap(x):
@@ -96,7 +90,7 @@ def test_imported_fk_equals_yourdfpy(name, base, tip):
     ref = _load_ref(path)
     base = base or ref.base_link
     tip = tip or asm.metadata["urdf"]["tip_link"]
-    Q = _random_q(chain, 150, seed=len(name))
+    Q = random_q(chain, 150, seed=len(name))
     T_mod = modular_fk(chain, Q)
     T_dh = fk(dh, Q)
     for k, q in enumerate(Q):
@@ -163,7 +157,7 @@ def test_ur5_matches_published_dh():
 
     asm = load_urdf_assembly(DATA / "ur5.urdf", base_link="base_link", tip_link="tool0")
     chain = asm.chain()
-    Q = _random_q(chain, 50, seed=5)
+    Q = random_q(chain, 50, seed=5)
     A = dh_matrices(Q, d, a, alpha)  # (B, 6, 4, 4)
     T = np.broadcast_to(se3.rot("z", math.pi), (len(Q), 4, 4))  # ROS 'base' is base_link turned by pi
     for i in range(6):
@@ -216,7 +210,7 @@ def test_import_urdf_yaml_round_trip(tmp_path, name, base, tip):
     np.testing.assert_allclose(loaded.chain().segments, direct.chain().segments, atol=1e-12)
     ref = _load_ref(DATA / name)
     chain = loaded.chain()
-    for q in _random_q(chain, 40, seed=3):
+    for q in random_q(chain, 40, seed=3):
         T_ref = _ref_fk(ref, chain.joint_names, q, base or ref.base_link, tip or direct.metadata["urdf"]["tip_link"])
         np.testing.assert_allclose(modular_fk(chain, q), T_ref, atol=1e-12)
 
@@ -317,7 +311,7 @@ def test_exported_urdf_fk_equals_ours_in_yourdfpy(tmp_path, config):
     chain = asm.chain()
     dh = generate_dh(chain, asm.name)
     assert len(ref.actuated_joint_names) == chain.n_joints
-    Q = _random_q(chain, 60, seed=11)
+    Q = random_q(chain, 60, seed=11)
     T_ours = fk(dh, Q)
     for k, q in enumerate(Q):
         ref.update_cfg(q)  # actuated joints in chain order
@@ -379,7 +373,7 @@ def test_revolute_without_limits_exports_as_continuous(tmp_path):
     out = tmp_path / "again.urdf"
     out.write_text(assembly_to_urdf(asm))
     ref_again, ref = _load_ref(out), _load_ref(DATA / "mixed_chain.urdf")
-    for q in _random_q(asm.chain(), 20, seed=2):
+    for q in random_q(asm.chain(), 20, seed=2):
         ref_again.update_cfg(q)
         np.testing.assert_allclose(ref_again.get_transform("tool0", "world"), _ref_fk(ref, asm.chain().joint_names, q, "base", "tool"), atol=1e-12)
 

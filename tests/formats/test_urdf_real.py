@@ -30,6 +30,7 @@ from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import modular_fk
 
 from tests.conftest import run_cli
+from tests.support import random_q
 
 yourdfpy = pytest.importorskip("yourdfpy")
 
@@ -171,14 +172,6 @@ def _arm(file: str, base: str, tip: str):
     return load_arm(str(ROBOTS / file), base, tip)
 
 
-def _random_q(arm, n: int, seed: int) -> np.ndarray:
-    """n configurations uniform within the joint limits (continuous joints: [-π, π])."""
-    limits = arm.chain.limits
-    lo = np.where(np.isfinite(limits[:, 0]), limits[:, 0], -math.pi)
-    hi = np.where(np.isfinite(limits[:, 1]), limits[:, 1], math.pi)
-    return np.random.default_rng(seed).uniform(lo, hi, size=(n, arm.n))
-
-
 def _reference_pose(robot, joint_names, q, base: str, tip: str) -> np.ndarray:
     """base_T_tip from yourdfpy, the joints matched by name (every other joint at 0)."""
     cfg = dict.fromkeys(robot.actuated_joint_names, 0.0)
@@ -230,7 +223,7 @@ def test_arm_fk_equals_yourdfpy(file, base, tip, n):
     robot = _reference(path)
     assert arm.n == n
     assert list(arm.joint_names) == _path_joints(robot, base, tip)
-    Q = _random_q(arm, N_CONFIGS, seed=sum(map(ord, file + tip)))
+    Q = random_q(arm, N_CONFIGS, seed=sum(map(ord, file + tip)))
     T_modular = modular_fk(arm.chain, Q)
     T_dh = fk(arm.dh, Q)
     for k, q in enumerate(Q):
@@ -248,7 +241,7 @@ def test_arm_fk_equals_pinocchio(file, base, tip, n):
     data = model.createData()
     base_id, tip_id = model.getFrameId(base, pin.BODY), model.getFrameId(tip, pin.BODY)
     assert base_id < model.nframes and tip_id < model.nframes
-    Q = _random_q(arm, N_CONFIGS, seed=1 + sum(map(ord, file + tip)))
+    Q = random_q(arm, N_CONFIGS, seed=1 + sum(map(ord, file + tip)))
     T_modular = modular_fk(arm.chain, Q)
     T_dh = fk(arm.dh, Q)
     for k, q in enumerate(Q):
@@ -313,7 +306,7 @@ def test_ur_family_is_three_parallel_axes_and_a_wrist_pair(file, base, tip, n):
     """UR3/5/10: axes 2, 3, 4 parallel and axes 5, 6 meeting (in the URDF's geometry, at any q)."""
     arm = _arm(file, base, tip)
     robot = _reference(ROBOTS / file)
-    for q in _random_q(arm, 5, seed=3):
+    for q in random_q(arm, 5, seed=3):
         lines = _axis_lines(robot, arm.joint_names, q, base)
         assert _parallel(lines[1:4]) and not _parallel(lines[0:2])
         assert _meet_in_a_point(lines[4:6])
@@ -328,13 +321,13 @@ def test_panda_is_seven_joints_solved_with_joint_4_locked():
     arm = _arm(file, base, tip)
     robot = _reference(ROBOTS / file)
     assert arm.n == n == 7
-    for q in _random_q(arm, 5, seed=4):
+    for q in random_q(arm, 5, seed=4):
         lines = _axis_lines(robot, arm.joint_names, q, base)
         assert _meet_in_a_point(lines[0:3]) and _meet_in_a_point(lines[4:6])
         assert not _meet_in_a_point(lines[2:4])  # the elbow offset: the arm is not one spherical chain
     assert classify(arm.dh).decomposition is None
     assert 3 in lockable_joints(arm.dh)
-    for value in _random_q(arm, 3, seed=5)[:, 3]:
+    for value in random_q(arm, 3, seed=5)[:, 3]:
         assert classify(arm.dh, (3, value)).name == "spherical_123+intersecting_56"
     line = _analytic_line(file, base, tip)
     assert line.startswith("analytic IK: with one joint locked (rmms ik --fix J=VALUE, J = ")
@@ -346,7 +339,7 @@ def test_kinova_jaco_has_a_spherical_wrist_and_two_parallel_axes():
     file, base, tip, _ = ARMS[[a[0] for a in ARMS].index("kinova_description/robots/kinova.urdf")]
     arm = _arm(file, base, tip)
     robot = _reference(ROBOTS / file)
-    for q in _random_q(arm, 5, seed=6):
+    for q in random_q(arm, 5, seed=6):
         lines = _axis_lines(robot, arm.joint_names, q, base)
         assert _meet_in_a_point(lines[3:6]) and _parallel(lines[1:3])
     assert classify(arm.dh).name == "spherical_456+parallel_23"

@@ -24,6 +24,7 @@ from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import modular_fk
 from tests.conftest import CONFIGS, DATA, REPO
 from tests.ik.analytic_arms import FAMILIES, arm
+from tests.support import random_q
 
 TOL = 1e-9  # of the arm's scale (position) and rad: what the independent check accepts
 
@@ -39,12 +40,6 @@ ARMS = {
 def load(name):
     path, options = ARMS[name]
     return load_arm(str(path), **options)
-
-
-def random_q(limits, count, rng):
-    lo = np.where(np.isfinite(limits[:, 0]), limits[:, 0], -math.pi)
-    hi = np.where(np.isfinite(limits[:, 1]), limits[:, 1], math.pi)
-    return rng.uniform(lo, hi, (count, limits.shape[0]))
 
 
 def pose_errors(chain, Q, T):

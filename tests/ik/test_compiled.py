@@ -29,6 +29,8 @@ from rmms_cli.kinematics.fk import dh_frames, fk  # noqa: E402
 from rmms_cli.ik import IKOptions, result_to_json, solve, solve_batch  # noqa: E402
 from rmms_cli.kinematics.jacobian import geometric_jacobian, scaled_jacobian  # noqa: E402
 
+from tests.support import random_q
+
 REPO = Path(__file__).resolve().parents[2]
 ARM_PATHS = {
     "rmms_6dof": REPO / "configs" / "rmms_6dof.yaml",
@@ -62,13 +64,6 @@ def monkeypatch_module():
     mp = pytest.MonkeyPatch()
     yield mp
     mp.undo()
-
-
-def _random_q(arm, count, rng):
-    lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
-    lo = np.where(np.isfinite(lo), lo, -np.pi)
-    hi = np.where(np.isfinite(hi), hi, np.pi)
-    return lo + (hi - lo) * rng.random((count, arm.n))
 
 
 def _verified(arm, Q, targets, rows=(0, 1, 2, 3, 4, 5)):
@@ -106,8 +101,8 @@ def test_thousand_random_reachable_targets(compiled, arms, name, restarts, requi
     """solve_batch and solve (compiled) on 1000 random reachable targets from random starts, checked by modular FK."""
     arm = arms[name]
     rng = np.random.default_rng(2024)
-    targets = modular_fk(arm.chain, _random_q(arm, 1000, rng))
-    starts = _random_q(arm, 1000, rng)
+    targets = modular_fk(arm.chain, random_q(arm, 1000, rng))
+    starts = random_q(arm, 1000, rng)
     options = IKOptions(seed=7) if restarts is None else IKOptions(seed=7, restarts=restarts)
     batch = solve_batch(arm.dh, targets, starts, options)
     single = [solve(arm.dh, targets[k], starts[k], options) for k in range(1000)]
@@ -147,10 +142,10 @@ def test_compiled_and_numpy_agree_in_meaning(compiled, arms, monkeypatch, method
     """Same convergence flags (reachable and unreachable targets), both answers verified; q0 given or not."""
     arm = arms["rmms_7dof"]
     rng = np.random.default_rng(11)
-    targets = modular_fk(arm.chain, _random_q(arm, 12, rng))
+    targets = modular_fk(arm.chain, random_q(arm, 12, rng))
     far = np.stack([se3.trans(3.0, 0.0, 0.0), se3.trans(0.0, -2.5, 1.0)])  # unreachable: every restart runs
     targets = np.concatenate([targets, far])
-    q0 = _random_q(arm, len(targets), rng)
+    q0 = random_q(arm, len(targets), rng)
     for start in (q0, None):
         conv = _agree(monkeypatch, arm, arm.dh, targets, start, IKOptions(method=method, restarts=3, seed=5, max_iter=40), ik.task_rows("full"))
         assert conv[:-2].all() and not conv[-2:].any()
@@ -160,7 +155,7 @@ def test_modified_table_fixed_damping_and_max_step(compiled, arms, monkeypatch):
     arm = arms["rmms_6dof"]
     dh = to_modified(arm.dh)
     rng = np.random.default_rng(3)
-    targets = modular_fk(arm.chain, _random_q(arm, 10, rng))
+    targets = modular_fk(arm.chain, random_q(arm, 10, rng))
     targets = np.concatenate([targets, se3.trans(0.0, 0.0, 4.0)[None]])
     for options in (IKOptions(seed=1, restarts=5), IKOptions(seed=1, restarts=5, damping=1e-4), IKOptions(seed=1, restarts=5, max_step=0.5)):
         conv = _agree(monkeypatch, arm, dh, targets, None, options, ik.task_rows("full"))
@@ -171,7 +166,7 @@ def test_modified_table_fixed_damping_and_max_step(compiled, arms, monkeypatch):
 def test_prismatic_position_task_and_planar_task(compiled, arms, monkeypatch, method):
     arm = arms["cylindrical_rppr"]
     rng = np.random.default_rng(4)
-    targets = modular_fk(arm.chain, _random_q(arm, 20, rng))
+    targets = modular_fk(arm.chain, random_q(arm, 20, rng))
     targets = np.concatenate([targets, se3.trans(2.0, 2.0, 2.0)[None]])
     conv = _agree(monkeypatch, arm, arm.dh, targets, None, IKOptions(method=method, task="position", seed=1, restarts=10),
                   ik.task_rows("position"))
@@ -179,7 +174,7 @@ def test_prismatic_position_task_and_planar_task(compiled, arms, monkeypatch, me
     # 4 joints, 6 rows: the least-squares (N < M) step
     _agree(monkeypatch, arm, arm.dh, targets[:8], None, IKOptions(method=method, seed=1, restarts=5), ik.task_rows("full"))
     arm = arms["planar_3dof"]
-    targets = modular_fk(arm.chain, _random_q(arm, 20, rng))
+    targets = modular_fk(arm.chain, random_q(arm, 20, rng))
     conv = _agree(monkeypatch, arm, arm.dh, targets, None, IKOptions(method=method, task="planar", seed=0), ik.task_rows("planar"))
     assert conv.all()
 

@@ -23,6 +23,8 @@ from rmms_cli.ik.kernel_linalg import MODE_FIXED, MODE_PINV, MODE_SR
 from rmms_cli.ik.vectorized import solve_many
 from rmms_cli.kinematics.fk import fk
 
+from tests.support import random_q
+
 try:
     import numba  # noqa: F401
 
@@ -50,11 +52,6 @@ REF = builds.REFERENCE  # the kernel as written, its own loops, in plain Python
 @pytest.fixture(scope="module")
 def arms():
     return {name: load_arm(str(path)) for name, path in ARMS.items()}
-
-
-def _random_q(dh, count, rng):
-    lo, hi = steps.restart_window(dh.limits)
-    return lo + (hi - lo) * rng.random((count, dh.n_joints))
 
 
 # --------------------------------------------------------------------------- the linear algebra: twins vs loops
@@ -315,8 +312,8 @@ def _cases(arms):
         dh = arm.dh
         n = dh.n_joints
         opts = IKOptions(task=TASKS[name], restarts=3, max_iter=40, trace=True)
-        Q = _random_q(dh, 6, rng)
-        T = fk(dh, _random_q(dh, 6, rng))
+        Q = random_q(dh, 6, rng)
+        T = fk(dh, random_q(dh, 6, rng))
         for k in range(6):
             out.append((name, dh, T[k], Q[k], opts, f"random {k}"))
         out.append((name, dh, T[0], np.zeros(n), opts, "home (singular for most arms)"))

@@ -28,6 +28,7 @@ from rmms_cli.ik import (
 from rmms_cli.kinematics.jacobian import geometric_jacobian
 
 from tests.conftest import CONFIGS
+from tests.support import random_q
 
 CONTRACT_KEYS = {"converged", "q", "iterations", "restarts_used", "position_error", "orientation_error", "manipulability", "method"}
 
@@ -35,13 +36,6 @@ CONTRACT_KEYS = {"converged", "q", "iterations", "restarts_used", "position_erro
 @pytest.fixture(scope="module")
 def arms():
     return {name: load_arm(str(CONFIGS / f"{name}.yaml")) for name in ("rmms_6dof", "rmms_7dof", "planar_3dof", "cylindrical_rppr", "fig3_3dof")}
-
-
-def _random_q(arm, count, rng):
-    lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
-    lo = np.where(np.isfinite(lo), lo, -np.pi)
-    hi = np.where(np.isfinite(hi), hi, np.pi)
-    return lo + (hi - lo) * rng.random((count, arm.n))
 
 
 def _independent_check(arm, Q, targets, tol_rad=1e-6):
@@ -65,9 +59,9 @@ def test_thousand_random_reachable_targets_converge(arms, name, restarts, requir
     mean 99.67 %; with the defaults 100 % over 4 seeds; rmms_7dof 100 % in every case."""
     arm = arms[name]
     rng = np.random.default_rng(2024)
-    q_true = _random_q(arm, 1000, rng)
+    q_true = random_q(arm, 1000, rng)
     targets = modular_fk(arm.chain, q_true)
-    q_start = _random_q(arm, 1000, rng)
+    q_start = random_q(arm, 1000, rng)
     options = IKOptions(seed=7) if restarts is None else IKOptions(seed=7, restarts=restarts)
     results = solve_batch(arm.dh, targets, q_start, options)
     Q = np.array([r.q for r in results])
@@ -84,10 +78,10 @@ def test_batch_and_single_agree_in_meaning(arms):
     the same convergence flags, and every converged solution of either passes the independent FK check."""
     arm = arms["rmms_7dof"]
     rng = np.random.default_rng(11)
-    targets = modular_fk(arm.chain, _random_q(arm, 6, rng))
+    targets = modular_fk(arm.chain, random_q(arm, 6, rng))
     far = se3.trans(3.0, 0.0, 0.0)  # unreachable: runs all restarts
     targets = np.concatenate([targets, far[None]])
-    q0 = _random_q(arm, 7, rng)
+    q0 = random_q(arm, 7, rng)
     for method in ("sr", "pinv"):
         opts = IKOptions(method=method, restarts=2, seed=5, max_iter=40, trace=True)
         batch = solve_batch(arm.dh, targets, q0, opts)
@@ -173,7 +167,7 @@ def test_prismatic_and_redundant_arms(arms, method):
     for name in ("cylindrical_rppr", "rmms_7dof"):
         arm = arms[name]
         rng = np.random.default_rng(4)
-        q_true = _random_q(arm, 30, rng)
+        q_true = random_q(arm, 30, rng)
         T = modular_fk(arm.chain, q_true)
         task = "full"  # cylindrical_rppr: 4 joints, 6 rows: the least-squares (N < M) step on reachable targets
         res = solve_batch(arm.dh, T, None, IKOptions(method=method, task=task, seed=1))
@@ -189,7 +183,7 @@ def test_prismatic_and_redundant_arms(arms, method):
 def test_default_eps_meets_the_issue_bound(arms):
     arm = arms["rmms_7dof"]
     rng = np.random.default_rng(8)
-    T = modular_fk(arm.chain, _random_q(arm, 50, rng))
+    T = modular_fk(arm.chain, random_q(arm, 50, rng))
     res = solve_batch(arm.dh, T, None, IKOptions(seed=0))
     Q = np.array([r.q for r in res if r.converged])
     assert len(Q) == 50
@@ -348,7 +342,7 @@ def test_batch_results_do_not_depend_on_the_batch_size(arms):
     restart starts depend on the seed only and the parallel restarts do not change which attempt is reported."""
     arm = arms["rmms_6dof"]
     rng = np.random.default_rng(3)
-    T = modular_fk(arm.chain, _random_q(arm, 12, rng))
+    T = modular_fk(arm.chain, random_q(arm, 12, rng))
     T[4] = se3.trans(3.0, 0.0, 0.0)  # unreachable
     opts = IKOptions(restarts=4)
     whole = solve_batch(arm.dh, T, None, opts)
@@ -366,8 +360,8 @@ def test_parallel_restarts_report_the_first_converged_attempt(arms):
     restarts=k converges at attempt j ≤ k exactly when solve_batch does."""
     arm = arms["rmms_7dof"]
     rng = np.random.default_rng(9)
-    T = modular_fk(arm.chain, _random_q(arm, 40, rng))
-    q0 = _random_q(arm, 40, rng)
+    T = modular_fk(arm.chain, random_q(arm, 40, rng))
+    q0 = random_q(arm, 40, rng)
     batch = solve_batch(arm.dh, T, q0, IKOptions(seed=3))
     single = [solve(arm.dh, T[b], q0[b], IKOptions(seed=3)) for b in range(len(T))]
     assert all(r.converged for r in batch) and all(r.converged for r in single)
@@ -393,8 +387,8 @@ def test_lean_kinematics_equal_the_dh_fk_and_jacobian(arms, name, modified):
     if modified:
         dh = to_modified(dh)
     rng = np.random.default_rng(5)
-    Q = _random_q(arms[name], 25, rng)
-    T = dh_frames(dh, _random_q(arms[name], 25, rng))[:, -1]
+    Q = random_q(arms[name], 25, rng)
+    T = dh_frames(dh, random_q(arms[name], 25, rng))[:, -1]
     s = dh.length_scale()
     kern = builds.REFERENCE
     for task in ("full", "position", "xyz+yaw", "xy+roll+pitch"):

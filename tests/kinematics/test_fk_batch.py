@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import importlib
-import math
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +25,7 @@ from rmms_cli.dh.table import to_modified
 from rmms_cli.kinematics.fk import dh_frames, fk, link_matrices
 from rmms_cli.formats.load import load_assembly
 from tests.conftest import assembly_files
+from tests.support import random_q
 
 fk_module = importlib.import_module("rmms_cli.kinematics.fk")
 
@@ -43,13 +43,6 @@ def arm(request):
     asm = load_assembly(request.param)
     chain = asm.chain()
     return chain, generate_dh(chain, asm.name)
-
-
-def random_q(chain, count: int, seed: int) -> np.ndarray:
-    lo, hi = chain.limits[:, 0], chain.limits[:, 1]
-    lo = np.where(np.isfinite(lo), lo, -math.pi)
-    hi = np.where(np.isfinite(hi), hi, math.pi)
-    return np.random.default_rng(seed).uniform(lo, hi, size=(count, chain.n_joints))
 
 
 def definition_frames(dh, Q: np.ndarray) -> np.ndarray:
