@@ -21,7 +21,6 @@ from hypothesis import strategies as st
 
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.arm import load_arm
-from rmms_cli.kinematics.fk import fk
 
 from tests.conftest import CATALOG, CONFIGS, run_cli
 
@@ -306,7 +305,10 @@ def _fk_case(path: Path, q_deg: list[float]) -> np.ndarray:
     return T_true
 
 
-def _ik_case(path: Path, T: np.ndarray, *extra: str) -> dict:
+def _ik_case(path: Path, T: np.ndarray, *extra: str, reachable: bool = False) -> dict:
+    """``rmms ik`` for the pose T; an answer said to converge is checked with the modular FK (the ground truth,
+    not the DH FK the solver uses) on the rows of its task, and lies within the limits. ``reachable``: T is
+    reachable by construction (the FK of joint values inside the limits), so the solver must converge."""
     from rmms_cli.spatial.se3 import matrix_to_rpy
 
     rpy = np.degrees(matrix_to_rpy(T[:3, :3]))
@@ -314,10 +316,23 @@ def _ik_case(path: Path, T: np.ndarray, *extra: str) -> dict:
     result = run_cli("ik", path, "--target", target, "--json", "--seed", "1", *extra)
     assert result.exit_code in (0, 3), result
     obj = _strict_json(result.stdout)
-    arm = load_arm(str(path))
+    assert (result.exit_code == 0) == obj["converged"], result
+    if reachable:
+        assert obj["converged"], (path.name, extra, obj)
     if obj["converged"]:
-        got = fk(arm.dh, np.array(obj["q"]))
-        np.testing.assert_allclose(got[:3, 3], T[:3, 3], atol=1e-5 * arm.chain.length_scale())
+        arm = load_arm(str(path))
+        q = np.array(obj["q"])
+        lo, hi = arm.chain.limits.T
+        assert np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9), obj
+        got = modular_fk(arm.chain, q)
+        task = extra[extra.index("--task") + 1] if "--task" in extra else "full"
+        xyz = [0, 1] if task == "planar" else [0, 1, 2]
+        np.testing.assert_allclose(got[xyz, 3], T[xyz, 3], atol=1e-5 * arm.chain.length_scale())
+        if task == "full":
+            np.testing.assert_allclose(got[:3, :3], T[:3, :3], atol=1e-5)
+        elif task == "planar":  # yaw: the angle of the x axis in the world's xy plane
+            yaw = [math.atan2(M[1, 0], M[0, 0]) for M in (got, T)]
+            assert abs(math.remainder(yaw[0] - yaw[1], 2 * math.pi)) < 1e-5, (yaw, obj)
     return obj
 
 
@@ -336,19 +351,27 @@ def test_tiny_and_huge_arms(tmp_path: Path, length: float) -> None:
 def test_singular_configurations(tmp_path: Path) -> None:
     path = CONFIGS / "rmms_6dof.yaml"
     for q in ([0, 0, 0, 0, 0, 0], [0, 0, 90, 0, 0, 0], [30, -90, 0, 45, 0, -45]):  # wrist q5 = 0 and stretched elbow
-        T = _fk_case(path, q)
-        _ik_case(path, T)
-        _ik_case(path, T, "--q0", " ".join(map(str, q)))  # starting exactly at the singularity
-        _ik_case(path, T, "--method", "pinv", "--q0", " ".join(map(str, q)))
+        start = " ".join(map(str, q))
+        T = _fk_case(path, q)  # a singular pose, reachable by construction
+        _ik_case(path, T, reachable=True)
+        _ik_case(path, T, "--q0", start, reachable=True)
+        _ik_case(path, T, "--method", "pinv", "--q0", start, reachable=True)
+        # starting exactly at the singularity, towards a pose away from it (the start is not the answer)
+        near = _fk_case(path, list(np.array(q) + [10, -15, 20, -10, 15, 10]))
+        _ik_case(path, near, "--q0", start, reachable=True)
+        _ik_case(path, near, "--method", "pinv", "--q0", start, reachable=True)
 
 
 def test_target_at_the_workspace_boundary(tmp_path: Path) -> None:
     path = CONFIGS / "planar_3dof.yaml"
     T = _fk_case(path, [0, 0, 0])  # fully stretched: the boundary of the reachable disc
-    _ik_case(path, T, "--task", "planar")
+    _ik_case(path, T, "--task", "planar", reachable=True)
     beyond = T.copy()
     beyond[:3, 3] *= 1.0 + 1e-9
-    _ik_case(path, beyond, "--task", "planar")
+    # 1e-9 of the reach outside: the nearest pose is far within the tolerance, so the solver converges; and no
+    # joint values come closer than that distance (the reported error is not below it)
+    obj = _ik_case(path, beyond, "--task", "planar", reachable=True)
+    assert obj["position_error"] >= 0.99e-9 * np.linalg.norm(T[:2, 3]), obj
 
 
 def test_coincident_axes(tmp_path: Path) -> None:
@@ -360,16 +383,14 @@ def test_coincident_axes(tmp_path: Path) -> None:
     assert dh.exit_code == 0, dh
     assert "coincident" in run_cli("dh", path).stdout
     T = _fk_case(path, [10, -20, 30, 40, 50, 60])
-    _ik_case(path, T)
+    _ik_case(path, T, reachable=True)
 
 
 def test_prismatic_joints_at_their_limits(tmp_path: Path) -> None:
     path = CONFIGS / "cylindrical_rppr.yaml"
     for q in ([0, 0, 0, 0], [45, 0.3, 0.3, 90], [-180, 0, 0.3, 180]):
         T = _fk_case(path, q)
-        obj = _ik_case(path, T, "--task", "position")
-        lo, hi = load_arm(str(path)).chain.limits.T
-        assert np.all(np.array(obj["q"]) >= lo - 1e-9) and np.all(np.array(obj["q"]) <= hi + 1e-9), obj
+        _ik_case(path, T, "--task", "position", reachable=True)  # the answer within the limits: checked there
 
 
 def test_batch_fk_edge_cases_are_finite(tmp_path: Path) -> None:
