@@ -19,9 +19,9 @@ from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik import IKOptions, solve, solve_all
 from rmms_cli.ik.analytic import AnalyticSolver
 from rmms_cli.ik.analytic.decompose import Target
-from rmms_cli.ik.analytic.solver import _Verifier
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import modular_fk
+from rmms_cli.spatial import se3
 from tests.conftest import CONFIGS, DATA, REPO
 from tests.ik.analytic_arms import FAMILIES, arm
 from tests.support import random_q
@@ -306,25 +306,76 @@ def test_target_rotation_read_with_few_digits_is_projected():
     assert contains(sols, q, a.dh.prismatic, tol=1e-5)
 
 
-@pytest.mark.parametrize("name", ["rmms_6dof", "ur5", "stanford", "panda", "rmms_7dof"])
-def test_verification_fk_equals_the_dh_fk(name):
+def _verification_arm(name):
     if name == "panda":
-        a = load_arm(str(REPO / "benchmarks" / "arms" / "panda.yaml"))  # modified DH
-    elif name == "rmms_7dof":
-        a = load_arm(str(CONFIGS / "rmms_7dof.yaml"))
-    else:
-        a = load(name)
-    v = _Verifier(a.dh)
+        return load_arm(str(REPO / "benchmarks" / "arms" / "panda.yaml"))  # modified DH, a tool
+    if name == "rmms_7dof":
+        return load_arm(str(CONFIGS / "rmms_7dof.yaml"))
+    return load(name)
+
+
+@pytest.mark.parametrize("name", ["rmms_6dof", "ur5", "stanford", "panda", "rmms_7dof"])
+def test_verification_is_the_dh_fk(name):
+    """The solver checks a candidate by kinematics.fk: the batch path calls fk, the one-target path runs
+    fk's recurrence on (cos q, sin q). Against targets moved a known distance from fk(q) (a shift of
+    the position, a turn θ of the tool frame) both give |shift|² and |R - R Rz(θ)|²_F = 8 sin²(θ/2)."""
+    a = _verification_arm(name)
+    solver = AnalyticSolver(a.dh)
     rng = np.random.default_rng(1)
     Q = random_q(a.chain.limits, 50, rng)
+    shift = rng.normal(size=(50, 3)) * 1e-3
+    theta = rng.uniform(-0.3, 0.3, 50)
     T = fk(a.dh, Q)
-    joint = [Q[:, j] if a.dh.prismatic[j] else (np.cos(Q[:, j]), np.sin(Q[:, j])) for j in range(a.n)]
-    pos2, fro2 = v.errors(joint, Target.from_matrix(T))
-    assert pos2.max() < 1e-28 and fro2.max() < 1e-28
-    # and on Python floats
-    one = [float(Q[0, j]) if a.dh.prismatic[j] else (math.cos(Q[0, j]), math.sin(Q[0, j])) for j in range(a.n)]
-    p, f = v.errors(one, Target.from_matrix(T[0]))
-    assert p < 1e-28 and f < 1e-28
+    T[:, :3, 3] += shift
+    T[:, :3, :3] = T[:, :3, :3] @ se3.rot_z_batch(theta)[:, :3, :3]
+    want_pos2, want_fro2 = np.sum(shift**2, axis=1), 8.0 * np.sin(0.5 * theta) ** 2
+    pos2, fro2 = solver._errors(Q, T)
+    np.testing.assert_allclose(pos2, want_pos2, rtol=1e-9, atol=1e-28)
+    np.testing.assert_allclose(fro2, want_fro2, rtol=1e-9, atol=1e-28)
+    for b in range(10):  # one target: Python floats
+        joint = [float(Q[b, j]) if a.dh.prismatic[j] else (math.cos(Q[b, j]), math.sin(Q[b, j])) for j in range(a.n)]
+        (p, f), = solver._pose_errors([joint], Target.from_matrix(T[b]))
+        assert p == pytest.approx(want_pos2[b], rel=1e-9) and f == pytest.approx(want_fro2[b], rel=1e-9)
+    # vectors that share their first values (the same objects, as a decomposition's branches do) share
+    # that part of the product: the same numbers as each vector alone
+    pairs = [[float(Q[b, j]) if a.dh.prismatic[j] else (math.cos(Q[b, j]), math.sin(Q[b, j])) for j in range(a.n)] for b in range(4)]
+    shared = [pairs[0], pairs[0][:2] + pairs[1][2:], pairs[0][:2] + pairs[2][2:], pairs[0][:4] + pairs[3][4:], pairs[3]]
+    target = Target.from_matrix(T[0])
+    assert solver._pose_errors(shared, target) == [solver._pose_errors([v], target)[0] for v in shared]
+    # the batch form (arrays over targets) gives the numbers of the one-target form (floats), bit for bit
+    cs = [[Q[:10, j] if a.dh.prismatic[j] else (np.cos(Q[:10, j]), np.sin(Q[:10, j])) for j in range(a.n)]]
+    (P2, F2), = solver._pose_errors(cs, Target.from_matrix(T[:10]))
+    for b in range(10):
+        joint = [float(cs[0][j][b]) if a.dh.prismatic[j] else (float(cs[0][j][0][b]), float(cs[0][j][1][b])) for j in range(a.n)]
+        assert solver._pose_errors([joint], Target.from_matrix(T[b]))[0] == (P2[b], F2[b])
+    # at fk(q) itself: zero to rounding
+    F = fk(a.dh, Q)
+    assert max(e.max() for e in solver._errors(Q, F)) < 1e-28
+    joint = [float(Q[0, j]) if a.dh.prismatic[j] else (math.cos(Q[0, j]), math.sin(Q[0, j])) for j in range(a.n)]
+    assert max(solver._pose_errors([joint], Target.from_matrix(F[0]))[0]) < 1e-28
+
+
+@pytest.mark.parametrize("name", ["rmms_6dof", "ur5", "puma560"])
+def test_reported_errors_are_those_of_fk(name):
+    """What the solver reports of an answer is fk's: targets out of reach (the tool's pose at q moved
+    away by several arm lengths) have no solution; the best candidate's errors are |p - p_d| and the
+    angle of R_dᵀ R of fk at the q reported, in the batch and on the one-target path alike."""
+    a = load(name)
+    solver = AnalyticSolver(a.dh)
+    rng = np.random.default_rng(5)
+    T = fk(a.dh, random_q(a.chain.limits, 20, rng))
+    T[:, :3, 3] += 10.0 * a.dh.length_scale()
+    batch = solver.solve(T)
+    answers = [(batch.best_q[b], batch.best_position_error[b], batch.best_orientation_error[b], T[b]) for b in range(len(T))]
+    for b in range(5):
+        one = solver.solve_one(T[b])
+        answers.append((one.best_q[0], one.best_position_error[0], one.best_orientation_error[0], T[b]))
+    assert batch.counts.sum() == 0
+    for q, pos, rot, target in answers:
+        F = fk(a.dh, q)
+        assert pos > a.dh.length_scale()
+        assert pos == pytest.approx(np.linalg.norm(F[:3, 3] - target[:3, 3]), rel=1e-12)
+        assert rot == pytest.approx(se3.rotation_angle(target[:3, :3].T @ F[:3, :3]), abs=1e-9)
 
 
 @pytest.mark.parametrize("name", ["rmms_6dof", "ur5", "puma560", "kr16", "stanford"])

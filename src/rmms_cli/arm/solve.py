@@ -7,6 +7,14 @@ Method choice
 is an input error that says why. ``method="auto"`` (the default of the command line) takes
 the closed form under the same conditions and the singularity-robust Newton iteration
 (``sr``) otherwise; every solution (``want_all``) and ``fix`` need the closed form.
+:func:`choose_method` is that choice for an :class:`~rmms_cli.arm.model.Arm`,
+:func:`closed_form_choice` for a DH table (the design search's candidates).
+
+Batch runs
+----------
+:func:`batch_chunk` is the solver of one chunk of a batch run (``rmms ik --targets``), closed
+form or numeric; the numeric one runs on numpy for a file of at most :data:`NUMBA_MIN_TARGETS`
+targets (:func:`batch_backend`).
 """
 
 from __future__ import annotations
@@ -21,17 +29,59 @@ from rmms_cli.typing import FloatArray
 
 if TYPE_CHECKING:
     from rmms_cli.arm.model import Arm
+    from rmms_cli.dh.table import DHTable
 
 #: Options of the Newton iteration only; with one of them ``auto`` means ``sr``.
 NUMERIC_OPTIONS = ("--eps", "--max-iter", "--mu", "--lambda0", "--damping", "--restarts", "--seed", "--trace")
+#: ``rmms ik --targets`` with fewer targets than this stays on the numpy solver: loading numba's
+#: compiled kernel costs about 0.5 s, more than the numpy solver needs for them (benchmarks/cli_overhead.py).
+NUMBA_MIN_TARGETS = 1000
+
 
 def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fix, want_all: bool):
     """The method to run (``"analytic"``, ``"sr"`` or ``"pinv"``) and the analytic solver (or None).
+
+    :func:`closed_form_choice` for the arm's DH table, its messages naming the arm.
 
     Raises
     ------
     RmmsInputError
         ``--method analytic`` (or ``--all`` / ``--fix``) where the closed form cannot be used, saying why.
+    """
+    return closed_form_choice(arm.dh, method, task, numeric_given, fix, want_all, arm.assembly.name)
+
+
+def closed_form_choice(dh: DHTable, method: str, task: str, numeric_given: list[str] | tuple[str, ...] = (),
+                       fix: tuple[int, float] | None = None, want_all: bool = False, name: str | None = None):
+    """The method choice (see the module docstring) for a DH table.
+
+    Parameters
+    ----------
+    dh
+        The arm (SI).
+    method
+        ``"auto"``, ``"analytic"``, ``"sr"`` or ``"pinv"``.
+    task
+        The task's name (``"full"`` for the whole pose).
+    numeric_given
+        The options of the numeric methods that were given (``--eps``, ...): with one, ``auto`` is ``sr``.
+    fix
+        ``(joint, value)``: lock a joint of a 7-joint arm (0-based joint, rad or m).
+    want_all
+        Every solution is asked for (``--all``).
+    name
+        The arm's name in messages (default: the table's).
+
+    Returns
+    -------
+    tuple
+        ``(method, solver)``: ``"analytic"`` and its :class:`~rmms_cli.ik.analytic.AnalyticSolver`,
+        or ``"sr"`` / ``"pinv"`` and None.
+
+    Raises
+    ------
+    RmmsInputError
+        ``method="analytic"`` (or ``want_all`` / ``fix``) where the closed form cannot be used, saying why.
     """
     from rmms_cli.ik.analytic import AnalyticSolver
 
@@ -40,7 +90,7 @@ def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fi
             if given:
                 raise RmmsInputError(f"goes with the closed form (--method auto or analytic), not --method {method}", source=opt)
         return method, None
-    solver = AnalyticSolver(arm.dh, fix)
+    solver = AnalyticSolver(dh, fix)
     why = None
     if task != "full":
         why = f"the closed form solves full 6-D poses; --task {task} needs --method sr or pinv"
@@ -48,7 +98,7 @@ def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fi
         why = f"{numeric_given[0]} is an option of the numeric methods (--method sr or pinv)"
     elif solver.classification.decomposition is None:
         locked = f" with joint {fix[0] + 1} locked" if fix is not None else ""
-        why = f"analytic IK is not available for {arm.assembly.name}{locked}: {solver.classification.reason}"
+        why = f"analytic IK is not available for {dh.name if name is None else name}{locked}: {solver.classification.reason}"
     if why is None:
         return "analytic", solver
     if method == "analytic":
@@ -57,6 +107,24 @@ def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fi
         if given:
             raise RmmsInputError(f"needs the closed form, but {why}", source=opt)
     return "sr", None
+
+
+def batch_backend(rows: int | None) -> str:
+    """The IK backend of a batch run: ``"numpy"`` for at most :data:`NUMBA_MIN_TARGETS` targets, else ``"auto"``.
+
+    ``rows`` is the number of targets when the batch job could count them (a regular file with
+    few rows), else None (a long file, or a pipe: taken to be long). ``RMMS_IK_BACKEND=numba``
+    (or the deprecated ``RMMS_NO_NUMBA=0``) asks for the compiled backend whatever the size;
+    ``RMMS_IK_BACKEND=numpy`` keeps every batch on numpy.
+    """
+    from rmms_cli.ik import requested_backend
+
+    choice, strict = requested_backend()
+    if choice == "numba":
+        return "numba" if strict else "auto"
+    if choice == "numpy":
+        return "numpy"
+    return "numpy" if rows is not None and rows <= NUMBA_MIN_TARGETS else "auto"
 
 
 def analytic_result(arm: Arm, solver: Any, sol: Any, b: int, q0: FloatArray | None):  # -> IKResult
@@ -124,33 +192,86 @@ def all_json(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray) -> dict
     }
     return obj
 
-def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool):
-    """``solve_chunk`` for the batch runner: (B, 4, 4) SI targets -> B result dicts."""
-    from rmms_cli.ik import result_to_json
+def nearest_solutions(dh: DHTable, sol: Any) -> tuple[FloatArray, np.ndarray, FloatArray]:
+    """The answer of each target of a batch of closed-form solutions: the solution inside the limits closest to q0.
+
+    Parameters
+    ----------
+    dh
+        The arm (SI).
+    sol
+        The :class:`~rmms_cli.ik.analytic.Solutions` of B targets.
+
+    Returns
+    -------
+    q, found, omega
+        (B, N) the solution (rad / m; NaN where the target has none inside the limits), (B,) whether
+        it has one, (B,) the manipulability ω of the scaled arm there (full pose; 0 where none).
+    """
     from rmms_cli.kinematics.jacobian import manipulability
+
+    B = len(sol.offsets) - 1
+    found = sol.counts > 0
+    q = np.full((B, dh.n_joints), np.nan)
+    q[found] = sol.q[sol.offsets[:-1][found]]
+    omega = np.zeros(B)
+    need = np.flatnonzero(found)
+    if need.size:
+        omega[need] = manipulability(dh, q[need]) if need.size > 1 else manipulability(dh, q[need[0]])
+    return q, found, omega
+
+
+def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, options: Any = None, rows: int | None = None):
+    """``solve_chunk`` of a batch run (:func:`rmms_cli.batch.jobs.run_ik_targets`): (B, 4, 4) SI targets -> B results.
+
+    Parameters
+    ----------
+    arm
+        The arm.
+    solver
+        The analytic solver of :func:`choose_method`, or None: the numeric method of ``options``.
+    q0
+        (N,) start / reference (rad / m), or None (home).
+    want_all
+        Every closed-form solution of each target (dicts with the keys of ``rmms ik --all``).
+    options
+        The :class:`~rmms_cli.ik.IKOptions` of the numeric method (solver None).
+    rows
+        The number of targets when known to be few (:func:`batch_backend`).
+
+    Returns
+    -------
+    callable
+        The chunk's targets must have passed the batch job's rigidity screen: they are not
+        screened again. Closed form: dicts with the keys of ``rmms ik --json``; numeric: IKResult objects.
+    """
+    if solver is None:
+        from rmms_cli.ik import solve_batch
+
+        backend = batch_backend(rows)
+
+        def numeric(world_T_targets: FloatArray) -> list:
+            return solve_batch(arm.dh, world_T_targets, q0, options, backend=backend, screened=True)
+
+        return numeric
+    from rmms_cli.ik import result_to_json
 
     scale = solver.col_scale
 
     def chunk(world_T_targets: FloatArray) -> list[dict]:
-        sol = solver.solve(world_T_targets, q0)
+        sol = solver.solve(world_T_targets, q0, screened=True)
         B = world_T_targets.shape[0]
         if want_all:
             return [all_json(sol, b, q0, scale) for b in range(B)]
+        q, found, omega = nearest_solutions(arm.dh, sol)
         out = []
-        has = sol.counts > 0
-        first = sol.offsets[:-1]
-        need = np.flatnonzero(has)
-        omega = np.zeros(B)
-        if need.size:
-            Qn = sol.q[first[need]]
-            omega[need] = manipulability(arm.dh, Qn) if need.size > 1 else manipulability(arm.dh, Qn[0])
         for b in range(B):
-            if has[b]:
-                k = first[b]
+            if found[b]:
+                k = sol.offsets[b]
                 out.append(
                     {
                         "converged": True,
-                        "q": [float(v) + 0.0 for v in sol.q[k]],
+                        "q": [float(v) + 0.0 for v in q[b]],
                         "iterations": 0,
                         "restarts_used": 0,
                         "position_error": float(sol.position_error[k]),

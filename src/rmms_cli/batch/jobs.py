@@ -30,20 +30,19 @@ valid), 130 interrupted.
 from __future__ import annotations
 
 import itertools
+import os
 import re
+import stat
 import sys
 from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
-from numpy.typing import NDArray
-
 from rmms_cli.batch.inputs import (  # noqa: F401  (MAX_LINE_BYTES: a name of rmms 0.1's batch module)
     MATRIX_COLUMNS,
     MAX_LINE_BYTES,
     POSE_COLUMNS,
     Column,
     CsvHeader,
-    count_lines,
     csv_row,
     data_lines,
     json_q,
@@ -151,40 +150,6 @@ def is_csv_name(output: str | None) -> bool:
 # Math on chunks (pure functions)
 
 
-def poses_from_xyz_rpy(values: FloatArray) -> FloatArray:
-    """Target poses from rows ``x, y, z, roll, pitch, yaw``: (B, 6) metres and radians -> (B, 4, 4)."""
-    T = np.zeros((values.shape[0], 4, 4))
-    T[:, :3, :3] = se3.rpy_to_matrix_batch(values[:, 3:6])
-    T[:, :3, 3] = values[:, :3]
-    T[:, 3, 3] = 1.0
-    return T
-
-
-def poses_from_xyz_rpy_deg(values: FloatArray) -> FloatArray:
-    """Target poses from rows ``x, y, z, roll, pitch, yaw``: (B, 6) metres and degrees -> (B, 4, 4) SI."""
-    return poses_from_xyz_rpy(np.concatenate([values[:, :3], np.radians(values[:, 3:6])], axis=1))
-
-
-def rigid_defects(T: FloatArray, tol: float = se3.RIGID_TOL) -> NDArray[np.bool_]:
-    """Which of the (B, 4, 4) matrices are not rigid transforms (see :func:`rmms_cli.se3.rigid_defect`): (B,) bool."""
-    R = T[:, :3, :3]
-    ortho = np.max(np.abs(np.einsum("bji,bjk->bik", R, R) - np.eye(3)), axis=(1, 2))
-    det = np.linalg.det(R)
-    last = np.max(np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1)
-    return (ortho > tol) | (np.abs(det - 1.0) > tol) | (last > tol)
-
-
-def project_rigid(T: FloatArray) -> FloatArray:
-    """Nearest proper rigid transforms (B, 4, 4): rotation blocks projected onto SO(3) by SVD."""
-    U, _, Vt = np.linalg.svd(T[:, :3, :3])
-    flip = np.linalg.det(U @ Vt) < 0
-    U[flip, :, -1] *= -1
-    out = T.copy()
-    out[:, :3, :3] = U @ Vt
-    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
-    return out
-
-
 def quaternions(R: FloatArray) -> FloatArray:
     """Unit quaternions ``[w, x, y, z]`` with ``w >= 0`` of rotations (B, 3, 3) -> (B, 4).
 
@@ -220,13 +185,16 @@ def file_chunks(
     on_error: str,
     parse: Callable[[list[tuple[int, str]]], tuple[list[int], FloatArray, list[tuple[int, RmmsInputError]]]],
     finish: Callable[[FloatArray, list[int]], tuple[FloatArray, list[str], list[tuple[int, RmmsInputError]]]],
+    where: Callable[[], int] | None = None,
 ) -> Iterator[Chunk]:
     """Chunks of the rows of a file.
 
     ``parse(items) -> (rows, values, bad)`` reads a chunk of lines (SI values);
     ``finish(values, rows) -> (values, digests, bad)`` checks them (it may drop
     rows, returned as bad) and computes their digests. With ``on_error="fail"``
-    a chunk ends at its first bad row (the run stops there).
+    a chunk ends at its first bad row (the run stops there). ``where()``: how far
+    the reading is (bytes, :func:`progress_of`), each chunk's :attr:`Chunk.position`;
+    None: the chunk's last line number.
     """
     while True:
         items = take_lines(lines, chunk_size)
@@ -242,11 +210,31 @@ def file_chunks(
             dropped = {r for r, _ in more_bad}
             rows = [r for r in rows if r not in dropped]
             bad = sorted(bad + more_bad, key=lambda t: t[0])
-        yield Chunk(rows, digests, V, bad, items[-1][0])
+        yield Chunk(rows, digests, V, bad, where() if where is not None else items[-1][0])
 
 
-def _total_lines(path: str) -> Callable[[], int | None]:
-    return lambda: count_lines(path, 1 << 62)
+def progress_of(fh: Any) -> tuple[Callable[[], int] | None, Callable[[], int | None]]:
+    """How far the reading of an open input is, and where it ends, for the progress bar (no second read).
+
+    A regular file: ``(fh.tell, its size in bytes)``; a pipe or a device: ``(None, unknown)``
+    (the bar then counts line numbers, without a total).
+    """
+    try:
+        info = os.fstat(fh.fileno())
+    except (OSError, AttributeError, ValueError):
+        return None, lambda: None
+    if not stat.S_ISREG(info.st_mode):
+        return None, lambda: None
+    return fh.tell, lambda: info.st_size
+
+
+def peek_rows(lines: Iterator[tuple[int, str]], limit: int) -> tuple[int | None, Iterator[tuple[int, str]]]:
+    """The number of rows (data lines) when there are at most ``limit``, else None, and the rows, none consumed.
+
+    At most ``limit + 1`` lines are read ahead (they are kept and come first in the returned iterator).
+    """
+    head = take_lines(lines, limit + 1)
+    return (len(head) if len(head) <= limit else None), itertools.chain(head, lines)
 
 
 def _csv_parser(path: str, header: CsvHeader):  # noqa: ANN202
@@ -368,26 +356,36 @@ def read_targets(path: str, optional: Sequence[Column] = ()) -> tuple[tuple[str,
                 v = np.array(csv_row(path, lineno, text, header), dtype=float) * scale
                 if matrix:
                     M = v[:16].reshape(1, 4, 4)
-                    if rigid_defects(M)[0]:
+                    if se3.rigid_defects(M)[0]:
                         raise RmmsInputError(f"columns m00..m33: not a rigid transform: {se3.rigid_defect(M[0])}", source=path, key_path=f"line {lineno}")
-                    T = project_rigid(M)[0]
+                    T = se3.project_rigid(M)[0]
                 else:
-                    T = poses_from_xyz_rpy(v[None, :6])[0]
+                    T = se3.poses_from_xyz_rpy(v[None, :6])[0]
                 yield lineno, T, tuple(float(x) for x in v[width:])
 
     return (tuple(c.name for c in extra) if has_extra else ()), rows()
 
 
-def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveChunk, *, on_error: str = "fail",
+def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveChunk | None = None, *, on_error: str = "fail",
             resume: bool = False, chunk_size: int = DEFAULT_CHUNK_SIZE, progress: StartProgress | None = None,
-            all_solutions: bool = False) -> tuple[BatchSpec, Any]:
-    """The batch spec of ``rmms ik --targets`` (and the open input file, to close after the run)."""
+            all_solutions: bool = False, make_solve_chunk: Callable[[int | None], SolveChunk] | None = None,
+            few: int = 0) -> tuple[BatchSpec, Any]:
+    """The batch spec of ``rmms ik --targets`` (and the open input file, to close after the run).
+
+    The file is read once, as the run goes (a regular file's first ``few + 1`` rows ahead, to
+    count them). Each target's rigidity is screened once, here (matrix rows, by
+    :func:`rmms_cli.spatial.se3.rigid_defects`; a bad row is reported with its line); the chunk
+    solver gets rigid targets only: matrix rows projected onto SO(3), pose rows made from their
+    angles. See :func:`run_ik_targets` for the arguments.
+    """
     check_options(on_error, chunk_size, resume, output, targets_path)
     if all_solutions and is_csv_name(output):
         raise RmmsInputError(
             "with --all every target gets one JSON line holding all its solutions; a CSV cannot: choose a name not ending in .csv",
             source=output,
         )
+    if (solve_chunk is None) == (make_solve_chunk is None):
+        raise TypeError("give one of solve_chunk and make_solve_chunk")
     fh = open_input(targets_path)
     try:
         lines = data_lines(targets_path, fh)
@@ -395,16 +393,23 @@ def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveC
         if first is None:
             raise RmmsInputError("no header: expected the columns x,y,z,roll,pitch,yaw or m00..m33", source=targets_path)
         header = read_csv_header(targets_path, first[0], first[1], [POSE_INPUT, MATRIX_INPUT], IK_TARGETS_WHAT, _IK_IGNORED, prefer=(1, 0))
+        where, size = progress_of(fh)
+        if make_solve_chunk is not None:
+            rows_count = None
+            if few > 0 and where is not None:  # a regular file: count its first rows (a pipe is taken to be long)
+                rows_count, lines = peek_rows(lines, few)
+            solve_chunk = make_solve_chunk(rows_count)
     except BaseException:
         fh.close()
         raise
     matrix = header.choice == 1
     kind = "ik:matrix" if matrix else "ik:pose"
+    solve = solve_chunk
 
     def finish(V: FloatArray, rows: list[int]):  # noqa: ANN202
         bad = []
         if matrix and len(rows):
-            defects = rigid_defects(V.reshape(-1, 4, 4))
+            defects = se3.rigid_defects(V.reshape(-1, 4, 4))
             if np.any(defects):
                 for k in np.flatnonzero(defects):
                     message = f"columns m00..m33: not a rigid transform: {se3.rigid_defect(V[k].reshape(4, 4))}"
@@ -414,12 +419,12 @@ def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveC
 
     def compute(chunk: Chunk) -> dict[str, Any]:
         V = chunk.values
-        T = project_rigid(V.reshape(-1, 4, 4)) if matrix else poses_from_xyz_rpy(V)
-        results = solve_chunk(T)
+        T = se3.project_rigid(V.reshape(-1, 4, 4)) if matrix else se3.poses_from_xyz_rpy(V)
+        results = solve(T)
         return ik_all_columns(results) if all_solutions else ik_columns(results, arm.n)
 
     spec = BatchSpec(
-        source=file_chunks(lines, chunk_size, on_error, _csv_parser(targets_path, header), finish),
+        source=file_chunks(lines, chunk_size, on_error, _csv_parser(targets_path, header), finish, where),
         compute=compute,
         layout=ik_all_layout() if all_solutions else ik_layout(arm, is_csv_name(output)),
         output=output,
@@ -431,7 +436,7 @@ def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveC
         status=_ik_status,
         mismatch="this row's target",
         progress=progress,
-        progress_total=_total_lines(targets_path),
+        progress_total=size,
     )
     return spec, fh
 
@@ -445,13 +450,15 @@ def run_ik_targets(
     arm: Any,
     targets_path: str,
     output: str | None,
-    solve_chunk: SolveChunk,
+    solve_chunk: SolveChunk | None = None,
     *,
     on_error: str = "fail",
     resume: bool = False,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     progress: StartProgress | None = None,
     all_solutions: bool = False,
+    make_solve_chunk: Callable[[int | None], SolveChunk] | None = None,
+    few: int = 0,
 ) -> int:
     """Solve every target of a CSV file, streaming the results (``rmms ik --targets``).
 
@@ -462,12 +469,15 @@ def run_ik_targets(
     targets_path
         CSV with the columns ``x,y,z,roll,pitch,yaw`` (m, deg; ``roll_rad`` etc. for
         radians) or ``m00..m33``; the other columns of rmms's own output are ignored.
+        Read once, as the run goes.
     output
         ``None``: JSON Lines on stdout; a name ending in ``.csv``: CSV (header,
         ``q1_rad..``, SI); any other name: JSON Lines. Every line carries ``row``
         (the input line number), ``input_digest`` (of the target) and the result keys :data:`IK_KEYS`.
     solve_chunk
-        ``world_T_targets (B, 4, 4) SI -> B results``: IKResult objects or dicts with the keys :data:`IK_KEYS`.
+        ``world_T_targets (B, 4, 4) SI -> B results``: IKResult objects or dicts with the keys
+        :data:`IK_KEYS`. The targets are rigid transforms already (screened once, by this job):
+        the solver need not screen them again.
     on_error
         ``"fail"``: the first bad row is an error (exit 2, file, line and column
         named). ``"skip"``: bad rows are left out and listed on stderr at the end.
@@ -476,10 +486,17 @@ def run_ik_targets(
     chunk_size
         Targets per call of ``solve_chunk`` (and per write).
     progress
-        Start a progress display (see :attr:`rmms_cli.batch.runner.BatchSpec.progress`); None: none.
+        Start a progress display (see :attr:`rmms_cli.batch.runner.BatchSpec.progress`; of the bytes read,
+        for a regular file); None: none.
     all_solutions
         ``rmms ik --all``: ``solve_chunk`` returns dicts with the keys :data:`IK_ALL_KEYS` (every
         closed-form solution of a target), written as one JSON line per target (no CSV).
+    make_solve_chunk
+        Instead of ``solve_chunk``: ``rows -> solve_chunk``, called once before the first chunk with
+        the number of targets of the file when it is a regular file of at most ``few`` of them
+        (counted from the rows read ahead), else None (``rmms ik`` chooses the IK backend so).
+    few
+        See ``make_solve_chunk`` (0: the rows are not counted).
 
     Returns
     -------
@@ -493,7 +510,7 @@ def run_ik_targets(
         or an output file that does not match the input with ``resume``.
     """
     spec, fh = ik_spec(arm, targets_path, output, solve_chunk, on_error=on_error, resume=resume, chunk_size=chunk_size,
-                       progress=progress, all_solutions=all_solutions)
+                       progress=progress, all_solutions=all_solutions, make_solve_chunk=make_solve_chunk, few=few)
     with fh:
         return run_batch(spec)
 
@@ -589,8 +606,9 @@ def batch_fk(
                     outside_rows["first"] = f"line {rows[k]}, q{j + 1}"
             return out
 
+        where, size = progress_of(fh)
         spec = BatchSpec(
-            source=file_chunks(lines, chunk_size, on_error, parse, finish),
+            source=file_chunks(lines, chunk_size, on_error, parse, finish, where),
             compute=compute,
             layout=fk_layout(arm, is_csv_name(output)),
             output=output,
@@ -599,7 +617,7 @@ def batch_fk(
             on_error=on_error,
             mismatch="this row's q",
             progress=progress,
-            progress_total=_total_lines(q_file),
+            progress_total=size,
         )
         code = run_batch(spec)
         if outside_rows["count"]:

@@ -100,8 +100,8 @@ class Chunk:
         ``(key, error)`` of the items of this stretch that could not be read
         (reported or skipped according to ``on_error``).
     position
-        How far into the input this stretch ends (file rows: its last line
-        number), for the progress bar.
+        How far into the input this stretch ends (file rows: the bytes read, or
+        the last line number when the input's size is unknown), for the progress bar.
     """
 
     keys: list[Hashable]

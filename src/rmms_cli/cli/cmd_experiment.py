@@ -18,7 +18,6 @@ from rmms_cli.cli.common import (
     text_block,
     user_errors,
 )
-from rmms_cli.limits import MAX_LAMBDA
 
 
 @click.group("experiment")
@@ -27,12 +26,11 @@ def experiment() -> None:
 
 
 def _check_common(lambda0: float | None, mu: float | None, plot_path: str | None) -> None:
-    import math
+    from rmms_cli.ik.options import lambda0_problem, mu_problem
 
-    if lambda0 is not None and not (math.isfinite(lambda0) and 0 <= lambda0 <= MAX_LAMBDA):
-        raise UserError(f"--lambda0: expected 0 ≤ λ0 ≤ {MAX_LAMBDA:g}, got {lambda0:g}")
-    if mu is not None and not (math.isfinite(mu) and 0 < mu <= 1):
-        raise UserError(f"--mu: expected a threshold in (0, 1], got {mu:g}")
+    for flag, problem in (("--lambda0", None if lambda0 is None else lambda0_problem(lambda0)), ("--mu", None if mu is None else mu_problem(mu))):
+        if problem is not None:
+            raise UserError(f"{flag}: {problem}")
     if plot_path is not None:
         try:
             import matplotlib  # noqa: F401

@@ -130,30 +130,6 @@ def _warm_up(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
     ctx.exit(0)
 
 
-#: ``rmms ik --targets`` with fewer targets than this stays on the numpy solver: loading numba's
-#: compiled kernel costs about 0.5 s, more than the numpy solver needs for them (benchmarks/cli_overhead.py).
-NUMBA_MIN_TARGETS = 1000
-
-
-def batch_backend(targets_path: str) -> str:
-    """The IK backend for a targets file: ``"numpy"`` for a small regular file, else ``"auto"`` (numba when installed).
-
-    The rows are counted (up to :data:`NUMBA_MIN_TARGETS` line ends) only in a regular file; a pipe
-    is taken to be long. ``RMMS_IK_BACKEND=numba`` (or the deprecated ``RMMS_NO_NUMBA=0``) asks for the compiled
-    backend whatever the size; ``RMMS_IK_BACKEND=numpy`` keeps every batch on numpy.
-    """
-    from rmms_cli.batch.inputs import count_lines
-    from rmms_cli.ik import requested_backend
-
-    choice, strict = requested_backend()
-    if choice == "numba":
-        return "numba" if strict else "auto"
-    if choice == "numpy":
-        return "numpy"
-    lines = count_lines(targets_path, NUMBA_MIN_TARGETS + 1)
-    return "numpy" if lines is not None and lines <= NUMBA_MIN_TARGETS else "auto"
-
-
 def _interrupt_report(params: dict):  # noqa: ANN202
     """The words of an interruption before the run starts: a batch run's summary line, else the plain line."""
     if params.get("targets_path") is None:
@@ -303,26 +279,26 @@ def _ik_options(method: str, eps: float | None, max_iter: int | None, mu: float 
 def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_error: str, resume: bool,
                         chunk_size: int | None, q0: np.ndarray | None, options: object, analytic: object,
                         want_all: bool) -> int:
-    """--targets: the batch run (numeric or analytic); its exit status."""
-    from rmms_cli.cli import ik_analytic
+    """--targets: the batch run (numeric or analytic); its exit status.
+
+    The file is read once, by the batch job, which counts the rows of a short file as it starts
+    (the IK backend: numpy for at most :data:`rmms_cli.arm.solve.NUMBA_MIN_TARGETS` targets).
+    """
+    from rmms_cli.arm.solve import NUMBA_MIN_TARGETS, batch_backend, batch_chunk
     from rmms_cli.batch.jobs import run_ik_targets
     from rmms_cli.cli.progress import progress_bar
-    from rmms_cli.ik import solve_batch
 
-    backend = batch_backend(targets_path)
+    def make_solve_chunk(rows: int | None):  # noqa: ANN202 - rows: the file's targets when few, else None
+        if analytic is None and batch_backend(rows) == "auto":  # a batch large enough for the compiled backend, or a pipe
+            note_numpy_backend()
+        return batch_chunk(arm, analytic, q0, want_all, options, rows)  # type: ignore[arg-type]
 
-    def solve_chunk(world_T_targets: np.ndarray) -> list:
-        return solve_batch(arm.dh, world_T_targets, q0, options, backend=backend)  # type: ignore[attr-defined]
-
-    if analytic is not None:
-        solve_chunk = ik_analytic.batch_chunk(arm, analytic, q0, want_all)
-    elif backend == "auto":  # a batch large enough for the compiled backend, or a pipe
-        note_numpy_backend()
     return run_ik_targets(
         arm,
         targets_path,
         output,
-        solve_chunk,
+        make_solve_chunk=make_solve_chunk,
+        few=NUMBA_MIN_TARGETS,
         on_error=on_error,
         resume=resume,
         chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,

@@ -3,10 +3,12 @@
 * :func:`canonical_chunk` — for a chunk of sequences, the canonical form of each
   (modular chain -> generated DH table -> :func:`rmms_cli.design.canonical.canonical_form`).
 * :func:`score_chunk` — for a chunk of distinct arms, the distance bound, then the
-  targets solved by rmms's batch IK (:func:`rmms_cli.ik.solve_batch`, the compiled
-  backend when installed) in growing batches, every answer verified by the
-  modular FK and the joint limits, stopping as soon as the arm can no longer
-  enter the top K (:mod:`rmms_cli.design.bounds`).
+  targets solved by rmms's IK with the method choice of ``rmms ik``
+  (:func:`rmms_cli.arm.solve.closed_form_choice`: the closed form where the arm has one,
+  else the batch Newton solver :func:`rmms_cli.ik.solve_batch`, the compiled backend
+  when installed) in growing batches, every answer verified by the modular FK and the
+  joint limits, stopping as soon as the arm can no longer enter the top K
+  (:mod:`rmms_cli.design.bounds`).
 
 Both are pure functions of their arguments (the problem, the chunk, the top-K
 keys known when the chunk was handed out), so a chunk gives the same result on
@@ -212,6 +214,7 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
     ``top`` holds the best sort keys known; None disables the bounds that depend
     on other arms (the distance bound still keeps hopeless targets from the IK).
     """
+    from rmms_cli.arm.solve import closed_form_choice, nearest_solutions
     from rmms_cli.dh.generation import generate_dh
     from rmms_cli.ik import solve_batch
 
@@ -242,8 +245,9 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
         return result
 
     options = problem.ik_options()
-    analytic = _analytic_family(problem, dh)
-    if analytic:
+    # the method choice of rmms ik: the closed form where the arm has one (a full-pose task), else numeric
+    _, analytic = closed_form_choice(dh, "auto" if problem.ik.get("analytic", True) else options.method, problem.task)
+    if analytic is not None:
         result.ik = "analytic"
     omegas: list[float] = []
     margins: list[float] = []
@@ -254,10 +258,10 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
         idx = candidates[done : done + size]
         done += idx.size
         targets = problem.targets[idx]
-        if analytic:
-            q, converged, omega = _solve_analytic(problem, dh, targets)
+        if analytic is not None:  # the targets were screened when the file was read: not again
+            q, converged, omega = nearest_solutions(dh, analytic.solve(targets, screened=True))
         else:
-            answers = solve_batch(dh, targets, options=options)
+            answers = solve_batch(dh, targets, options=options, screened=True)
             q = np.array([a.q for a in answers], dtype=float).reshape(len(answers), dh.n_joints)
             converged = np.array([a.converged for a in answers], dtype=bool)
             omega = np.array([a.manipulability for a in answers], dtype=float)
@@ -281,41 +285,6 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
         result.manipulability = min(omegas) if omegas else 0.0
         result.margin = min(margins) if margins else 0.0
     return result
-
-
-def _analytic_family(problem: SearchProblem, dh) -> bool:
-    """Whether the closed-form IK (:mod:`rmms_cli.ik.analytic`) solves this arm: full 6-D task, 6 joints, a known family."""
-    if not problem.ik.get("analytic", True) or problem.task != "full" or dh.n_joints != 6:
-        return False
-    from rmms_cli.ik.analytic import family
-
-    try:
-        return family(dh) is not None
-    except RmmsInputError:
-        return False
-
-
-def _solve_analytic(problem: SearchProblem, dh, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Closed-form IK of a batch: per target the solution nearest home (NaN when none), found flags, ω there.
-
-    Every solution of :func:`rmms_cli.ik.analytic.solve_all` is inside the limits and checked by
-    the DH FK; :func:`verify` checks it again by the modular FK.
-    """
-    from rmms_cli.ik.analytic import solve_all
-    from rmms_cli.kinematics.jacobian import manipulability
-
-    per_target = solve_all(dh, targets)
-    n = dh.n_joints
-    q = np.full((len(per_target), n), np.nan)
-    found = np.zeros(len(per_target), dtype=bool)
-    for i, sols in enumerate(per_target):
-        if len(sols):
-            q[i] = sols[0]
-            found[i] = True
-    omega = np.zeros(len(per_target))
-    if np.any(found):
-        omega[found] = np.asarray(manipulability(dh, q[found], problem.task), dtype=float).reshape(-1)
-    return q, found, omega
 
 
 def _task_rows(task: str) -> list[int]:

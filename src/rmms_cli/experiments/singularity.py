@@ -52,9 +52,10 @@ import numpy as np
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError, quote
 from rmms_cli.ik import DEFAULT_MU, pose_error
+from rmms_cli.ik.options import lambda0_problem, mu_problem
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.kinematics.jacobian import parse_task
-from rmms_cli.limits import EPS_RANGE, MAX_ABS_VALUE, MAX_EXPERIMENT_STEPS, MAX_ITER, MAX_LAMBDA, MAX_PATH_POINTS
+from rmms_cli.limits import EPS_RANGE, MAX_ABS_VALUE, MAX_EXPERIMENT_STEPS, MAX_ITER, MAX_PATH_POINTS
 from rmms_cli.typing import FloatArray
 
 _KEYS = {"description", "start", "task", "eps", "max_iter", "mu", "lambda0", "path", "toward", "fractions", "points", "roundtrip"}
@@ -208,12 +209,14 @@ def parse_experiment(raw: Any, dh: DHTable, source: str | None = None) -> Experi
         raise _err(source, "experiment.task", exc.message) from None
     eps = _number(raw.get("eps", 1e-4), source, "experiment.eps", low=EPS_RANGE[0], high=EPS_RANGE[1])
     max_iter = _integer(raw.get("max_iter", 10), source, "experiment.max_iter", 1, MAX_ITER, "Newton steps per path point")
-    mu = _number(raw.get("mu", DEFAULT_MU), source, "experiment.mu", positive=True)
-    if mu > 1:
-        raise _err(source, "experiment.mu", f"expected a threshold in (0, 1], got {quote(mu)}")
+    mu = _number(raw.get("mu", DEFAULT_MU), source, "experiment.mu", low=-math.inf, high=math.inf)
+    if mu_problem(mu) is not None:  # the solver's own test of μ (and of λ0 below)
+        raise _err(source, "experiment.mu", mu_problem(mu))
     lambda0 = raw.get("lambda0")
     if lambda0 is not None:
-        lambda0 = _number(lambda0, source, "experiment.lambda0", low=0.0, high=MAX_LAMBDA)
+        lambda0 = _number(lambda0, source, "experiment.lambda0", low=-math.inf, high=math.inf)
+        if lambda0_problem(lambda0, "a number") is not None:
+            raise _err(source, "experiment.lambda0", lambda0_problem(lambda0, "a number"))
     toward = None
     fractions: tuple[float, ...] = ()
     points = 0

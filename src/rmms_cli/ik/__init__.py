@@ -325,6 +325,7 @@ def solve_batch(
     options: IKOptions = IKOptions(),
     *,
     backend: str = "auto",
+    screened: bool = False,
 ) -> list[IKResult]:
     """Solve many targets at once.
 
@@ -351,6 +352,9 @@ def solve_batch(
         Solver settings.
     backend
         ``"auto"``, ``"numpy"`` or ``"numba"``, as for :func:`solve`.
+    screened
+        The targets passed the rigidity screen already (a batch job's rows, the design search's
+        targets): only their shape and distance are checked (:func:`check_targets`).
 
     Returns
     -------
@@ -358,7 +362,7 @@ def solve_batch(
         In input order.
     """
     check_options(options)
-    targets = check_targets(world_T_targets)
+    targets = check_targets(world_T_targets, screened=screened)
     check_gimbal(targets, task_tuple(options.task))
     B = targets.shape[0]
     start = _start(dh, q0, B)

@@ -184,19 +184,34 @@ def _is_int(value: object) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
-#: Options objects already checked (by id, holding the object): IKOptions is frozen, so a check stays valid.
-_CHECKED: dict[int, IKOptions] = {}
-
-
 def check_options(options: IKOptions) -> None:
-    """Raise :class:`RmmsInputError` (source: the name of the argument, e.g. ``restarts``) for an invalid setting."""
-    if _CHECKED.get(id(options)) is options:
+    """Raise :class:`RmmsInputError` (source: the name of the argument, e.g. ``restarts``) for an invalid setting.
+
+    An :class:`IKOptions` is checked once: it is frozen, so the object remembers that it passed
+    (unless its ``task`` is a mutable sequence, which could change afterwards).
+    """
+    if getattr(options, "_valid", False):
         return
     _check_options(options)
-    if isinstance(options, IKOptions) and isinstance(options.task, (str, tuple)):  # not a mutable task list
-        if len(_CHECKED) > 256:
-            _CHECKED.clear()
-        _CHECKED[id(options)] = options
+    if isinstance(options, IKOptions) and isinstance(options.task, (str, tuple)):
+        object.__setattr__(options, "_valid", True)  # not a field: equality, hashing and replace() ignore it
+
+
+def mu_problem(mu: float) -> str | None:
+    """What is wrong with a threshold μ on ω_{k+1}/ω_k (equation 10), or None: it must be in (0, 1]."""
+    if math.isfinite(mu) and 0 < mu <= 1:
+        return None
+    return f"expected a threshold in (0, 1], got {mu:g}"
+
+
+def lambda0_problem(lambda0: float, what: str = "λ0") -> str | None:
+    """What is wrong with a λ0 of equation (10) (or a fixed damping λ), or None: it must be in [0, MAX_LAMBDA].
+
+    ``what`` names the value in the message (``"λ0"``, ``"a fixed damping λ"``, ``"a number"``).
+    """
+    if math.isfinite(lambda0) and 0 <= lambda0 <= MAX_LAMBDA:
+        return None
+    return f"expected {what} from 0 to {MAX_LAMBDA:g}, got {lambda0:g}"
 
 
 def _check_options(options: IKOptions) -> None:
@@ -212,12 +227,15 @@ def _check_options(options: IKOptions) -> None:
         raise bad("eps", f"expected a tolerance from {EPS_RANGE[0]:g} to {EPS_RANGE[1]:g}, got {eps:g}")
     if not (_is_int(options.max_iter) and 1 <= options.max_iter <= MAX_ITER_LIMIT):
         raise bad("max_iter", f"expected an integer ≥ 1 and ≤ {MAX_ITER_LIMIT:,}, got {options.max_iter!r}")
-    if not (math.isfinite(options.mu) and 0 < options.mu <= 1):
-        raise bad("mu", f"expected a threshold in (0, 1], got {options.mu:g}")
-    if not (math.isfinite(options.lambda_0) and 0 <= options.lambda_0 <= MAX_LAMBDA):
-        raise bad("lambda0", f"expected λ0 from 0 to {MAX_LAMBDA:g}, got {options.lambda_0:g}")
-    if options.damping is not None and not (math.isfinite(options.damping) and 0 <= options.damping <= MAX_LAMBDA):
-        raise bad("damping", f"expected a fixed damping λ from 0 to {MAX_LAMBDA:g}, got {options.damping:g}")
+    problem = mu_problem(options.mu)
+    if problem is not None:
+        raise bad("mu", problem)
+    problem = lambda0_problem(options.lambda_0)
+    if problem is not None:
+        raise bad("lambda0", problem)
+    problem = None if options.damping is None else lambda0_problem(options.damping, "a fixed damping λ")
+    if problem is not None:
+        raise bad("damping", problem)
     if options.damping is not None and options.method != "sr":
         raise bad("damping", "a fixed damping applies to method sr only")
     if not (_is_int(options.restarts) and 0 <= options.restarts <= MAX_RESTARTS):
@@ -229,8 +247,17 @@ def _check_options(options: IKOptions) -> None:
     task_rows(options.task)
 
 
-def check_targets(world_T_targets: ArrayLike) -> FloatArray:
-    """Targets as a (B, 4, 4) float array.
+def check_targets(world_T_targets: ArrayLike, *, screened: bool = False) -> FloatArray:
+    """Targets as a (B, 4, 4) float array (a (4, 4) pose becomes a batch of one).
+
+    Parameters
+    ----------
+    world_T_targets
+        (4, 4) or (B, 4, 4) desired ``world_T_tool`` poses (m).
+    screened
+        True when the caller has already passed these targets through the rigidity screen
+        (:func:`rmms_cli.spatial.se3.rigid_defects`; a batch job's rows): only the shape and the
+        distance are checked, each target's rigidity is not screened a second time.
 
     Raises
     ------
@@ -244,25 +271,25 @@ def check_targets(world_T_targets: ArrayLike) -> FloatArray:
         T = T[None]
     if T.ndim != 3 or T.shape[-2:] != (4, 4):
         raise RmmsInputError(f"expected target poses of shape (B, 4, 4), got {T.shape}", source="target")
-    if T.shape[0] == 1 and _plainly_fine(T[0].tolist()):
-        return T
-    # Vectorized screen (the same tests as se3.rigid_defect); the message comes from rigid_defect.
-    with np.errstate(invalid="ignore", over="ignore"):
-        R = T[:, :3, :3]
-        ortho = np.max(np.abs(np.einsum("bji,bjk->bik", R, R) - np.eye(3)), axis=(1, 2)) if T.shape[0] else np.zeros(0)
-        det = np.linalg.det(R) if T.shape[0] else np.zeros(0)
-        last = np.max(np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) if T.shape[0] else np.zeros(0)
-        dist = np.linalg.norm(T[:, :3, 3], axis=-1)
-    suspect = ~np.all(np.isfinite(T), axis=(1, 2)) | ~(ortho <= se3.RIGID_TOL) | ~(np.abs(det - 1.0) <= se3.RIGID_TOL) | ~(last <= se3.RIGID_TOL)
-    for b in np.flatnonzero(suspect | ~(dist <= MAX_TARGET_DISTANCE)):
+    if T.shape[0] == 1:  # one target: the screen on Python floats (numpy calls cost more than the tests here)
+        x, y, z = T.item(3), T.item(7), T.item(11)
+        if (screened or not se3.rigid_defects(T[0])) and math.sqrt(x * x + y * y + z * z) <= MAX_TARGET_DISTANCE:
+            return T
+        bad = np.ones(1, dtype=bool)
+    else:
+        with np.errstate(invalid="ignore", over="ignore"):
+            bad = ~(np.linalg.norm(T[:, :3, 3], axis=-1) <= MAX_TARGET_DISTANCE)
+        if not screened:
+            bad |= se3.rigid_defects(T)
+    if bad.any():
+        b = int(np.flatnonzero(bad)[0])
         where = "target" if T.shape[0] == 1 else f"target {b + 1}"
-        defect = se3.rigid_defect(T[b])
+        defect = None if screened else se3.rigid_defect(T[b])
         if defect is not None:
             raise RmmsInputError(f"not a rigid transform: {defect}", source=where)
-        if not dist[b] <= MAX_TARGET_DISTANCE:
-            raise RmmsInputError(
-                f"target position is {dist[b]:.3g} m from the origin; expected at most {MAX_TARGET_DISTANCE:g} m", source=where
-            )
+        with np.errstate(over="ignore"):
+            dist = float(np.linalg.norm(T[b, :3, 3]))
+        raise RmmsInputError(f"target position is {dist:.3g} m from the origin; expected at most {MAX_TARGET_DISTANCE:g} m", source=where)
     return T
 
 
@@ -284,22 +311,6 @@ def check_gimbal(targets: FloatArray, rows: np.ndarray | tuple[int, ...]) -> Non
         raise RmmsInputError(
             "the target's pitch is ±90° (its x axis is vertical), so its roll and yaw are not defined separately; "
             "use the task full or orientation, or a mask without roll and yaw", source=where)
-
-
-def _plainly_fine(T: list[list[float]]) -> bool:
-    """True when one pose (nested lists) passes every test of :func:`check_targets` (Python floats, no message)."""
-    (a, b, c, x), (d, e, f, y), (g, h, i, z), (l0, l1, l2, l3) = T
-    tol = se3.RIGID_TOL
-    # A finite sum means finite elements (an overflow only sends a finite pose to the exact test).
-    if not math.isfinite(a + b + c + x + d + e + f + y + g + h + i + z + l0 + l1 + l2 + l3):
-        return False
-    if max(abs(l0), abs(l1), abs(l2), abs(l3 - 1.0)) > tol:
-        return False
-    if max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0), abs(c * c + f * f + i * i - 1.0),
-           abs(a * b + d * e + g * h), abs(a * c + d * f + g * i), abs(b * c + e * f + h * i)) > tol:
-        return False
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    return abs(det - 1.0) <= tol and math.sqrt(x * x + y * y + z * z) <= MAX_TARGET_DISTANCE
 
 
 def failure_message(options: IKOptions, restarts_used: int, pos_err: float, rot_err: float) -> str:

@@ -9,7 +9,7 @@ expressed in frame ``a`` (it maps coordinates in ``b`` to coordinates in ``a``).
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rmms_cli.typing import FloatArray
 
@@ -153,54 +153,230 @@ def quaternion_to_matrix(quat: ArrayLike) -> FloatArray:
 
 
 def pose_from_xyz_rpy(xyz: ArrayLike, rpy: ArrayLike) -> FloatArray:
-    """Pose (4, 4) from a position (3,) in metres and URDF roll-pitch-yaw (3,) in radians."""
+    """Pose (4, 4) from a position (3,) in metres and URDF roll-pitch-yaw (3,) in radians.
+
+    The rotation is the product :func:`rpy_to_matrix` (quarter turns exact); for a batch of
+    poses see :func:`poses_from_xyz_rpy`.
+    """
     T = np.eye(4)
     T[:3, :3] = rpy_to_matrix(*np.asarray(rpy, dtype=float))
     T[:3, 3] = np.asarray(xyz, dtype=float)
     return T
 
 
-def rotation_error(R: ArrayLike) -> float:
-    """How far a (3, 3) matrix is from a proper rotation: ``max(|R^T R - I|, |det R - 1|)``."""
+def poses_from_xyz_rpy(values: ArrayLike) -> FloatArray:
+    """Poses from rows ``x, y, z, roll, pitch, yaw``: (..., 6) metres and radians -> (..., 4, 4).
+
+    Each rotation is :func:`rpy_to_matrix_batch` of the angles (URDF ``R = Rz(yaw) Ry(pitch) Rx(roll)``);
+    the position and the rotation are expressed in the frame the rows are given in.
+    """
+    values = np.asarray(values, dtype=float)
+    T = np.zeros(values.shape[:-1] + (4, 4))
+    T[..., :3, :3] = rpy_to_matrix_batch(values[..., 3:6])
+    T[..., :3, 3] = values[..., :3]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def xyz_rpy_from_poses(T: ArrayLike) -> FloatArray:
+    """Inverse of :func:`poses_from_xyz_rpy`: (..., 4, 4) -> (..., 6) as ``x, y, z`` (m), roll, pitch, yaw (rad).
+
+    The angles are :func:`matrix_to_rpy` of the rotation blocks (pitch in [-pi/2, pi/2]).
+    """
+    T = np.asarray(T, dtype=float)
+    return np.concatenate([T[..., :3, 3], matrix_to_rpy(T[..., :3, :3])], axis=-1)
+
+
+# ----------------------------------------------------------------------------------------------
+# The rigidity screen and the projection onto SO(3), each written once for one matrix and batches.
+#
+# The screen's arithmetic (_rotation_terms, _rigid_terms) is duck-typed: it runs on the Python floats
+# of one matrix (``T.tolist()``: for one matrix far cheaper than numpy calls) and on the component
+# arrays of a batch (_components), the same operations in the same order either way.
+
+
+def _rotation_terms(rows):
+    """The six distinct elements of ``R^T R - I`` and ``det R``, from the first three rows of R (or of a pose).
+
+    The elements are the three column norms squared minus 1, then the dot products of columns
+    0·1, 0·2 and 1·2; ``det R`` is the cofactor expansion along the first row.
+    """
+    r0, r1, r2 = rows[0], rows[1], rows[2]
+    a, b, c, d, e, f, g, h, i = r0[0], r0[1], r0[2], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2]
+    ortho = (
+        a * a + d * d + g * g - 1.0,
+        b * b + e * e + h * h - 1.0,
+        c * c + f * f + i * i - 1.0,
+        a * b + d * e + g * h,
+        a * c + d * f + g * i,
+        b * c + e * f + h * i,
+    )
+    return ortho, a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+def _rigid_terms(rows):
+    """What the rigidity screen compares with its tolerance, from the four rows of a pose (or of poses).
+
+    Returns ``(last, ortho, det, translation)``: the four elements of ``T[3] - (0, 0, 0, 1)``, the
+    elements and the determinant of :func:`_rotation_terms`, and ``0 x + 0 y + 0 z`` of the
+    position (0 when it is finite, NaN when it is not).
+    """
+    ortho, det = _rotation_terms(rows)
+    last = rows[3]
+    return (last[0], last[1], last[2], last[3] - 1.0), ortho, det, 0.0 * rows[0][3] + 0.0 * rows[1][3] + 0.0 * rows[2][3]
+
+
+def _all_within(terms, tol: float):
+    """``|t| <= tol`` for every term: one bool (floats) or one bool array; False where a term is NaN."""
+    ok = abs(terms[0]) <= tol
+    for t in terms[1:]:
+        ok = ok & (abs(t) <= tol)
+    return ok
+
+
+def _rigid_ok(rows, tol: float):
+    """True where the pose(s) of ``rows`` pass the rigidity screen (see :func:`rigid_defects`)."""
+    last, ortho, det, translation = _rigid_terms(rows)
+    return _all_within(last, tol) & _all_within(ortho, tol) & (abs(det - 1.0) <= tol) & (translation == 0.0)
+
+
+def _components(M: FloatArray) -> FloatArray:
+    """The elements of matrices (..., r, c) as an (r, c, ...) array (rows, then elements, then the batch)."""
+    return np.moveaxis(M, (-2, -1), (0, 1))
+
+
+def _screen(M: FloatArray, test, tol: float) -> NDArray[np.bool_]:
+    """``test(rows, tol)`` for every matrix of a batch M (..., r, c) -> (...) bool (a batch of one on Python floats)."""
+    if M.shape[-2] * M.shape[-1] == M.size:  # one matrix in a batch of one
+        return np.full(M.shape[:-2], bool(test(M.reshape(M.shape[-2:]).tolist(), tol)))
+    with np.errstate(invalid="ignore", over="ignore"):  # a non-finite element gives NaN terms: refused, no warning
+        return np.asarray(test(_components(M), tol), dtype=bool)
+
+
+def _orthonormal_ok(rows, tol: float):
+    """True where the rotation(s) of ``rows`` are orthonormal within tol (see :func:`orthonormal`)."""
+    return _all_within(_rotation_terms(rows)[0], tol)
+
+
+def rigid_defects(T: ArrayLike, tol: float = RIGID_TOL) -> NDArray[np.bool_]:
+    """The rigidity screen: which matrices are **not** rigid transforms (a per-matrix defect mask).
+
+    Parameters
+    ----------
+    T
+        (..., 4, 4) homogeneous transforms ``a_T_b`` (any frames; lengths in m). One matrix is
+        screened on Python floats, a batch with numpy over its leading dimensions, by the
+        same arithmetic.
+    tol
+        Tolerance on every element of ``R^T R - I`` (``R = T[:3, :3]``), on ``det R - 1`` and on
+        every element of ``T[3] - (0, 0, 0, 1)``.
+
+    Returns
+    -------
+    (...) bool
+        True where the matrix has a non-finite element (NaN or inf, in any of the 16), a rotation
+        block that is not orthonormal or not proper (a reflection), or a last row other than
+        ``0 0 0 1``, within ``tol``. :func:`rigid_defect` says why, for one matrix.
+
+    Raises
+    ------
+    ValueError
+        When the last two dimensions of T are not (4, 4).
+    """
+    T = np.asarray(T, dtype=float)
+    if T.shape[-2:] != (4, 4):
+        raise ValueError(f"expected matrices of shape (..., 4, 4), got {T.shape}")
+    if T.ndim == 2:  # one matrix: Python floats
+        return np.False_ if _rigid_ok(T.tolist(), tol) else np.True_
+    return ~_screen(T, _rigid_ok, tol)
+
+
+def orthonormal(R: ArrayLike, tol: float) -> NDArray[np.bool_]:
+    """Which matrices are orthonormal: every element of ``R^T R - I`` within ``tol``.
+
+    Parameters
+    ----------
+    R
+        (..., 3, 3) matrices, or (..., 4, 4) poses (their rotation blocks ``T[:3, :3]``).
+    tol
+        Largest element of ``|R^T R - I|`` accepted.
+
+    Returns
+    -------
+    (...) bool
+        False also where the block has a non-finite element. The sign of ``det R`` is not
+        tested (:func:`rigid_defects` tests it).
+    """
     R = np.asarray(R, dtype=float)
-    return float(max(np.max(np.abs(R.T @ R - np.eye(3))), abs(np.linalg.det(R) - 1.0)))
+    if R.shape[-2:] not in ((3, 3), (4, 4)):
+        raise ValueError(f"expected matrices of shape (..., 3, 3) or (..., 4, 4), got {R.shape}")
+    if R.ndim == 2:  # one matrix: Python floats
+        return np.True_ if _orthonormal_ok(R.tolist(), tol) else np.False_
+    return _screen(R, _orthonormal_ok, tol)
 
 
-def rigid_defect(T: ArrayLike) -> str | None:
+def rotation_error(R: ArrayLike) -> float:
+    """How far a (3, 3) matrix is from a proper rotation: ``max(|R^T R - I|, |det R - 1|)`` (the screen's numbers)."""
+    ortho, det = _rotation_terms(np.asarray(R, dtype=float).reshape(3, 3).tolist())
+    return float(max(max(abs(t) for t in ortho), abs(det - 1.0)))
+
+
+def rigid_defect(T: ArrayLike, tol: float = RIGID_TOL) -> str | None:
     """Why a (4, 4) matrix is not a rigid transform, or ``None`` when it is one.
 
-    The rotation block must be orthonormal with determinant +1 within
-    :data:`RIGID_TOL`, and the last row must be exactly ``0 0 0 1`` (within the
-    same tolerance).
+    The tests of :func:`rigid_defects` on the same numbers, in this order: every element
+    finite, the last row ``0 0 0 1``, the rotation block orthonormal, its determinant +1, each
+    within ``tol`` (default :data:`RIGID_TOL`). ``rigid_defect(T, tol) is None`` exactly when
+    ``rigid_defects(T, tol)`` is False.
     """
     T = np.asarray(T, dtype=float)
     if T.shape != (4, 4):
         return f"expected a 4x4 matrix, got shape {T.shape}"
     if not np.all(np.isfinite(T)):
         return "matrix has non-finite entries"
-    if np.max(np.abs(T[3] - (0.0, 0.0, 0.0, 1.0))) > RIGID_TOL:
+    last, ortho, det, _ = _rigid_terms(T.tolist())
+    if not _all_within(last, tol):
         return f"last row must be [0, 0, 0, 1], got {T[3].tolist()}"
-    R = T[:3, :3]
-    ortho = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if ortho > RIGID_TOL:
-        return f"rotation block is not orthonormal (|R^T R - I| = {ortho:.3g} > {RIGID_TOL:g})"
-    det = float(np.linalg.det(R))
-    if abs(det - 1.0) > RIGID_TOL:
+    if not _all_within(ortho, tol):
+        worst = max(abs(t) for t in ortho)
+        return f"rotation block is not orthonormal (|R^T R - I| = {worst:.3g} > {tol:g})"
+    if not abs(det - 1.0) <= tol:
         return f"rotation block has determinant {det:.6g}, expected +1 (a reflection is not a rigid motion)"
     return None
 
 
+def project_so3(R: ArrayLike) -> FloatArray:
+    """The nearest rotations in the Frobenius norm: (..., 3, 3) -> a new (..., 3, 3) array in SO(3).
+
+    ``U diag(1, 1, det(U V^T)) V^T`` from the SVD ``R = U S V^T`` (the polar factor, the last
+    singular direction flipped where it would be a reflection). Frames are kept: the result maps
+    the same frames as R. The elements of R must be finite.
+    """
+    R = np.asarray(R, dtype=float)
+    U, _, Vt = np.linalg.svd(R)
+    P = U @ Vt
+    flip = np.linalg.det(P) < 0
+    if np.any(flip):
+        U[..., :, -1] = np.where(flip[..., None], -U[..., :, -1], U[..., :, -1])
+        P = U @ Vt
+    return P
+
+
+def project_rigid(T: ArrayLike) -> FloatArray:
+    """The nearest rigid transforms: (..., 4, 4) -> a new (..., 4, 4) array.
+
+    Each rotation block becomes :func:`project_so3` of it and each last row ``0 0 0 1``; the
+    translations (m) and the frames are kept.
+    """
+    out = np.array(T, dtype=float)
+    out[..., :3, :3] = project_so3(out[..., :3, :3])
+    out[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
+    return out
+
+
 def orthonormalize(T: ArrayLike) -> FloatArray:
-    """Nearest proper rigid transform (4, 4): the rotation block is projected onto SO(3) by SVD."""
-    T = np.array(T, dtype=float)
-    U, _, Vt = np.linalg.svd(T[:3, :3])
-    R = U @ Vt
-    if np.linalg.det(R) < 0:
-        U[:, -1] *= -1
-        R = U @ Vt
-    T[:3, :3] = R
-    T[3] = (0.0, 0.0, 0.0, 1.0)
-    return T
+    """Nearest proper rigid transform of one (4, 4) matrix: :func:`project_rigid`."""
+    return project_rigid(T)
 
 
 def rotation_angle(R: ArrayLike) -> float:

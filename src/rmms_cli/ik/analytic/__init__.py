@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rmms_cli.dh.table import DHTable
+from rmms_cli.dh.table import MAX_DERIVED, DHTable
 from rmms_cli.ik.analytic.classify import Classification, classify, lockable_joints, summary_line
 from rmms_cli.typing import FloatArray
 
@@ -100,9 +100,18 @@ _SOLVERS_KEPT = 16
 
 
 def _cached_solver(dh: DHTable, fix: tuple[int, float] | None, cls: Any) -> Any:
-    """The :class:`AnalyticSolver` of ``(dh, fix)``, reused while the table's numbers are the same."""
+    """The :class:`AnalyticSolver` of ``(dh, fix)``, reused while the table's numbers are the same.
+
+    Kept on the table (:attr:`~rmms_cli.dh.table.DHTable.derived`: the next call with the same table
+    finds it at once) and among the solvers of the last tables (an equal table made again).
+    """
+    fix = fix if fix is None else (int(fix[0]), float(fix[1]))
+    derived = dh.derived
+    solver = derived.get((_cached_solver, fix))
+    if solver is not None:
+        return solver
     key = (
-        dh.convention, fix if fix is None else (int(fix[0]), float(fix[1])),
+        dh.convention, fix,
         b"".join(np.ascontiguousarray(v, dtype=float).tobytes()
                  for v in (dh.prismatic, dh.theta, dh.d, dh.a, dh.alpha, dh.base, dh.tool, dh.limits)),
     )
@@ -111,4 +120,6 @@ def _cached_solver(dh: DHTable, fix: tuple[int, float] | None, cls: Any) -> Any:
         if len(_SOLVERS) >= _SOLVERS_KEPT:
             _SOLVERS.pop(next(iter(_SOLVERS)))
         solver = _SOLVERS[key] = cls(dh, fix)
+    if len(derived) < MAX_DERIVED:
+        derived[(_cached_solver, fix)] = solver
     return solver

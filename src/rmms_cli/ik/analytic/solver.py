@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import operator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +41,8 @@ from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik.analytic import subproblems as sp
 from rmms_cli.ik.analytic.classify import Classification, classify
 from rmms_cli.ik.analytic.decompose import Decomposition, Target
+from rmms_cli.kinematics.fk import column_step, fk
+from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
 #: Largest scaled pose error (position / s, and rad) of a solution.
@@ -60,6 +63,9 @@ MAX_SOLUTIONS = 4096
 _PYTHON_COPIES = 16
 _TWO_PI = 2.0 * math.pi
 _ORTHO_TOL = 1e-12
+#: (cos α, sin α) of the twists that are quarter or half turns: exact, for the check of candidates (:class:`_Pose`).
+_QUARTER_TURNS = {0.0: (1.0, 0.0), 0.5 * math.pi: (0.0, 1.0), -0.5 * math.pi: (0.0, -1.0), math.pi: (-1.0, 0.0), -math.pi: (-1.0, 0.0)}
+_SCALED_ERROR = operator.itemgetter(3)  # of a candidate [q, pos2, fro2, scaled error] of the one-target path
 
 
 @dataclass
@@ -150,13 +156,16 @@ class AnalyticSolver:
         # the same as Python lists for the one-target path (0 prismatic, 1 revolute without limits, 2 bounded)
         self._kinds = [0 if p else (2 if b else 1) for p, b in zip(self.prismatic.tolist(), self.bounded.tolist())]
         self._lo_list, self._hi_list = self.lo.tolist(), self.hi.tolist()
+        # per joint for _window: kind, limits, and the limits widened by the slack (rad; m for prismatic)
+        slack = [LIMIT_SLACK * self.scale if k == 0 else LIMIT_SLACK for k in self._kinds]
+        self._window_rows = [(k, lo_, hi_, lo_ - sl, hi_ + sl) for k, lo_, hi_, sl in zip(self._kinds, self._lo_list, self._hi_list, slack)]
         self.col_scale = np.where(dh.prismatic, self.scale, 1.0)
         self._col_scale_list = self.col_scale.tolist()
         self._offset_cache: dict = {}
         free = ~self.prismatic & ~self.bounded
         self._clip_lo = np.where(np.isfinite(self.lo) & ~free, self.lo, -np.inf)
         self._clip_hi = np.where(np.isfinite(self.hi) & ~free, self.hi, np.inf)
-        self._pose = _Verifier(dh)
+        self._pose_errors = _Pose(dh)
         self._pos_tol2 = (EXACT_TOL * self.scale) ** 2
         d = self.classification.decomposition
         if d is not None:
@@ -194,7 +203,7 @@ class AnalyticSolver:
 
     # ------------------------------------------------------------------ batch
 
-    def solve(self, world_T_targets: FloatArray, q0: FloatArray | None = None) -> Solutions:
+    def solve(self, world_T_targets: FloatArray, q0: FloatArray | None = None, *, screened: bool = False) -> Solutions:
         """Every solution of each of B targets (B, 4, 4), vectorized.
 
         Parameters
@@ -203,9 +212,14 @@ class AnalyticSolver:
             (B, 4, 4) rigid poses (m); rotations are projected onto SO(3) when needed.
         q0
             None (home), (N,) or (B, N): the solutions are sorted by distance from it.
+        screened
+            True when every rotation is known to be orthonormal to rounding (a batch job's targets:
+            projected or made from angles): the test for projection is not run again.
         """
         d = self.decomposition
-        T = _project(np.asarray(world_T_targets, dtype=float))
+        T = np.asarray(world_T_targets, dtype=float)
+        if not screened:
+            T = _projected(T)
         B, N = T.shape[0], self.n
         chunks = [self._candidates_block(d, T[start : start + BLOCK]) for start in range(0, B, BLOCK)]
         if chunks:
@@ -238,7 +252,11 @@ class AnalyticSolver:
         return self.solve(world_T_targets).counts > 0
 
     def _candidates_block(self, d: Decomposition, T: FloatArray):
-        """Candidates (B, K, N) of a block of targets, their squared errors (B, K) and duplicate flags."""
+        """Candidates (B, K, N) of a block of targets, their squared errors (B, K) and duplicate flags.
+
+        The errors are those of the forward kinematics (:class:`_Pose`, on arrays: the same numbers
+        as the one-target path on floats).
+        """
         target = Target.from_matrix(T)
         leaves = d.candidates(target)
         B, K, N = T.shape[0], len(leaves), self.n
@@ -246,9 +264,9 @@ class AnalyticSolver:
         pos2 = np.empty((K, B))
         fro2 = np.empty((K, B))
         dup = np.zeros((K, B), dtype=bool)
-        for k, (values, dflag) in enumerate(leaves):
-            joint = self._joint_values(values)
-            pos2[k], fro2[k] = self._pose.errors(joint, target)
+        joints = [self._joint_values(values) for values, _ in leaves]
+        for k, ((_, dflag), joint, (p2, f2)) in enumerate(zip(leaves, joints, self._pose_errors(joints, target))):
+            pos2[k], fro2[k] = p2, f2
             for j, v in enumerate(joint):
                 if self.prismatic[j]:
                     Q[k, j] = v
@@ -258,18 +276,18 @@ class AnalyticSolver:
         return Q.transpose(2, 0, 1), pos2.T, fro2.T, dup.T
 
     def _errors(self, Q: FloatArray, T: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Squared position and Frobenius errors (M,) of joint vectors Q (M, N) against targets T (M, 4, 4)."""
-        from rmms_cli.kinematics.fk import fk
+        """Squared position and Frobenius errors (M,) of joint vectors Q (M, N) against targets T (M, 4, 4).
 
+        By :func:`rmms_cli.kinematics.fk.fk` (its batch form; one joint vector: its single form).
+        """
         F = fk(self.dh, Q) if Q.shape[0] != 1 else fk(self.dh, Q[0])[None]
-        pos2 = np.sum((F[:, :3, 3] - T[:, :3, 3]) ** 2, axis=-1)
-        fro2 = np.sum((F[:, :3, :3] - T[:, :3, :3]) ** 2, axis=(-1, -2))
-        return pos2, fro2
+        D = F[:, :3, :] - T[:, :3, :]
+        D *= D
+        return D[:, :, 3].sum(axis=1), D[:, :, :3].sum(axis=(1, 2))
 
     def _polish(self, Q: FloatArray, T: FloatArray, pos2: FloatArray, fro2: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Newton steps ``q += J⁺ e`` on rows of Q, each kept only when it reduces the scaled error."""
         from rmms_cli.ik.steps import pose_error
-        from rmms_cli.kinematics.fk import fk
         from rmms_cli.kinematics.jacobian import geometric_jacobian
 
         Q, pos2, fro2 = Q.copy(), pos2.copy(), fro2.copy()
@@ -400,13 +418,14 @@ class AnalyticSolver:
         N = self.n
         inside, outside, best = self._one(world_T_target, q0)
         q_in, p_in, f_in = inside
+        k, m = len(q_in), len(outside)
         q_out = np.array([o[0] for o in outside]) if outside else np.empty((0, N))
-        p_out = np.array([o[1] for o in outside])
-        f_out = np.array([o[2] for o in outside])
+        # the errors of the solutions inside, outside, and of the best candidate, in one array each (elementwise)
+        pos = np.sqrt(np.concatenate([p_in, [o[1] for o in outside], [best[1]]]))
+        rot = _angle_from_fro2(np.concatenate([f_in, [o[2] for o in outside], [best[2]]]))
         return Solutions(
-            q_in, np.sqrt(np.asarray(p_in, dtype=float)), _angle_from_fro2(f_in), np.array([0, len(q_in)]),
-            q_out, np.sqrt(p_out), _angle_from_fro2(f_out), np.array([0, len(outside)]),
-            np.array([best[0]]), np.sqrt(np.array([best[1]])), _angle_from_fro2(np.array([best[2]])), self.family or "",
+            q_in, pos[:k], rot[:k], np.array([0, k]), q_out, pos[k:k + m], rot[k:k + m], np.array([0, m]),
+            np.array([best[0]]), pos[k + m:], rot[k + m:], self.family or "",
         )
 
     def solve_one_q(self, world_T_target: FloatArray, q0: FloatArray | None = None, rows: list | None = None) -> FloatArray:
@@ -426,18 +445,15 @@ class AnalyticSolver:
         T = np.asarray(world_T_target, dtype=float)
         if rows is None:
             rows = T.tolist()
-        if _ortho_defect(rows) > _ORTHO_TOL:
-            T = _project(T[None])[0]
+        if not se3.orthonormal(T, _ORTHO_TOL):
+            T = se3.project_rigid(T)
             rows = T.tolist()
         target = Target.from_rows(rows)
         scale = self.scale
-        errors, joint_values, atan2, sqrt = self._pose.errors, self._joint_values, math.atan2, math.sqrt
+        joint_values, atan2, sqrt = self._joint_values, math.atan2, math.sqrt
+        joints = [joint_values(values) for values, dflag in d.candidates(target) if not dflag]
         cands = []
-        for values, dflag in d.candidates(target):
-            if dflag:
-                continue
-            joint = joint_values(values)
-            pos2, fro2 = errors(joint, target)
+        for joint, (pos2, fro2) in zip(joints, self._pose_errors(joints, target)):
             q = [v if isinstance(v, float) else atan2(v[1], v[0]) for v in joint]
             cands.append([q, pos2, fro2, max(sqrt(pos2) / scale, sqrt(0.5 * fro2))])
         polished = False
@@ -447,7 +463,7 @@ class AnalyticSolver:
                 c[0], c[1], c[2] = Qp[0].tolist(), float(pp[0]), float(fp[0])
                 c[3] = max(math.sqrt(c[1]) / scale, math.sqrt(0.5 * c[2]))
                 polished = True
-        best = min(cands, key=lambda c: c[3])
+        best = min(cands, key=_SCALED_ERROR)
         exact = [c for c in cands if c[3] <= EXACT_TOL]
         if polished:
             kept: list = []
@@ -494,8 +510,8 @@ class AnalyticSolver:
         """Sort key of ``(q, ...)`` items: squared distance of q from ref (home when None), prismatic scaled."""
         cs = self._col_scale_list  # divided, as the batch does (the same order to the last bit)
         if ref is None:
-            return lambda item: sum((a / s) ** 2 for a, s in zip(item[0], cs))
-        return lambda item: sum(((a - b) / s) ** 2 for a, b, s in zip(item[0], ref, cs))
+            return lambda item: sum([(a / s) ** 2 for a, s in zip(item[0], cs)])
+        return lambda item: sum([((a - b) / s) ** 2 for a, b, s in zip(item[0], ref, cs)])
 
     def _window(self, q: list) -> tuple | None:
         """q moved into the limits: ``(base, count, copies)`` or None when no copy fits.
@@ -507,13 +523,14 @@ class AnalyticSolver:
         base = []
         count = None
         copies = 1
-        for j, (v, kind, lo, hi) in enumerate(zip(q, self._kinds, self._lo_list, self._hi_list)):
+        ceil, floor, two_pi = math.ceil, math.floor, _TWO_PI
+        for j, (v, (kind, lo, hi, lo_slack, hi_slack)) in enumerate(zip(q, self._window_rows)):
             if kind == 2:  # revolute, bounded
-                kmin = math.ceil((lo - LIMIT_SLACK - v) / _TWO_PI)
-                n = math.floor((hi + LIMIT_SLACK - v) / _TWO_PI) - kmin + 1
+                kmin = ceil((lo_slack - v) / two_pi)
+                n = floor((hi_slack - v) / two_pi) - kmin + 1
                 if n <= 0:
                     return None
-                v = v + _TWO_PI * kmin
+                v = v + two_pi * kmin
                 if n > 1:
                     if count is None:
                         count = [1] * self.n
@@ -523,11 +540,10 @@ class AnalyticSolver:
                 else:
                     base.append(lo if v < lo else (hi if v > hi else v))
             elif kind == 1:  # revolute without limits: one copy in [-π, π)
-                w = math.remainder(v, _TWO_PI)
+                w = math.remainder(v, two_pi)
                 base.append(-math.pi if w >= math.pi else w)
             else:  # prismatic
-                slack = LIMIT_SLACK * self.scale
-                if not lo - slack <= v <= hi + slack:
+                if not lo_slack <= v <= hi_slack:
                     return None
                 base.append(lo if v < lo else (hi if v > hi else v))
         return base, count, copies
@@ -631,32 +647,14 @@ def _expand(base: FloatArray, count: np.ndarray) -> tuple[FloatArray, np.ndarray
     return Q, src
 
 
-def _ortho_defect(rows: list) -> float:
-    """max |RᵀR − I| of one rotation given as the rows ``T.tolist()`` of its pose (Python floats:
-    cheaper than numpy at this size)."""
-    (a, b, c, _), (d, e, f, _), (g, h, i, _) = rows[:3]
-    cols = ((a, d, g), (b, e, h), (c, f, i))
-    worst = 0.0
-    for m in range(3):
-        for n in range(m, 3):
-            x, y = cols[m], cols[n]
-            v = x[0] * y[0] + x[1] * y[1] + x[2] * y[2] - (1.0 if m == n else 0.0)
-            worst = max(worst, abs(v))
-    return worst
-
-
-def _project(T: FloatArray) -> FloatArray:
-    """Targets (B, 4, 4) with every rotation that is not orthonormal to 1e-12 replaced by the nearest rotation."""
-    R = T[:, :3, :3]
-    defect = np.max(np.abs(np.einsum("bji,bjk->bik", R, R) - np.eye(3)), axis=(1, 2)) if T.shape[0] else np.zeros(0)
-    bad = np.flatnonzero(defect > _ORTHO_TOL)
-    if bad.size == 0:
+def _projected(T: FloatArray) -> FloatArray:
+    """Targets (B, 4, 4), those whose rotation is not orthonormal to :data:`_ORTHO_TOL` replaced by the nearest
+    rigid transform (:func:`rmms_cli.spatial.se3.project_rigid`); T itself when none is."""
+    bad = ~se3.orthonormal(T, _ORTHO_TOL)
+    if not bad.any():
         return T
     T = T.copy()
-    U, _, Vt = np.linalg.svd(T[bad, :3, :3])
-    flip = np.linalg.det(U @ Vt) < 0
-    U[flip, :, -1] *= -1
-    T[bad, :3, :3] = U @ Vt
+    T[bad] = se3.project_rigid(T[bad])
     return T
 
 
@@ -669,85 +667,79 @@ def _angle_from_fro2(fro2: FloatArray) -> FloatArray:
     return 2.0 * np.arcsin(np.minimum(1.0, np.sqrt(np.asarray(fro2, dtype=float) / 8.0)))
 
 
-class _Verifier:
-    """The DH product ``base · A_1 ⋯ A_N · tool`` of :func:`rmms_cli.kinematics.fk.fk`, from the joints'
-    (cos q, sin q) pairs instead of q (no trigonometry), on Python floats or on arrays (tested against
-    ``fk``), and the squared pose errors against a target.
+class _Pose:
+    """Squared pose errors of candidates against a target: the solver's check of the decomposition's answers.
+
+    The forward kinematics ``base · A_1 ⋯ A_N · tool`` of the DH table by the recurrence of every FK
+    path of the package, :func:`rmms_cli.kinematics.fk.column_step`, run on the joints'
+    ``(cos q, sin q)`` as the decomposition gives them (no trigonometry). Like ``column_step`` it
+    takes Python floats (one target: for a handful of candidates numpy calls cost more than the
+    arithmetic) or arrays over a batch of targets, with the same operations in the same order, so
+    the one-target path and the batch give the same numbers to the last bit. Tested against
+    :func:`rmms_cli.kinematics.fk.fk`.
+
+    A twist α that is a quarter or half turn (the float ±π/2, ±π) turns the axes by exactly that
+    (cos α and sin α of :data:`_QUARTER_TURNS`), as the solver's check always has.
     """
 
     def __init__(self, dh: DHTable):
         self.modified = dh.convention == "modified"
-        self.base = tuple(float(v) for v in dh.base[:3, :].T.ravel())  # x0 x1 x2 y0 .. p2
-        rows = []
-        for pr, th, d, a, al in zip(dh.prismatic, dh.theta, dh.d, dh.a, dh.alpha):
-            ca, sa = math.cos(al), math.sin(al)
-            kind = {0.0: 0, 0.5 * math.pi: 1, -0.5 * math.pi: 2, math.pi: 3, -math.pi: 3}.get(float(al), 4)
-            rows.append((bool(pr), math.cos(th), math.sin(th), float(th) != 0.0, float(d), float(a), kind, ca, sa))
-        self.rows = rows
-        t = dh.tool
-        self.tool_identity = bool(np.array_equal(t, np.eye(4)))
-        self.tool = [[float(v) for v in row] for row in t[:3].tolist()]
+        (a, b, c, d), (e, f, g, h), (i, j, k, m) = dh.base[:3].tolist()
+        self.base = (a, e, i, b, f, j, c, g, k, d, h, m)  # the columns x, y, z, p of the base, row by row
+        theta, alpha = dh.theta.tolist(), dh.alpha.tolist()
+        turns = [_QUARTER_TURNS.get(al, (math.cos(al), math.sin(al))) for al in alpha]
+        self.rows = list(zip(dh.prismatic.tolist(), [math.cos(th) for th in theta], [math.sin(th) for th in theta],
+                             [th != 0.0 for th in theta], dh.d.tolist(), dh.a.tolist(), *zip(*turns)))
+        self.tool = None if np.array_equal(dh.tool, np.eye(4)) else dh.tool[:3].tolist()
 
-    def errors(self, joint: list, target: Target) -> tuple:
-        """Squared position error (m²) and squared Frobenius distance of the rotations, for one joint vector
-        (or a batch: components are arrays) given as (cos, sin) pairs (revolute) and metres (prismatic)."""
-        x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = self.base
-        modified = self.modified
-        for (prismatic, cb, sb, shift, d, a, kind, ca, sa), v in zip(self.rows, joint):
-            if prismatic:
-                c, s, d = cb, sb, d + v
-            elif shift:
-                c, s = v[0] * cb - v[1] * sb, v[1] * cb + v[0] * sb
-            else:
-                c, s = v
-            if modified:
-                if kind == 1:
-                    y0, y1, y2, z0, z1, z2 = z0, z1, z2, -y0, -y1, -y2
-                elif kind == 2:
-                    y0, y1, y2, z0, z1, z2 = -z0, -z1, -z2, y0, y1, y2
-                elif kind == 3:
-                    y0, y1, y2, z0, z1, z2 = -y0, -y1, -y2, -z0, -z1, -z2
-                elif kind == 4:
-                    y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
-                    y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
-                    y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
-                if a != 0.0:
-                    p0, p1, p2 = p0 + a * x0, p1 + a * x1, p2 + a * x2
-                x0, y0 = c * x0 + s * y0, c * y0 - s * x0
-                x1, y1 = c * x1 + s * y1, c * y1 - s * x1
-                x2, y2 = c * x2 + s * y2, c * y2 - s * x2
-                if prismatic or d != 0.0:
-                    p0, p1, p2 = p0 + d * z0, p1 + d * z1, p2 + d * z2
-            else:
-                x0, y0 = c * x0 + s * y0, c * y0 - s * x0
-                x1, y1 = c * x1 + s * y1, c * y1 - s * x1
-                x2, y2 = c * x2 + s * y2, c * y2 - s * x2
-                if prismatic or d != 0.0:
-                    p0, p1, p2 = p0 + d * z0, p1 + d * z1, p2 + d * z2
-                if a != 0.0:
-                    p0, p1, p2 = p0 + a * x0, p1 + a * x1, p2 + a * x2
-                if kind == 1:
-                    y0, y1, y2, z0, z1, z2 = z0, z1, z2, -y0, -y1, -y2
-                elif kind == 2:
-                    y0, y1, y2, z0, z1, z2 = -z0, -z1, -z2, y0, y1, y2
-                elif kind == 3:
-                    y0, y1, y2, z0, z1, z2 = -y0, -y1, -y2, -z0, -z1, -z2
-                elif kind == 4:
-                    y0, z0 = ca * y0 + sa * z0, ca * z0 - sa * y0
-                    y1, z1 = ca * y1 + sa * z1, ca * z1 - sa * y1
-                    y2, z2 = ca * y2 + sa * z2, ca * z2 - sa * y2
-        r, pd = target.r, target.p
-        if self.tool_identity:
-            X, Y, Z = (x0, x1, x2), (y0, y1, y2), (z0, z1, z2)
-        else:
-            t = self.tool
-            cols = []
-            for j in range(4):
-                a_, b_, c_ = t[0][j], t[1][j], t[2][j]
-                cols.append((x0 * a_ + y0 * b_ + z0 * c_, x1 * a_ + y1 * b_ + z1 * c_, x2 * a_ + y2 * b_ + z2 * c_))
-            X, Y, Z = cols[0], cols[1], cols[2]
-            p0, p1, p2 = p0 + cols[3][0], p1 + cols[3][1], p2 + cols[3][2]
-        e0, e1, e2 = p0 - pd[0], p1 - pd[1], p2 - pd[2]
-        f = [X[0] - r[0], Y[0] - r[1], Z[0] - r[2], X[1] - r[3], Y[1] - r[4], Z[1] - r[5], X[2] - r[6], Y[2] - r[7], Z[2] - r[8]]
-        fro2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2] + f[3] * f[3] + f[4] * f[4] + f[5] * f[5] + f[6] * f[6] + f[7] * f[7] + f[8] * f[8]
-        return e0 * e0 + e1 * e1 + e2 * e2, fro2
+    def __call__(self, joints: list[list], target: Target) -> list[tuple]:
+        """Squared position error (m²) and squared Frobenius distance of the rotations at each joint vector
+        (per joint: (cos, sin) of a revolute value, metres of a prismatic one) against ``target``.
+
+        On floats, vectors that begin with the same values (the same objects: the branches of a
+        decomposition share them) share that part of the product, computed once (the same
+        operations as alone). On arrays ``column_step`` works in place: each vector from the base.
+        """
+        out = []
+        modified, step, rows, tool, last = self.modified, column_step, self.rows, self.tool, len(self.rows) - 1
+        # shared[i]: how many first values joint vector i has in common with vector i - 1 (floats only)
+        shared = [0] * (len(joints) + 1)
+        if isinstance(target.p[0], float):
+            for i in range(1, len(joints)):
+                before, now, k = joints[i - 1], joints[i], 0
+                while k < last and before[k] is now[k]:
+                    k += 1
+                shared[i] = k
+        frames = [self.base]  # frames[j]: base · A_1 ⋯ A_j, kept where the next vector needs it
+        (r0, r1, r2, r3, r4, r5, r6, r7, r8), (pd0, pd1, pd2) = target.r, target.p
+        for i, joint in enumerate(joints):
+            k, keep = shared[i], shared[i + 1]
+            del frames[k + 1:]
+            x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = frames[k]
+            for j in range(k, last + 1):
+                prismatic, cb, sb, shift, d, a, ca, sa = rows[j]
+                v = joint[j]
+                if prismatic:
+                    c, s, d = cb, sb, d + v
+                elif shift:  # cos and sin of q + θ
+                    c, s = v[0] * cb - v[1] * sb, v[1] * cb + v[0] * sb
+                else:
+                    c, s = v
+                x0, y0, z0, p0 = step(x0, y0, z0, p0, c, s, d, a, ca, sa, modified)
+                x1, y1, z1, p1 = step(x1, y1, z1, p1, c, s, d, a, ca, sa, modified)
+                x2, y2, z2, p2 = step(x2, y2, z2, p2, c, s, d, a, ca, sa, modified)
+                if j < keep:
+                    frames.append((x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2))
+            if tool is not None:  # T · tool, column by column (t_rc: the elements of the tool's first three rows)
+                (t00, t01, t02, t03), (t10, t11, t12, t13), (t20, t21, t22, t23) = tool
+                x0, y0, z0, p0 = (x0 * t00 + y0 * t10 + z0 * t20, x0 * t01 + y0 * t11 + z0 * t21, x0 * t02 + y0 * t12 + z0 * t22,
+                                  x0 * t03 + y0 * t13 + z0 * t23 + p0)
+                x1, y1, z1, p1 = (x1 * t00 + y1 * t10 + z1 * t20, x1 * t01 + y1 * t11 + z1 * t21, x1 * t02 + y1 * t12 + z1 * t22,
+                                  x1 * t03 + y1 * t13 + z1 * t23 + p1)
+                x2, y2, z2, p2 = (x2 * t00 + y2 * t10 + z2 * t20, x2 * t01 + y2 * t11 + z2 * t21, x2 * t02 + y2 * t12 + z2 * t22,
+                                  x2 * t03 + y2 * t13 + z2 * t23 + p2)
+            e0, e1, e2 = p0 - pd0, p1 - pd1, p2 - pd2
+            f0, f1, f2, f3, f4, f5, f6, f7, f8 = x0 - r0, y0 - r1, z0 - r2, x1 - r3, y1 - r4, z1 - r5, x2 - r6, y2 - r7, z2 - r8
+            out.append((e0 * e0 + e1 * e1 + e2 * e2,
+                        f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3 + f4 * f4 + f5 * f5 + f6 * f6 + f7 * f7 + f8 * f8))
+        return out
