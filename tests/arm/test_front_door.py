@@ -14,16 +14,11 @@ import rmms_cli
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.modular.assembly import modular_fk
 
+from tests.support import random_q
+
 REPO = Path(__file__).resolve().parents[2]
 CONFIGS = REPO / "configs"
 ARMS = {name: rmms_cli.load(str(CONFIGS / name)) for name in ("rmms_6dof.yaml", "rmms_7dof.yaml", "cylindrical_rppr.yaml")}
-
-
-def _q(arm: rmms_cli.Arm, seed: int, batch: int | None = None) -> np.ndarray:
-    lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
-    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
-    shape = (arm.n,) if batch is None else (batch, arm.n)
-    return np.random.default_rng(seed).uniform(lo + 0.05 * (hi - lo), hi - 0.05 * (hi - lo), shape)
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))
@@ -31,9 +26,9 @@ def _q(arm: rmms_cli.Arm, seed: int, batch: int | None = None) -> np.ndarray:
 @settings(max_examples=20, deadline=None)
 def test_fk_is_the_modular_chain_product(name, seed):
     arm = ARMS[name]
-    q = _q(arm, seed)
+    q = random_q(arm, seed=seed, inner=0.9)
     assert np.allclose(arm.fk(q), modular_fk(arm.chain, q), atol=1e-12)
-    Q = _q(arm, seed, batch=5)
+    Q = random_q(arm, 5, seed, inner=0.9)
     assert arm.fk(Q).shape == (5, 4, 4)
     assert np.allclose(arm.fk(Q), modular_fk(arm.chain, Q), atol=1e-12)
 
@@ -43,7 +38,7 @@ def test_fk_is_the_modular_chain_product(name, seed):
 @settings(max_examples=15, deadline=None)
 def test_jacobian_equals_finite_differences_of_fk(name, seed):
     arm = ARMS[name]
-    q = _q(arm, seed)
+    q = random_q(arm, seed=seed, inner=0.9)
     J = arm.jacobian(q)
     h = 1e-6
     T = arm.fk(q)
@@ -62,7 +57,7 @@ def test_jacobian_equals_finite_differences_of_fk(name, seed):
 @settings(max_examples=20, deadline=None)
 def test_ik_auto_takes_the_closed_form_and_every_answer_is_on_the_target(seed):
     arm = ARMS["rmms_6dof.yaml"]
-    T = modular_fk(arm.chain, _q(arm, seed))
+    T = modular_fk(arm.chain, random_q(arm, seed=seed, inner=0.9))
     result = arm.ik(T)
     assert result.method == "analytic" and result.converged
     assert np.allclose(modular_fk(arm.chain, result.q), T, atol=1e-9)
@@ -81,7 +76,7 @@ def test_ik_auto_takes_the_closed_form_and_every_answer_is_on_the_target(seed):
 
 def test_ik_on_a_redundant_arm_is_numeric_and_a_batch_gives_one_result_per_target():
     arm = ARMS["rmms_7dof.yaml"]
-    Q = _q(arm, 7, batch=4)
+    Q = random_q(arm, 4, 7, inner=0.9)
     T = arm.fk(Q)
     results = arm.ik(T, q0=Q + 0.05)
     assert len(results) == 4
@@ -124,7 +119,7 @@ def test_errors_name_the_library_arguments():
 def test_urdf_chain_ends_and_a_tool_override():
     arm = rmms_cli.load(str(CONFIGS / "ur5.urdf"), base="base_link", tip="tool0")
     assert arm.n == 6
-    q = _q(arm, 3)
+    q = random_q(arm, seed=3, inner=0.9)
     longer = arm.with_tool("Trans(0, 0, 0.1)")
     T, T2 = arm.fk(q), longer.fk(q)
     assert np.allclose(T2[:3, 3], T[:3, 3] + 0.1 * T[:3, 2], atol=1e-12)
