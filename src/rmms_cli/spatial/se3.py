@@ -237,7 +237,7 @@ def _all_within(terms, tol: float):
 def _rigid_ok(rows, tol: float):
     """True where the pose(s) of ``rows`` pass the rigidity screen (see :func:`rigid_defects`)."""
     last, ortho, det, translation = _rigid_terms(rows)
-    return _all_within(last, tol) & _all_within(ortho, tol) & (abs(det - 1.0) <= tol) & (translation == 0.0)
+    return _all_within((*last, *ortho, det - 1.0), tol) & (translation == 0.0)
 
 
 def _components(M: FloatArray) -> FloatArray:

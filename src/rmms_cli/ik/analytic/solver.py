@@ -160,6 +160,7 @@ class AnalyticSolver:
         slack = [LIMIT_SLACK * self.scale if k == 0 else LIMIT_SLACK for k in self._kinds]
         self._window_rows = [(k, lo_, hi_, lo_ - sl, hi_ + sl) for k, lo_, hi_, sl in zip(self._kinds, self._lo_list, self._hi_list, slack)]
         self.col_scale = np.where(dh.prismatic, self.scale, 1.0)
+        self._any_prismatic = bool(self.prismatic.any())
         self._col_scale_list = self.col_scale.tolist()
         self._offset_cache: dict = {}
         free = ~self.prismatic & ~self.bounded
@@ -398,7 +399,7 @@ class AnalyticSolver:
         if q0 is not None:
             ref = np.asarray(q0, dtype=float)
             diff = diff - (ref[t] if ref.ndim == 2 else ref)
-        if self.prismatic.any():
+        if self._any_prismatic:
             diff = diff / self.col_scale
         dist = np.einsum("ij,ij->i", diff, diff)
         width = int(counts.max())
@@ -433,13 +434,13 @@ class AnalyticSolver:
 
         ``rows``: ``T.tolist()`` when the caller has it already.
         """
-        return self._one(world_T_target, q0, rows)[0][0]
+        return self._one(world_T_target, q0, rows, inside_only=True)[0][0]
 
-    def _one(self, world_T_target: FloatArray, q0: FloatArray | None, rows: list | None = None):
+    def _one(self, world_T_target: FloatArray, q0: FloatArray | None, rows: list | None = None, inside_only: bool = False):
         """The work of :meth:`solve_one`: ``((q (k, N), pos2, fro2), outside [(q, pos2, fro2)], best (q, pos2, fro2))``.
 
         The solutions inside the limits come as an array (k, N) and two sequences of k squared
-        errors, sorted by distance from q0; the outside ones as lists.
+        errors, sorted by distance from q0; the outside ones as lists (empty with ``inside_only``).
         """
         d = self.decomposition
         T = np.asarray(world_T_target, dtype=float)
@@ -476,7 +477,8 @@ class AnalyticSolver:
         for q, pos2, fro2, _ in exact:
             w = self._window(q)
             if w is None:
-                outside.append((self._nearest(q), pos2, fro2))
+                if not inside_only:
+                    outside.append((self._nearest(q), pos2, fro2))
             else:
                 windows.append((w, pos2, fro2))
                 total += w[2]
@@ -570,7 +572,7 @@ class AnalyticSolver:
             Q = np.concatenate([base[m] + self._offsets(p) for m, p in enumerate(patterns)])
         Q = np.clip(Q, self._clip_lo, self._clip_hi)
         diff = Q if ref is None else Q - np.asarray(ref)
-        if self.prismatic.any():
+        if self._any_prismatic:
             diff = diff / self.col_scale
         order = np.argsort(np.einsum("ij,ij->i", diff, diff), kind="stable")
         src = np.repeat(np.arange(len(windows)), reps)[order]
@@ -698,7 +700,8 @@ class _Pose:
 
         On floats, vectors that begin with the same values (the same objects: the branches of a
         decomposition share them) share that part of the product, computed once (the same
-        operations as alone). On arrays ``column_step`` works in place: each vector from the base.
+        operations as alone). On arrays (B targets) the three rows of T go through ``column_step``
+        together, as (3, B) arrays (elementwise: the same operations), each vector from the base.
         """
         out = []
         modified, step, rows, tool, last = self.modified, column_step, self.rows, self.tool, len(self.rows) - 1
@@ -712,10 +715,13 @@ class _Pose:
                 shared[i] = k
         frames = [self.base]  # frames[j]: base · A_1 ⋯ A_j, kept where the next vector needs it
         (r0, r1, r2, r3, r4, r5, r6, r7, r8), (pd0, pd1, pd2) = target.r, target.p
+        batch = None if isinstance(pd0, float) else len(pd0)
         for i, joint in enumerate(joints):
             k, keep = shared[i], shared[i + 1]
             del frames[k + 1:]
             x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = frames[k]
+            if batch is not None:  # arrays: the three rows of a column as one (3, B) array, one call per joint
+                x, y, z, p = (np.repeat(np.array(col)[:, None], batch, axis=1) for col in ((x0, x1, x2), (y0, y1, y2), (z0, z1, z2), (p0, p1, p2)))
             for j in range(k, last + 1):
                 prismatic, cb, sb, shift, d, a, ca, sa = rows[j]
                 v = joint[j]
@@ -725,11 +731,16 @@ class _Pose:
                     c, s = v[0] * cb - v[1] * sb, v[1] * cb + v[0] * sb
                 else:
                     c, s = v
+                if batch is not None:
+                    x, y, z, p = step(x, y, z, p, c, s, d, a, ca, sa, modified)
+                    continue
                 x0, y0, z0, p0 = step(x0, y0, z0, p0, c, s, d, a, ca, sa, modified)
                 x1, y1, z1, p1 = step(x1, y1, z1, p1, c, s, d, a, ca, sa, modified)
                 x2, y2, z2, p2 = step(x2, y2, z2, p2, c, s, d, a, ca, sa, modified)
                 if j < keep:
                     frames.append((x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2))
+            if batch is not None:
+                (x0, x1, x2), (y0, y1, y2), (z0, z1, z2), (p0, p1, p2) = x, y, z, p
             if tool is not None:  # T · tool, column by column (t_rc: the elements of the tool's first three rows)
                 (t00, t01, t02, t03), (t10, t11, t12, t13), (t20, t21, t22, t23) = tool
                 x0, y0, z0, p0 = (x0 * t00 + y0 * t10 + z0 * t20, x0 * t01 + y0 * t11 + z0 * t21, x0 * t02 + y0 * t12 + z0 * t22,
