@@ -51,6 +51,21 @@ def test_quaternion_round_trip(seed):
     np.testing.assert_allclose(se3.quaternion_to_matrix(q), R, atol=1e-12)
 
 
+@settings(max_examples=50)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 9))
+def test_quaternion_batch_is_each_matrix_and_a_rotation(seed, n):
+    """A batch (n, 3, 3) gives each matrix's quaternion, and each one rebuilds its matrix."""
+    rng = np.random.default_rng(seed)
+    R = np.stack([random_pose(rng)[:3, :3] for _ in range(n)])
+    R[0] = se3.rot("x", math.pi)[:3, :3]  # a half turn: the w pivot is not the largest
+    Q = se3.matrix_to_quaternion(R)
+    assert Q.shape == (n, 4)
+    for R_i, q_i in zip(R, Q, strict=True):
+        np.testing.assert_array_equal(se3.matrix_to_quaternion(R_i), q_i)
+        np.testing.assert_allclose(se3.quaternion_to_matrix(q_i), R_i, atol=1e-12)
+        assert q_i[0] >= 0
+
+
 @pytest.mark.parametrize("angle", [0.0, math.pi, -math.pi / 2, 1e-9, math.pi - 1e-9])
 def test_quaternion_near_identity_and_half_turn(angle):
     R = se3.rot("y", angle)[:3, :3]

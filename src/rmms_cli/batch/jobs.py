@@ -147,35 +147,6 @@ def is_csv_name(output: str | None) -> bool:
 
 
 # ----------------------------------------------------------------------------------------------
-# Math on chunks (pure functions)
-
-
-def quaternions(R: FloatArray) -> FloatArray:
-    """Unit quaternions ``[w, x, y, z]`` with ``w >= 0`` of rotations (B, 3, 3) -> (B, 4).
-
-    Vectorized Shepperd method, the same choice of pivot as :func:`rmms_cli.se3.matrix_to_quaternion`.
-    """
-    tr = np.trace(R, axis1=1, axis2=2)
-    r00, r11, r22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
-    d21, d02, d10 = R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]
-    s01, s02, s12 = R[:, 0, 1] + R[:, 1, 0], R[:, 0, 2] + R[:, 2, 0], R[:, 1, 2] + R[:, 2, 1]
-    k = np.argmax(np.stack([tr, r00, r11, r22], axis=1), axis=1)
-    s = 2.0 * np.sqrt(np.maximum(np.choose(k, [1.0 + tr, 1.0 + r00 - r11 - r22, 1.0 + r11 - r00 - r22, 1.0 + r22 - r00 - r11]), 1e-300))
-    cand = np.stack(
-        [
-            np.stack([0.25 * s, d21 / s, d02 / s, d10 / s], axis=1),
-            np.stack([d21 / s, 0.25 * s, s01 / s, s02 / s], axis=1),
-            np.stack([d02 / s, s01 / s, 0.25 * s, s12 / s], axis=1),
-            np.stack([d10 / s, s02 / s, s12 / s, 0.25 * s], axis=1),
-        ],
-        axis=0,
-    )
-    q = cand[k, np.arange(R.shape[0])]
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    return np.where(q[:, :1] < 0, -q, q)
-
-
-# ----------------------------------------------------------------------------------------------
 # Reading a file chunk by chunk
 
 
@@ -525,7 +496,7 @@ def fk_columns(arm: Any, Q: FloatArray) -> dict[str, Any]:
 
     T = fk(arm.dh, Q)
     R = T[:, :3, :3]
-    return {"q": Q, "T": T, "position": T[:, :3, 3], "rpy": se3.matrix_to_rpy(R), "quaternion": quaternions(R)}
+    return {"q": Q, "T": T, "position": T[:, :3, 3], "rpy": se3.matrix_to_rpy(R), "quaternion": se3.matrix_to_quaternion(R)}
 
 
 def q_input_columns(arm: Any, rad: bool) -> tuple[Column, ...]:

@@ -117,27 +117,41 @@ def matrix_to_rpy(R: ArrayLike) -> FloatArray:
 
 
 def matrix_to_quaternion(R: ArrayLike) -> FloatArray:
-    """Rotation (3, 3) -> unit quaternion ``[w, x, y, z]`` with ``w >= 0``."""
+    """Rotations -> unit quaternions ``[w, x, y, z]`` with ``w >= 0``.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., 3, 3)
+        Rotation matrices; one (3, 3) or a batch.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        Shepperd's method: each quaternion is computed from the pivot with the largest of
+        (w, x, y, z) for accuracy, then normalized; the sign makes ``w >= 0``.
+    """
     R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    # Shepperd's method: pivot on the largest of (w, x, y, z) for accuracy.
-    diag = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    k = int(np.argmax(diag))
-    if k == 0:
-        s = 2.0 * np.sqrt(max(1.0 + tr, 0.0))
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif k == 1:
-        s = 2.0 * np.sqrt(max(1.0 + R[0, 0] - R[1, 1] - R[2, 2], 0.0))
-        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif k == 2:
-        s = 2.0 * np.sqrt(max(1.0 + R[1, 1] - R[0, 0] - R[2, 2], 0.0))
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = 2.0 * np.sqrt(max(1.0 + R[2, 2] - R[0, 0] - R[1, 1], 0.0))
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    quat = np.array(q)
-    quat /= np.linalg.norm(quat)
-    return quat if quat[0] >= 0 else -quat
+    M = R.reshape(-1, 3, 3)
+    tr = np.trace(M, axis1=1, axis2=2)
+    r00, r11, r22 = M[:, 0, 0], M[:, 1, 1], M[:, 2, 2]
+    d21, d02, d10 = M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]
+    s01, s02, s12 = M[:, 0, 1] + M[:, 1, 0], M[:, 0, 2] + M[:, 2, 0], M[:, 1, 2] + M[:, 2, 1]
+    k = np.argmax(np.stack([tr, r00, r11, r22], axis=1), axis=1)
+    pivot = np.choose(k, [1.0 + tr, 1.0 + r00 - r11 - r22, 1.0 + r11 - r00 - r22, 1.0 + r22 - r00 - r11])
+    s = 2.0 * np.sqrt(np.maximum(pivot, 1e-300))
+    candidates = np.stack(
+        [
+            np.stack([0.25 * s, d21 / s, d02 / s, d10 / s], axis=1),
+            np.stack([d21 / s, 0.25 * s, s01 / s, s02 / s], axis=1),
+            np.stack([d02 / s, s01 / s, 0.25 * s, s12 / s], axis=1),
+            np.stack([d10 / s, s02 / s, s12 / s, 0.25 * s], axis=1),
+        ],
+        axis=0,
+    )
+    q = candidates[k, np.arange(M.shape[0])]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q = np.where(q[:, :1] < 0, -q, q)
+    return q.reshape(R.shape[:-2] + (4,))
 
 
 def quaternion_to_matrix(quat: ArrayLike) -> FloatArray:
