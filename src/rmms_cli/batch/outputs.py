@@ -93,6 +93,7 @@ FIELD_KINDS = {
     "bool": "(B,) booleans",
     "str": "B strings",
     "vector": "(B, n) finite floats, or B lists/None",
+    "nullable": "(B, n) floats, NaN for a missing value (JSON null, an empty CSV cell)",
     "matrix": "(B, 4, 4) finite floats",
     "json": "B JSON values",
 }
@@ -148,6 +149,12 @@ def _json_cells(f: Field, data: Any, csv_out: bool) -> list[str]:
         encode = _JSON.encode
         return [_csv_text(encode(v)) if csv_out else encode(v) for v in data]
     sep, left, right = (",", "", "") if csv_out else (", ", "[", "]")
+    if kind == "nullable":
+        A = np.asarray(data, dtype=float)
+        if np.any(np.isinf(A)):
+            raise ValueError("non-finite number in a result")
+        null = "" if csv_out else "null"
+        return [left + sep.join(null if v != v else repr(v + 0.0) for v in r) + right for r in A.tolist()]
     if kind == "matrix":
         rows = _finite(np.asarray(data, dtype=float)).reshape(-1, 4, 4).tolist()
         if csv_out:
