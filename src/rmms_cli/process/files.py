@@ -1,0 +1,554 @@
+"""The files of one run: one way to open an input, one way to write an output, and the check between them.
+
+Every command goes through this module for the files it names (docs/security.md, "Outputs"):
+
+* :func:`open_input` opens every input. A file read whole (a YAML config or
+  catalog, a URDF, an HRDF and its ``<include>``, a search file) must be a
+  regular file: a FIFO, a device, a socket or a directory is refused at once
+  (the file is opened without blocking and checked with ``fstat`` before a
+  byte is read). A streamed input (``--q-file``, ``--targets``) may also be
+  ``-`` (standard input) or a pipe, read as it comes.
+* :class:`RunFiles` collects, for one run, every input it reads (each
+  :func:`open_input` while a :class:`RunFiles` is active is recorded, so a
+  catalog or an ``<include>`` found inside a config counts) and every output it
+  will write. :meth:`RunFiles.output` checks an output name before any work: it
+  is refused (:class:`~rmms_cli.errors.RmmsInputError`, exit status 2, one line)
+  when it is the same file as an input or another output of the run
+  (``os.path.samefile`` after resolution: symlinks and hard links included),
+  a directory, a symbolic link to a regular file (or a dangling one: rmms does
+  not write through links), or in a directory that does not exist.
+* :func:`write_file` and :func:`atomic_output` write a whole file: into a
+  temporary file in the same directory, then ``os.replace`` onto the name, so
+  the name never points at a half-written file and, when writing fails (a full
+  disk, ``ulimit -f``), the earlier file is left as it was.
+* :class:`LockedOutput` is a streamed, appendable output (``-o`` of the batch
+  commands, ``rmms search``, ``rmms track``): held under an exclusive lock for
+  the whole run (a second run on the same file is refused at once), written in
+  whole lines, and cut back to its last whole line when a write fails, so a
+  resumable file holds only whole lines whatever happens.
+
+Locking uses ``fcntl.flock`` (Linux, macOS, BSD) or ``msvcrt.locking``
+(Windows); the lock belongs to the open file and goes away with the process.
+Pure standard library (layer 0).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import errno
+import os
+import stat
+import sys
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import IO
+
+from rmms_cli.errors import RmmsInputError, printable
+
+#: The file name that means standard input (a streamed input) or standard output.
+STDIO = "-"
+#: Where ``msvcrt.locking`` puts its one-byte lock (far past any data, so reading and writing are unaffected).
+_WINDOWS_LOCK_OFFSET = 0x7FFFFFFE
+
+_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def file_kind(mode: int) -> str:
+    """What a file of this ``st_mode`` is, in words (``"a regular file"``, ``"a FIFO (named pipe)"``, ...)."""
+    for test, name in _KINDS:
+        if test(mode):
+            return name
+    return "a regular file" if stat.S_ISREG(mode) else "not a regular file"
+
+
+def io_reason(exc: OSError) -> str:
+    """The reason of an OSError, in words (``No space left on device``)."""
+    return exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc)) or type(exc).__name__
+
+
+# ----------------------------------------------------------------------------------------------
+# Inputs
+
+
+@dataclass(frozen=True)
+class _Known:
+    """One file of a run: its name as given, what it is for, and its identity (None: it does not exist yet)."""
+
+    path: str
+    what: str
+    ident: tuple[int, int] | None
+    resolved: str
+
+
+def _resolved(path: str) -> str:
+    return os.path.normcase(os.path.realpath(path))
+
+
+def _ident(st: os.stat_result) -> tuple[int, int]:
+    return (st.st_dev, st.st_ino)
+
+
+_current: contextvars.ContextVar[RunFiles | None] = contextvars.ContextVar("rmms_run_files", default=None)
+
+
+def open_input(path: str | os.PathLike[str], what: str, *, stream: bool = False) -> IO[bytes]:
+    """Open an input file for reading (bytes), refusing at once what is not a regular file.
+
+    The file is opened with ``O_NONBLOCK`` (so a FIFO without a writer does not
+    block the open) and checked with ``fstat`` before anything is read; the
+    descriptor is then made blocking again. While a :class:`RunFiles` is active
+    the file is recorded as one of the run's inputs.
+
+    Parameters
+    ----------
+    path
+        The file; with ``stream``, ``-`` is standard input.
+    what
+        What the file should be, for the message (``"a YAML config"``).
+    stream
+        A streamed input (batch rows): standard input and pipes are read as
+        they come (a FIFO is opened blocking, waiting for its writer); only a
+        directory, a device or a socket is refused.
+
+    Returns
+    -------
+    IO[bytes]
+        An open binary file (``sys.stdin.buffer`` for ``-``: not to be closed).
+
+    Raises
+    ------
+    RmmsInputError
+        For a missing or unreadable file, or one that is not a regular file
+        (a FIFO, a device, a socket, a directory), naming the file and its kind.
+    """
+    source = os.fspath(path)
+    if stream and source == STDIO:
+        return sys.stdin.buffer
+    try:
+        if stream:
+            st = os.stat(source)
+            if stat.S_ISFIFO(st.st_mode):
+                fh = open(source, "rb")  # noqa: SIM115 - returned to the caller; a pipe: wait for its writer
+                _record(source, what, os.fstat(fh.fileno()))
+                return fh
+        flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0)
+        fd = os.open(source, flags)
+    except FileNotFoundError:
+        raise RmmsInputError("file not found", source=source) from None
+    except IsADirectoryError:
+        raise RmmsInputError(f"is a directory, expected {what}", source=source) from None
+    except OSError as exc:
+        raise RmmsInputError(f"cannot read file: {io_reason(exc)}", source=source) from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise RmmsInputError(f"is {file_kind(st.st_mode)}, expected {what} (a regular file)", source=source)
+        os.set_blocking(fd, True)
+    except BaseException:
+        os.close(fd)
+        raise
+    _record(source, what, st)
+    return os.fdopen(fd, "rb")
+
+
+def read_input(path: str | os.PathLike[str], what: str, limit: int) -> bytes:
+    """The bytes of an input file read whole through :func:`open_input`, at most ``limit`` bytes.
+
+    Raises
+    ------
+    RmmsInputError
+        As :func:`open_input`, and for a file over ``limit`` bytes.
+    """
+    source = os.fspath(path)
+    with open_input(source, what) as fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size > limit:
+            raise RmmsInputError(f"file is {size} bytes, more than the limit of {limit} bytes", source=source)
+        try:
+            raw = fh.read(limit + 1)
+        except OSError as exc:
+            raise RmmsInputError(f"cannot read file: {io_reason(exc)}", source=source) from None
+    if len(raw) > limit:
+        raise RmmsInputError(f"file is more than the limit of {limit} bytes", source=source)
+    return raw
+
+
+def _record(path: str, what: str, st: os.stat_result) -> None:
+    run = _current.get()
+    if run is not None:
+        run._add_input(path, what, st)
+
+
+# ----------------------------------------------------------------------------------------------
+# The files of a run
+
+
+@dataclass
+class RunFiles:
+    """The inputs and outputs of one run, checked against each other before any work starts.
+
+    Use it as a context manager around everything the command reads and
+    writes; every :func:`open_input` inside it records its file. Inputs that
+    are read later (a streamed path file) are named with :meth:`input`;
+    every output is named with :meth:`output`, which refuses it at once (see
+    the module docstring). Outputs that do not exist yet are compared by
+    their resolved names.
+
+    Examples
+    --------
+    >>> with RunFiles() as run:                      # doctest: +SKIP
+    ...     arm = load_arm(config)                   # config, catalog, includes recorded
+    ...     out = run.output(output, "-o/--output")  # refused here if it is one of them
+    ...     write_file(out, text)
+    """
+
+    inputs: list[_Known] = field(default_factory=list)
+    outputs: list[_Known] = field(default_factory=list)
+    _token: contextvars.Token[RunFiles | None] | None = field(default=None, repr=False)
+
+    def __enter__(self) -> RunFiles:
+        self._token = _current.set(self)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._token is not None:
+            _current.reset(self._token)
+            self._token = None
+
+    @staticmethod
+    def current() -> RunFiles | None:
+        """The active run's files, or None outside a :class:`RunFiles` block."""
+        return _current.get()
+
+    def _add_input(self, path: str, what: str, st: os.stat_result) -> None:
+        self.inputs.append(_Known(path, what, _ident(st), _resolved(path)))
+
+    def input(self, path: str | os.PathLike[str] | None, what: str) -> None:
+        """Record an input the run will read later (None and ``-``: standard input, nothing to record)."""
+        if path is None or os.fspath(path) == STDIO:
+            return
+        source = os.fspath(path)
+        try:
+            st = os.stat(source)
+        except OSError:
+            return  # its reader says what is wrong with it
+        self._add_input(source, what, st)
+
+    def output(self, path: str | os.PathLike[str] | None, what: str, *, stream_ok: bool = True) -> str | None:
+        """Check an output name before any work; returns it (None for stdout: None or ``-``).
+
+        Parameters
+        ----------
+        path
+            The file to be written.
+        what
+            The option or role that names it, for the messages (``"-o/--output"``, ``"--plot"``).
+        stream_ok
+            Whether an existing FIFO or character device (``/dev/null``, a pipe
+            through ``/dev/fd/N``) may be written as a stream.
+
+        Raises
+        ------
+        RmmsInputError
+            When it is the same file as an input or another output of the run,
+            a directory, a symbolic link to a regular file or a dangling one,
+            a socket or block device, or its directory does not exist.
+        """
+        if path is None or os.fspath(path) == STDIO:
+            return None
+        source = os.fspath(path)
+        if not source:
+            raise RmmsInputError("expected a file name, got an empty one", source=what)
+        try:
+            lst = os.lstat(source)
+        except FileNotFoundError:
+            lst = None
+        except OSError as exc:
+            raise RmmsInputError(f"cannot write: {io_reason(exc)}", source=source) from None
+        st = None
+        if lst is not None:
+            try:
+                st = os.stat(source)
+            except OSError:
+                st = None
+            if stat.S_ISLNK(lst.st_mode) and (st is None or stat.S_ISREG(st.st_mode)):
+                raise RmmsInputError("is a symbolic link; rmms does not write through links (name the file it points to)", source=source)
+            if st is not None and not stat.S_ISREG(st.st_mode):
+                streamable = stat.S_ISFIFO(st.st_mode) or stat.S_ISCHR(st.st_mode)
+                if not (stream_ok and streamable):
+                    raise RmmsInputError(f"is {file_kind(st.st_mode)}, expected an output file name", source=source)
+        else:
+            parent = os.path.dirname(source) or "."
+            if not os.path.isdir(parent):
+                raise RmmsInputError("cannot write: the directory does not exist", source=source)
+        resolved = _resolved(source)
+        ident = _ident(st) if st is not None and stat.S_ISREG(st.st_mode) else None
+        for other in (*self.inputs, *self.outputs):
+            same = ident is not None and other.ident == ident
+            if not same and st is None:
+                same = other.resolved == resolved
+            if not same and ident is None and st is not None:
+                continue  # a stream (/dev/null) may be named twice
+            if same:
+                role = "input" if other in self.inputs else "output"
+                if other.path == source:
+                    told = f"named twice ({other.what} and {what})" if role == "output" else f"an input of this run ({other.what})"
+                    raise RmmsInputError(f"is {told}; choose another output file", source=source)
+                raise RmmsInputError(f"is the same file as the {role} {other.path} ({other.what}); choose another output file", source=source)
+        self.outputs.append(_Known(source, what, ident, resolved))
+        return source
+
+
+# ----------------------------------------------------------------------------------------------
+# Text written to files
+
+
+def file_text(text: object) -> str:
+    """Text that came from a user's file, made safe to write into a file rmms writes (YAML, HRDF, URDF, CSV, comments).
+
+    The one escaping of every writer: control characters (C0 but also tab and
+    newline, DEL, C1: terminal escape sequences), line and paragraph separators
+    and format characters (bidirectional overrides) become Python escapes
+    (``\\x1b``, ``\\n``, ``\\u202e``), the same as :func:`rmms_cli.errors.printable`
+    does for the terminal. What is left is printable text; each format's own
+    quoting (YAML, XML, CSV) is the writer's.
+    """
+    return printable(text)
+
+
+# ----------------------------------------------------------------------------------------------
+# Whole files
+
+
+def _is_stream(path: str) -> bool:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return False
+    return stat.S_ISFIFO(st.st_mode) or stat.S_ISCHR(st.st_mode)
+
+
+def _new_mode(path: str) -> int:
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+@contextlib.contextmanager
+def atomic_output(path: str) -> Iterator[IO[bytes]]:
+    """A binary file to write ``path`` whole: a temporary file in its directory, put in place when the block ends.
+
+    When the block raises (a write error, an interrupt), the temporary file is
+    removed and ``path`` is left as it was. An existing FIFO or character
+    device (``/dev/null``) is written directly. A symbolic link at ``path`` is
+    replaced, never followed (:meth:`RunFiles.output` refuses one first).
+
+    Raises
+    ------
+    RmmsInputError
+        When the file cannot be written (a full disk, ``ulimit -f``, no
+        permission): ``path: cannot write: <reason>``.
+    """
+    if _is_stream(path):
+        try:
+            with open(path, "wb") as fh:
+                yield fh
+        except OSError as exc:
+            raise RmmsInputError(f"cannot write: {io_reason(exc)}", source=path) from None
+        return
+    directory, name = os.path.split(path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=".tmp", dir=directory or ".")
+    except OSError as exc:
+        raise RmmsInputError(f"cannot write: {io_reason(exc)}", source=path) from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            yield fh
+            fh.flush()
+            if hasattr(os, "fchmod"):
+                os.fchmod(fh.fileno(), _new_mode(path))
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise RmmsInputError(f"cannot write: {io_reason(exc)} (the earlier file, if any, is left as it was)", source=path) from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_file(path: str, data: str | bytes) -> None:
+    """Write a whole file (text as UTF-8 with ``\\n`` line ends) through :func:`atomic_output`.
+
+    Raises
+    ------
+    RmmsInputError
+        When it cannot be written; the earlier file is then left as it was.
+    """
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    with atomic_output(path) as fh:
+        fh.write(raw)
+
+
+# ----------------------------------------------------------------------------------------------
+# Streamed, appendable outputs
+
+
+def lock_file(fd: int) -> str | None:
+    """Take an exclusive, non-blocking lock on an open file: None when taken, ``"busy"``, or why locking is not possible."""
+    if sys.platform == "win32":
+        import msvcrt
+
+        here = os.lseek(fd, 0, os.SEEK_CUR)
+        try:
+            os.lseek(fd, _WINDOWS_LOCK_OFFSET, os.SEEK_SET)
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)  # type: ignore[attr-defined]  # Windows only
+            return None
+        except OSError as exc:
+            return "busy" if exc.errno in (errno.EACCES, errno.EDEADLK) else io_reason(exc)
+        finally:
+            os.lseek(fd, here, os.SEEK_SET)
+    import fcntl
+
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return None
+    except OSError as exc:
+        if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            return "busy"
+        return io_reason(exc)
+
+
+#: The message of an output that another run holds.
+LOCKED_MESSAGE = "another rmms run is writing to this file (it is locked); wait for it to finish or choose another output file"
+
+
+class LockedOutput:
+    """A streamed output file held under an exclusive lock for the whole run, written in whole lines.
+
+    Use :meth:`open`, then :meth:`begin` once (it truncates the file to what
+    ``--resume`` keeps; nothing in the file changes before), then
+    :meth:`write` whole lines, then :meth:`close`. A write that fails (a full
+    disk, ``ulimit -f``) is cut back: the file keeps only the lines written
+    whole before it, and the OSError is raised. An existing FIFO or character
+    device is written as a stream (no lock, no truncation).
+    """
+
+    def __init__(self, path: str, fd: int, regular: bool):
+        self.path = path
+        self.regular = regular
+        self._fd: int | None = fd
+        self.begun = False
+        self.size = 0  #: bytes of whole lines in the file (after begin)
+
+    @classmethod
+    def open(cls, path: str, resume: bool = False) -> LockedOutput:
+        """Open (create) and lock ``path``, without following a symbolic link to a regular file.
+
+        Raises
+        ------
+        RmmsInputError
+            When the file cannot be opened for writing, is locked by another
+            run, or is not a regular file but ``resume`` asks to continue it.
+        """
+        try:
+            st = os.stat(path)
+            regular = stat.S_ISREG(st.st_mode)
+        except FileNotFoundError:
+            regular = True
+        except OSError as exc:
+            raise RmmsInputError(f"cannot write: {io_reason(exc)}", source=path) from None
+        if resume and not regular:
+            raise RmmsInputError("cannot resume: not a regular file", source=path)
+        flags = os.O_WRONLY | getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0)
+        if regular:
+            flags |= os.O_CREAT | getattr(os, "O_NOFOLLOW", 0)
+        try:
+            fd = os.open(path, flags, 0o666)
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise RmmsInputError("is a symbolic link; rmms does not write through links (name the file it points to)", source=path) from None
+            raise RmmsInputError(f"cannot write: {io_reason(exc)}", source=path) from None
+        if regular:
+            why = lock_file(fd)
+            if why == "busy":
+                os.close(fd)
+                raise RmmsInputError(LOCKED_MESSAGE, source=path)
+            if why is not None:
+                print(f"Warning: {path}: cannot lock the file ({why}); do not let two runs write to it at once", file=sys.stderr)
+        return cls(path, fd, regular)
+
+    def begin(self, keep_bytes: int = 0) -> None:
+        """Truncate the file to its first ``keep_bytes`` (0: a fresh file) and get ready to append.
+
+        Raises
+        ------
+        RmmsInputError
+            When the file cannot be truncated.
+        """
+        if self.begun:
+            return
+        self.begun = True
+        if self._fd is None or not self.regular:
+            return
+        try:
+            os.ftruncate(self._fd, keep_bytes)
+            os.lseek(self._fd, keep_bytes, os.SEEK_SET)
+        except OSError as exc:
+            raise RmmsInputError(f"cannot write: {io_reason(exc)}", source=self.path) from None
+        self.size = keep_bytes
+
+    def write(self, text: str) -> None:
+        """Write whole lines, all of them or none (OSError on a write error, after cutting the file back)."""
+        if self._fd is None:
+            raise ValueError("write to a closed output")
+        data = memoryview(text.encode("utf-8"))
+        done = 0
+        try:
+            while done < len(data):
+                done += os.write(self._fd, data[done:])
+        except OSError as exc:
+            if self.regular:
+                with contextlib.suppress(OSError):
+                    os.ftruncate(self._fd, self.size)
+                    os.lseek(self._fd, self.size, os.SEEK_SET)
+            if exc.filename is None:
+                exc.filename = self.path
+            raise
+        self.size += done
+
+    def close(self) -> None:
+        """Close the file (releasing the lock)."""
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+
+__all__ = [
+    "LOCKED_MESSAGE",
+    "STDIO",
+    "LockedOutput",
+    "RunFiles",
+    "atomic_output",
+    "file_kind",
+    "file_text",
+    "io_reason",
+    "lock_file",
+    "open_input",
+    "read_input",
+    "write_file",
+]
