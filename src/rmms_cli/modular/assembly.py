@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rmms_cli.errors import RmmsInputError, suggest
 from rmms_cli.modular.frozen import FrozenArrays, frozen_array
+from rmms_cli.modular.interfaces import Interfaces
 from rmms_cli.spatial import se3
 from rmms_cli.spatial.notation import CompiledTransform
 
@@ -74,7 +75,8 @@ class LinkModule(FrozenArrays):
     values it was built with, when it is an instance of a :class:`ParametricModule`.
     ``inertial`` is its rigid body (mass, CoM in m and inertia about the CoM in kg·m², in the
     module's input frame), or ``None``; when given, ``mass`` is its mass (filled in when omitted,
-    ValueError when it differs).
+    ValueError when it differs). ``interfaces`` are the types of its two connectors
+    (:mod:`rmms_cli.modular.interfaces`), ``None`` for untyped.
     """
 
     name: str
@@ -82,6 +84,7 @@ class LinkModule(FrozenArrays):
     mass: float | None = None
     params: Mapping[str, float] | None = None
     inertial: Inertial | None = None
+    interfaces: Interfaces | None = None
     kind: Literal["link"] = field(default="link", init=False)
 
     _ARRAYS = (("L", float),)
@@ -119,6 +122,8 @@ class JointModule(FrozenArrays):
     inertial
         The module's rigid body in its input frame (its housing and output flange: it rides on
         the link before the joint), or ``None``; ``mass`` agrees with it as for :class:`LinkModule`.
+    interfaces
+        The types of its two connectors (:mod:`rmms_cli.modular.interfaces`), ``None`` for untyped.
     """
 
     name: str
@@ -131,6 +136,7 @@ class JointModule(FrozenArrays):
     params: Mapping[str, float] | None = None
     effort: float | None = None
     inertial: Inertial | None = None
+    interfaces: Interfaces | None = None
     kind: Literal["joint"] = field(default="joint", init=False)
 
     _ARRAYS = (("Jo", float), ("Ju", float))
@@ -178,6 +184,8 @@ class ParametricModule:
         The module's rigid body at the default parameters (``None``: no mass given). An instance
         gets this body with the mass and CoM of its parameters (the inertia about the CoM is the
         catalog's, whatever the parameters).
+    interfaces
+        The types of its two connectors, given to every instance (``None``: untyped).
     """
 
     name: str
@@ -194,6 +202,7 @@ class ParametricModule:
     effort: float | None = None
     com: tuple[float | _Formula, float | _Formula, float | _Formula] | None = None
     inertial: Inertial | None = None
+    interfaces: Interfaces | None = None
 
     def scale(self, param: str, length_scale: float | None = None, angle_scale: float | None = None) -> float:
         """SI units per file unit of parameter ``param`` (the catalog's units unless given)."""
@@ -284,7 +293,8 @@ class ParametricModule:
         inertial = self.inertial_of(values)
         mass = self.mass_of(values) if inertial is None else inertial.mass
         if self.kind == "link":
-            return LinkModule(name=self.name, L=self.transforms["L"].evaluate(values), mass=mass, params=values, inertial=inertial)
+            return LinkModule(name=self.name, L=self.transforms["L"].evaluate(values), mass=mass, params=values, inertial=inertial,
+                              interfaces=self.interfaces)
         assert self.joint is not None  # a joint module has its joint type (the catalog reader checks it)
         return JointModule(
             name=self.name,
@@ -297,6 +307,7 @@ class ParametricModule:
             params=values,
             effort=self.effort,
             inertial=inertial,
+            interfaces=self.interfaces,
         )
 
 
