@@ -264,6 +264,8 @@ class Arm:
         qdd: ArrayLike | None = None,
         payload: Any = None,
         gravity: ArrayLike = (0.0, 0.0, -9.81),
+        *,
+        backend: str = "numpy",
     ) -> FloatArray:
         """What each joint must apply to hold the arm at q (gravity torque), or to move it (inverse dynamics).
 
@@ -280,6 +282,11 @@ class Arm:
             tool frame.
         gravity
             (3,) m/s² in the world frame of the assembly.
+        backend
+            The gravity torque's: ``"numpy"`` (:func:`rmms_cli.dynamics.rnea.gravity_torque`, the default),
+            ``"numba"`` (:func:`rmms_cli.dynamics.compiled.gravity_torque_compiled`: the same numbers up to
+            rounding, ~25 times faster per configuration, compiled on first use in each process, a few
+            seconds) or ``"auto"`` (numba when it is installed). Inverse dynamics (q̇ or q̈ given) is numpy's.
 
         Returns
         -------
@@ -291,9 +298,12 @@ class Arm:
         ------
         RmmsInputError
             A module without a mass (see :meth:`link_inertials`), arrays of the wrong shape or values
-            that are not finite (naming the argument), a payload or gravity that is not one.
+            that are not finite (naming the argument), a payload or gravity that is not one, an unknown
+            backend or ``"numba"`` without numba.
         """
-        from rmms_cli.dynamics.rnea import gravity_torque, inverse_dynamics
+        from rmms_cli.dynamics.rnea import inverse_dynamics
+
+        gravity_torque = gravity_function(backend)
 
         Q = _finite(q, "q", f"({self.n},) or (B, {self.n})")
         if Q.ndim not in (1, 2) or Q.shape[-1] != self.n:
@@ -316,6 +326,12 @@ class Arm:
         with np.errstate(invalid="ignore"):
             return np.where(np.isfinite(effort), np.abs(np.asarray(tau, dtype=float)) / effort, np.nan)
 
+    def within_effort(self, tau: ArrayLike) -> Any:
+        """Whether every joint is within its effort limit at τ: (N,) -> bool, (B, N) -> (B,) bools (a joint without a limit is)."""
+        with np.errstate(invalid="ignore"):
+            ok = ~np.any(self.load(tau) > 1.0, axis=-1)
+        return bool(ok) if np.ndim(ok) == 0 else ok
+
     # ------------------------------------------------------------------ variants
 
     def with_tool(self, tool: ArrayLike | str) -> Arm:
@@ -327,6 +343,33 @@ class Arm:
         assembly = dataclasses.replace(self.assembly, tool=T)
         chain = assembly.chain()
         return Arm(assembly=assembly, chain=chain, dh=generate_dh(chain, assembly.name))
+
+
+#: The values of ``backend`` in :meth:`Arm.torque`.
+TORQUE_BACKENDS = ("numpy", "numba", "auto")
+
+
+def gravity_function(backend: str = "auto"):  # noqa: ANN201 - (dh, links, q, gravity) -> τ
+    """The gravity torque function of a backend (see :meth:`Arm.torque`): numpy's, or numba's compiled one.
+
+    Raises
+    ------
+    RmmsInputError
+        An unknown backend, or ``"numba"`` when numba cannot be imported (source ``backend``).
+    """
+    if backend not in TORQUE_BACKENDS:
+        raise RmmsInputError(f"expected one of {', '.join(TORQUE_BACKENDS)}, got {backend!r}", source="backend")
+    if backend != "numpy":
+        try:
+            from rmms_cli.dynamics.compiled import gravity_torque_compiled
+        except ImportError as exc:
+            if backend == "numba":
+                raise RmmsInputError(f"numba is not available ({exc}); pip install numba", source="backend") from None
+        else:
+            return gravity_torque_compiled
+    from rmms_cli.dynamics.rnea import gravity_torque
+
+    return gravity_torque
 
 
 def _tool_matrix(tool: ArrayLike | str) -> FloatArray:

@@ -9,6 +9,7 @@ import numpy as np
 
 from rmms_cli.cli.common import (
     EXIT_NOT_CONVERGED,
+    STDOUT_DASH_HELP,
     Arm,
     UserError,
     config_options,
@@ -22,6 +23,7 @@ from rmms_cli.cli.common import (
     new_table,
     parse_numbers,
     print_table,
+    stdout_dash,
     styled,
     user_errors,
     warn,
@@ -49,6 +51,13 @@ def _fmt(x: float) -> str:
 @click.option("--payload-com", metavar='"x y z"', help="The payload's centre of mass in the tool frame, m. Default: the tool point.")
 @click.option("--gravity", "gravity_text", metavar='"gx gy gz"', default=None, help="Gravity in the world frame, m/s^2. Default: 0 0 -9.81.")
 @click.option("--json", "as_json", is_flag=True, help='Print one JSON object: {"q", "tau", "effort", "load", "ok"} (SI units).')
+@click.option("--q-file", type=click.Path(dir_okay=False), help="CSV or JSON Lines file of joint vectors (as for rmms fk): one result per row.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
+              help=f"With --q-file: write results here (CSV if it ends in .csv, else JSON Lines; {STDOUT_DASH_HELP}).")
+@click.option("--on-error", type=click.Choice(["fail", "skip"]), default=None,
+              help="With --q-file: stop at the first bad row (fail, default) or skip bad rows and list them at the end.")
+@click.option("--resume", is_flag=True, help="With --q-file -o FILE: continue an interrupted run from the rows already in FILE.")
+@click.option("--chunk-size", type=int, default=None, metavar="N", help="With --q-file: rows computed and written together (default 256).")
 @config_options
 @user_errors
 def torque(
@@ -61,6 +70,11 @@ def torque(
     payload_com: str | None,
     gravity_text: str | None,
     as_json: bool,
+    q_file: str | None,
+    output: str | None,
+    on_error: str | None,
+    resume: bool,
+    chunk_size: int | None,
     urdf_base: str | None,
     urdf_tip: str | None,
 ) -> None:
@@ -69,9 +83,13 @@ def torque(
 
     Every module after the first joint needs a mass (a catalog's `mass`, `com`, `inertia`; a URDF's
     <inertial>). Exit status 0 when every joint is within its effort limit, 3 when one is over it.
+
+    With --q-file, a batch: one result per row (the keys of --json), streamed to stdout or -o FILE;
+    exit status 3 when a row is over an effort limit, 130 when interrupted.
     """
     if payload_com is not None and payload is None:
         raise UserError("--payload-com goes with --payload")
+    _check_batch_options(q_text, qd_text, qdd_text, as_json, q_file, output, on_error, resume, chunk_size)
     arm = load_arm(config, urdf_base, urdf_tip)
     q = joint_values_option(arm, q_text, "--q", rad)
     qd = None if qd_text is None else joint_values_option(arm, qd_text, "--qd", rad)
@@ -81,6 +99,17 @@ def torque(
     if payload is not None:
         com = np.zeros(3) if payload_com is None else parse_numbers(payload_com, "--payload-com", 3, "numbers (m)")
         body = (payload, com)
+    if q_file is not None:
+        from rmms_cli.batch.runner import DEFAULT_CHUNK_SIZE
+        from rmms_cli.batch.torque import batch_torque
+        from rmms_cli.cli.progress import progress_bar
+
+        with flag_errors(_FLAGS):
+            code = batch_torque(arm, q_file, output, rad, payload=body, gravity=gravity, on_error=on_error or "fail", resume=resume,
+                                chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size, progress=progress_bar, warn=warn)
+        if code:
+            raise SystemExit(code)
+        return
     for line in limit_violations(arm, q):
         warn(line)
     with flag_errors(_FLAGS):
@@ -100,6 +129,24 @@ def torque(
         _print(arm, q, tau, effort, load, over, dynamic=qd is not None or qdd is not None, payload=payload)
     if over:
         raise SystemExit(EXIT_NOT_CONVERGED)
+
+
+def _check_batch_options(q_text: str | None, qd_text: str | None, qdd_text: str | None, as_json: bool, q_file: str | None,
+                         output: str | None, on_error: str | None, resume: bool, chunk_size: int | None) -> None:
+    """The batch options only with --q-file, and --q-file without the options of one configuration."""
+    if q_file is None:
+        for name, given in (("-o/--output", output is not None), ("--on-error", on_error is not None),
+                            ("--resume", resume), ("--chunk-size", chunk_size is not None)):
+            if given:
+                raise UserError(f"{name} goes with --q-file")
+        return
+    if q_text is not None:
+        raise UserError("give either --q or --q-file, not both")
+    for name, given in (("--qd", qd_text is not None), ("--qdd", qdd_text is not None)):
+        if given:
+            raise UserError(f"{name} goes with --q: --q-file computes gravity torques")
+    if as_json:
+        raise UserError("--json is for a single --q; --q-file always writes JSON Lines or CSV")
 
 
 def _print(arm: Arm, q: np.ndarray, tau: np.ndarray, effort: np.ndarray, load: np.ndarray, over: list[int], *, dynamic: bool,
@@ -131,3 +178,15 @@ def _print(arm: Arm, q: np.ndarray, tau: np.ndarray, effort: np.ndarray, load: n
 def _fmt_q(arm: Arm, q: np.ndarray) -> str:
     parts = [f"{v:.6g} m" if arm.chain.prismatic[j] else f"{math.degrees(v):.6g}°" for j, v in enumerate(q)]
     return "[" + ", ".join(parts) + "]"
+
+
+def _interrupt_report(params: dict):  # noqa: ANN202
+    """The words of an interruption before the run starts: a batch run's summary line, else the plain line."""
+    if params.get("q_file") is None:
+        return None
+    from rmms_cli.batch.torque import torque_interrupt_reporter
+
+    return torque_interrupt_reporter(params.get("output"))
+
+
+torque.interrupt_report = _interrupt_report  # type: ignore[attr-defined]  # read by cli/main's wrapper
