@@ -113,6 +113,8 @@ class ExperimentSpec:
         """(points, 4, 4) the path points toward the singular configuration, ``fraction`` of the way there."""
         from rmms_cli.spatial.interpolation import interpolate
 
+        if self.toward is None:
+            raise ValueError("path_to needs a singular configuration `toward`")
         T0 = fk(dh, self.start)
         T1 = interpolate(T0, fk(dh, self.toward), [fraction])[0]
         return interpolate(T0, T1, np.arange(1, self.points + 1) / self.points)
@@ -210,13 +212,15 @@ def parse_experiment(raw: Any, dh: DHTable, source: str | None = None) -> Experi
     eps = _number(raw.get("eps", 1e-4), source, "experiment.eps", low=EPS_RANGE[0], high=EPS_RANGE[1])
     max_iter = _integer(raw.get("max_iter", 10), source, "experiment.max_iter", 1, MAX_ITER, "Newton steps per path point")
     mu = _number(raw.get("mu", DEFAULT_MU), source, "experiment.mu", low=-math.inf, high=math.inf)
-    if mu_problem(mu) is not None:  # the solver's own test of μ (and of λ0 below)
-        raise _err(source, "experiment.mu", mu_problem(mu))
+    problem = mu_problem(mu)  # the solver's own test of μ (and of λ0 below)
+    if problem is not None:
+        raise _err(source, "experiment.mu", problem)
     lambda0 = raw.get("lambda0")
     if lambda0 is not None:
         lambda0 = _number(lambda0, source, "experiment.lambda0", low=-math.inf, high=math.inf)
-        if lambda0_problem(lambda0, "a number") is not None:
-            raise _err(source, "experiment.lambda0", lambda0_problem(lambda0, "a number"))
+        problem = lambda0_problem(lambda0, "a number")
+        if problem is not None:
+            raise _err(source, "experiment.lambda0", problem)
     toward = None
     fractions: tuple[float, ...] = ()
     points = 0
@@ -283,7 +287,7 @@ def _segments(path: Any, start: FloatArray, dh: DHTable, max_iter: int, source: 
     if len(path) > MAX_POINTS:
         raise _err(source, "experiment.path", f"{len(path)} segments is more than the limit of {MAX_POINTS} path points")
     T = fk(dh, start)
-    targets = []
+    targets: list[FloatArray] = []
     for k, seg in enumerate(path):
         where = f"experiment.path[{k}]"
         if not isinstance(seg, dict):
@@ -350,7 +354,7 @@ def closed_loop(
         ``converged_points`` path points reached within ε; ``points``.
     """
     from rmms_cli.ik import IKOptions
-    from rmms_cli.ik.tracking import ANGLE_STEP_RANGE, STEP_RANGE, TrackOptions, Tracker, Waypoint
+    from rmms_cli.ik.tracking import ANGLE_STEP_RANGE, STEP_RANGE, Tracker, TrackOptions, Waypoint
 
     targets = spec.targets if targets is None else targets
     rows_task = spec.task if task is None else task

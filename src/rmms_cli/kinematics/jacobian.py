@@ -35,6 +35,7 @@ extension the paper (which assumes M ≤ N) does not need.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -185,7 +186,7 @@ def parse_task(task: str) -> tuple[int, ...]:
 _PARSED: dict[str, tuple[int, ...]] = {}
 
 
-def task_tuple(task: str | tuple[int, ...]) -> tuple[int, ...]:
+def task_tuple(task: str | Sequence[int] | NDArray[np.intp]) -> tuple[int, ...]:
     """Row indices (a tuple) for a task given by name/mask or already as indices; a name is parsed once."""
     if not isinstance(task, str):
         return tuple(int(r) for r in task)

@@ -8,6 +8,9 @@ expressed in frame ``a`` (it maps coordinates in ``b`` to coordinates in ``a``).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -208,8 +211,13 @@ def xyz_rpy_from_poses(T: ArrayLike) -> FloatArray:
 # of one matrix (``T.tolist()``: for one matrix far cheaper than numpy calls) and on the component
 # arrays of a batch (_components), the same operations in the same order either way.
 
+#: The rows of one matrix as nested Python floats, or of a batch as component arrays (duck-typed).
+Rows = Any
+#: A term of the screen: a Python float (one matrix) or an array over the batch.
+Term = Any
 
-def _rotation_terms(rows):
+
+def _rotation_terms(rows: Rows) -> tuple[tuple[Term, ...], Term]:
     """The six distinct elements of ``R^T R - I`` and ``det R``, from the first three rows of R (or of a pose).
 
     The elements are the three column norms squared minus 1, then the dot products of columns
@@ -228,7 +236,7 @@ def _rotation_terms(rows):
     return ortho, a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
-def _rigid_terms(rows):
+def _rigid_terms(rows: Rows) -> tuple[tuple[Term, ...], tuple[Term, ...], Term, Term]:
     """What the rigidity screen compares with its tolerance, from the four rows of a pose (or of poses).
 
     Returns ``(last, ortho, det, translation)``: the four elements of ``T[3] - (0, 0, 0, 1)``, the
@@ -240,7 +248,7 @@ def _rigid_terms(rows):
     return (last[0], last[1], last[2], last[3] - 1.0), ortho, det, 0.0 * rows[0][3] + 0.0 * rows[1][3] + 0.0 * rows[2][3]
 
 
-def _all_within(terms, tol: float):
+def _all_within(terms: Sequence[Term], tol: float) -> Term:
     """``|t| <= tol`` for every term: one bool (floats) or one bool array; False where a term is NaN."""
     ok = abs(terms[0]) <= tol
     for t in terms[1:]:
@@ -248,7 +256,7 @@ def _all_within(terms, tol: float):
     return ok
 
 
-def _rigid_ok(rows, tol: float):
+def _rigid_ok(rows: Rows, tol: float) -> Term:
     """True where the pose(s) of ``rows`` pass the rigidity screen (see :func:`rigid_defects`)."""
     last, ortho, det, translation = _rigid_terms(rows)
     return _all_within((*last, *ortho, det - 1.0), tol) & (translation == 0.0)
@@ -259,7 +267,7 @@ def _components(M: FloatArray) -> FloatArray:
     return np.moveaxis(M, (-2, -1), (0, 1))
 
 
-def _screen(M: FloatArray, test, tol: float) -> NDArray[np.bool_]:
+def _screen(M: FloatArray, test: Callable[[Rows, float], Term], tol: float) -> NDArray[np.bool_]:
     """``test(rows, tol)`` for every matrix of a batch M (..., r, c) -> (...) bool (a batch of one on Python floats)."""
     if M.shape[-2] * M.shape[-1] == M.size:  # one matrix in a batch of one
         return np.full(M.shape[:-2], bool(test(M.reshape(M.shape[-2:]).tolist(), tol)))
@@ -267,12 +275,12 @@ def _screen(M: FloatArray, test, tol: float) -> NDArray[np.bool_]:
         return np.asarray(test(_components(M), tol), dtype=bool)
 
 
-def _orthonormal_ok(rows, tol: float):
+def _orthonormal_ok(rows: Rows, tol: float) -> Term:
     """True where the rotation(s) of ``rows`` are orthonormal within tol (see :func:`orthonormal`)."""
     return _all_within(_rotation_terms(rows)[0], tol)
 
 
-def rigid_defects(T: ArrayLike, tol: float = RIGID_TOL) -> NDArray[np.bool_]:
+def rigid_defects(T: ArrayLike, tol: float = RIGID_TOL) -> NDArray[np.bool_] | np.bool_:
     """The rigidity screen: which matrices are **not** rigid transforms (a per-matrix defect mask).
 
     Parameters
@@ -305,7 +313,7 @@ def rigid_defects(T: ArrayLike, tol: float = RIGID_TOL) -> NDArray[np.bool_]:
     return ~_screen(T, _rigid_ok, tol)
 
 
-def orthonormal(R: ArrayLike, tol: float) -> NDArray[np.bool_]:
+def orthonormal(R: ArrayLike, tol: float) -> NDArray[np.bool_] | np.bool_:
     """Which matrices are orthonormal: every element of ``R^T R - I`` within ``tol``.
 
     Parameters

@@ -32,7 +32,9 @@ from __future__ import annotations
 import itertools
 import math
 import operator
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -198,7 +200,7 @@ class AnalyticSolver:
             out[j] = float(value) if self.prismatic[j] else (math.cos(value), math.sin(value))
         return out
 
-    def _scaled_error(self, pos2, fro2):
+    def _scaled_error(self, pos2: FloatArray, fro2: FloatArray) -> FloatArray:
         """max(position / s, angle), with the angle from the Frobenius distance (see :func:`_angle_from_fro2`)."""
         return np.maximum(np.sqrt(pos2) / self.scale, np.sqrt(0.5 * fro2))
 
@@ -252,7 +254,7 @@ class AnalyticSolver:
         """(B,) True where a target has at least one exact solution inside the limits."""
         return self.solve(world_T_targets).counts > 0
 
-    def _candidates_block(self, d: Decomposition, T: FloatArray):
+    def _candidates_block(self, d: Decomposition, T: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, np.ndarray]:
         """Candidates (B, K, N) of a block of targets, their squared errors (B, K) and duplicate flags.
 
         The errors are those of the forward kinematics (:class:`_Pose`, on arrays: the same numbers
@@ -436,7 +438,9 @@ class AnalyticSolver:
         """
         return self._one(world_T_target, q0, rows, inside_only=True)[0][0]
 
-    def _one(self, world_T_target: FloatArray, q0: FloatArray | None, rows: list | None = None, inside_only: bool = False):
+    def _one(
+        self, world_T_target: FloatArray, q0: FloatArray | None, rows: list | None = None, inside_only: bool = False
+    ) -> tuple[tuple[FloatArray, Any, Any], list, Any]:
         """The work of :meth:`solve_one`: ``((q (k, N), pos2, fro2), outside [(q, pos2, fro2)], best (q, pos2, fro2))``.
 
         The solutions inside the limits come as an array (k, N) and two sequences of k squared
@@ -453,7 +457,7 @@ class AnalyticSolver:
         scale = self.scale
         joint_values, atan2, sqrt = self._joint_values, math.atan2, math.sqrt
         joints = [joint_values(values) for values, dflag in d.candidates(target) if not dflag]
-        cands = []
+        cands: list[list[Any]] = []  # [q, pos2, fro2, scaled error], updated in place by the polish
         for joint, (pos2, fro2) in zip(joints, self._pose_errors(joints, target)):
             q = [v if isinstance(v, float) else atan2(v[1], v[0]) for v in joint]
             cands.append([q, pos2, fro2, max(sqrt(pos2) / scale, sqrt(0.5 * fro2))])
@@ -488,6 +492,7 @@ class AnalyticSolver:
                 f"2π copy inside its window); more than {MAX_SOLUTIONS} is refused: narrow the joint limits"
             )
         ref = None if q0 is None else [float(v) for v in np.asarray(q0, dtype=float).reshape(-1)]
+        inside: tuple[FloatArray, Any, Any]
         if total > _PYTHON_COPIES:  # many 2π copies (±360° windows): expand and sort them with numpy
             inside = self._expand_one(windows, ref)
         else:
@@ -508,7 +513,7 @@ class AnalyticSolver:
             outside.sort(key=self._distance_key(ref))
         return inside, outside, best
 
-    def _distance_key(self, ref: list | None):
+    def _distance_key(self, ref: list | None) -> Callable[[Sequence[Any]], float]:
         """Sort key of ``(q, ...)`` items: squared distance of q from ref (home when None), prismatic scaled."""
         cs = self._col_scale_list  # divided, as the batch does (the same order to the last bit)
         if ref is None:
@@ -552,7 +557,7 @@ class AnalyticSolver:
 
     def _copies_of(self, base: list, count: list) -> list:
         """The copies of a window (:meth:`_window`) as lists, each value clamped to its limits."""
-        options = []
+        options: list[Sequence[float]] = []
         for v, n, lo, hi in zip(base, count, self._lo_list, self._hi_list):
             if n == 1:
                 options.append((v,))
@@ -560,7 +565,7 @@ class AnalyticSolver:
                 options.append([min(max(v + _TWO_PI * k, lo), hi) for k in range(n)])
         return [list(c) for c in itertools.product(*options)]
 
-    def _expand_one(self, windows: list, ref: list | None):
+    def _expand_one(self, windows: list, ref: list | None) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The copies of many windows (:meth:`_window`) with numpy, sorted by distance from ref."""
         N = self.n
         base = np.array([w[0][0] for w in windows])
@@ -614,7 +619,7 @@ def _copy_offsets(pattern: tuple) -> FloatArray:
     """
     radix = np.array(pattern, dtype=np.int64)
     stride = np.cumprod(radix) // radix  # Π_{i<j} pattern_i
-    return _TWO_PI * ((np.arange(int(np.prod(radix)))[:, None] // stride) % radix)
+    return np.asarray(_TWO_PI * ((np.arange(int(np.prod(radix)))[:, None] // stride) % radix), dtype=float)
 
 
 def _expand(base: FloatArray, count: np.ndarray) -> tuple[FloatArray, np.ndarray]:
