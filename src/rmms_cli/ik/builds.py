@@ -24,12 +24,12 @@ import math
 import types
 import weakref
 from collections.abc import Callable, Mapping, Sequence
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from rmms_cli.dh.table import MAX_DERIVED, DHTable
-from rmms_cli.ik import kernel, kernel_linalg, lapack
+from rmms_cli.ik import kernel, kernel_linalg, kernel_track, lapack
 from rmms_cli.ik.options import (
     TRACE_MAX_ROWS,
     IKOptions,
@@ -41,6 +41,9 @@ from rmms_cli.ik.starts import task_singularity
 from rmms_cli.ik.steps import halton_layout, restart_shift, restart_window, singular_nudge
 from rmms_cli.kinematics import fk
 from rmms_cli.kinematics.jacobian import euler_task, task_rows
+
+if TYPE_CHECKING:  # tracking imports this module
+    from rmms_cli.ik.tracking import TrackOptions
 
 #: (module, function names) of the kernel, callees first.
 KERNEL = ((fk, ("column_step",)), (kernel_linalg, kernel_linalg.FUNCTIONS), (kernel, kernel.FUNCTIONS))
@@ -57,7 +60,7 @@ def _copy(fn: types.FunctionType, namespace: dict) -> types.FunctionType:
 
 
 def build(replace: Mapping[str, Callable] | None = None, decorate: Callable[[str, Callable], Callable] | None = None,
-          extra: Mapping[str, object] | None = None) -> types.SimpleNamespace:
+          extra: Mapping[str, object] | None = None, modules: tuple = KERNEL) -> types.SimpleNamespace:
     """A build of the kernel.
 
     Parameters
@@ -68,6 +71,9 @@ def build(replace: Mapping[str, Callable] | None = None, decorate: Callable[[str
         ``decorate(name, copy)`` -> what the name refers to (e.g. ``numba.njit``); None keeps the copies.
     extra
         More globals (e.g. ``prange``, ``new_floats`` of the compiled build).
+    modules
+        (module, function names) pairs, callees first: :data:`KERNEL`, or KERNEL and more functions written in the
+        kernel's subset that call its functions (the tracking loop, :mod:`rmms_cli.ik.kernel_track`).
 
     Returns
     -------
@@ -75,12 +81,12 @@ def build(replace: Mapping[str, Callable] | None = None, decorate: Callable[[str
         Every kernel function by name, as the build binds it.
     """
     namespace: dict = {"__builtins__": builtins, "__name__": kernel.__name__}
-    for module, _ in KERNEL[1:]:
+    for module, _ in modules[1:]:
         namespace.update({k: v for k, v in vars(module).items() if not k.startswith("__")})
     replace = dict(replace or {})
     namespace.update(extra or {})
     functions = {}
-    for module, names in KERNEL:
+    for module, names in modules:
         for name in names:
             if name in replace or name in (extra or {}):
                 continue
@@ -88,13 +94,17 @@ def build(replace: Mapping[str, Callable] | None = None, decorate: Callable[[str
             functions[name] = decorate(name, fn) if decorate is not None else fn
     namespace.update(functions)
     namespace.update(replace)
-    return types.SimpleNamespace(**{name: namespace[name] for _, names in KERNEL for name in names})
+    return types.SimpleNamespace(**{name: namespace[name] for _, names in modules for name in names})
 
 
 #: The plain-Python build: lists and floats, the LAPACK twins for the small linear algebra.
 PLAIN = build(replace=lapack.TWINS)
 #: The kernel as written, its own linear algebra included, in plain Python (for the tests).
 REFERENCE = build()
+#: The kernel and the tracking loop written in its subset (:mod:`rmms_cli.ik.kernel_track`), callees first.
+TRACK_KERNEL = KERNEL + ((kernel_track, kernel_track.FUNCTIONS),)
+#: The tracking loop on the kernel as written, in plain Python (for the tests; compiled: :mod:`rmms_cli.ik.compiled_track`).
+TRACK_REFERENCE = build(modules=TRACK_KERNEL)
 
 
 # --------------------------------------------------------------------------- the kernel's inputs
@@ -166,6 +176,22 @@ def _pack_options(options: IKOptions) -> tuple:
     max_step = math.inf if options.max_step is None else float(options.max_step)
     return (float(options.tolerance), int(options.max_iter), mode, fixed, float(options.lambda_0), float(options.mu),
             max_step, int(options.restarts))
+
+
+def pack_track_options(options: TrackOptions, objective: str) -> tuple:
+    """The tracking loop's ``topts`` (:data:`rmms_cli.ik.kernel_track.TOPTS_FIELDS`) of its settings and objective.
+
+    ``objective`` is :func:`rmms_cli.ik.tracking.null_space_objective`; ``none`` or a zero gain: no null-space term.
+    The null-space motion is capped at ``angle_step`` (rad | scaled length), as in the numpy loop.
+    """
+    eps, max_iter, mode, fixed, lambda0, mu, _, _ = pack_options(options.ik)
+    if objective == "none" or options.null_gain == 0.0:
+        code = kernel_track.OBJ_NONE
+    else:
+        code = kernel_track.OBJ_LIMITS if objective == "limits" else kernel_track.OBJ_MANIPULABILITY
+    return (float(eps), int(max_iter), int(mode), float(fixed), float(lambda0), float(mu), int(code),
+            float(options.null_gain), float(options.angle_step), float(options.step), float(options.angle_step),
+            bool(options.follow_through))
 
 
 def trace_capacity(options: IKOptions) -> int:

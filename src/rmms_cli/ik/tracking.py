@@ -50,7 +50,7 @@ it is taken modulo 2π nearest to ``q0``.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -58,10 +58,11 @@ from numpy.typing import NDArray
 
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError
+from rmms_cli.ik.kernel_track import N_ROW, STOP_JUMP, STOP_JUMP_LOST, STOP_LOST, STOP_NONE
 from rmms_cli.ik.options import DEFAULT_MAX_ITER, RCOND, IKOptions, IKResult, check_options
 from rmms_cli.ik.steps import pose_error, sr_lambda, svd_step
 from rmms_cli.kinematics.fk import dh_frames
-from rmms_cli.kinematics.jacobian import jacobian_from_frames, task_rows
+from rmms_cli.kinematics.jacobian import euler_task, jacobian_from_frames, task_rows
 from rmms_cli.kinematics.objectives import (
     OBJECTIVES,
     joint_limit_gradient,
@@ -89,6 +90,8 @@ NULL_SPACE_CHOICES = ("none", *OBJECTIVES)
 SINGULAR_ALIGNMENT = 1.0 / math.sqrt(2.0)
 #: A joint within this of a limit (rad / m) counts as held by it in the messages.
 AT_LIMIT_TOL = 1e-6
+#: Sub-steps per call of the compiled loop (a call costs ~10 µs; a piece is ~5 ms, so Ctrl-C is seen soon).
+COMPILED_PIECE = 256
 
 
 @dataclass(frozen=True)
@@ -323,6 +326,12 @@ class Tracker:
         (N,) velocity limits (rad/s, m/s; inf: none), checked between rows when the waypoints have times.
     backend
         Backend of the first solve (:func:`rmms_cli.ik.solve`): ``"numpy"`` (default; starts at once) or ``"auto"``.
+    loop
+        The loop after the first waypoint: ``"numpy"`` (default: :meth:`numpy_block`, the reference), ``"auto"``
+        (the compiled loop of :mod:`rmms_cli.ik.compiled_track` when numba is installed and ``RMMS_IK_BACKEND``
+        allows it, as for :func:`rmms_cli.ik.solve`) or ``"numba"`` (an error without numba). The compiled loop gives
+        the same rows within 1e-12; it does not run the ``manipulability`` objective of a task with one or two rotation
+        rows (whose gradient is a finite difference), which stays on numpy. :attr:`engine` says which one ran.
 
     Notes
     -----
@@ -341,6 +350,7 @@ class Tracker:
         joint_names: tuple[str, ...] | None = None,
         velocity: FloatArray | None = None,
         backend: str = "numpy",
+        loop: str = "numpy",
     ):
         check_track_options(options)
         self.dh = dh
@@ -353,6 +363,8 @@ class Tracker:
         self.names = joint_names or tuple(f"joint {j + 1}" for j in range(n))
         self.velocity = None if velocity is None else np.asarray(velocity, dtype=float)
         self.backend = backend
+        self.loop = loop
+        self.engine = "numpy"
         self.objective = null_space_objective(dh, options)
         self.rows_ = task_rows(options.ik.task)
         lo, hi = dh.limits[:, 0], dh.limits[:, 1]
@@ -372,6 +384,7 @@ class Tracker:
         self.largest_step = 0.0
         self.first_omega: float | None = None
         self.first_sigma: float = math.nan
+        self.omega_last = math.nan  # ω of the last row
 
     # ------------------------------------------------------------------ the engine (one sub-step)
 
@@ -448,8 +461,10 @@ class Tracker:
 
     # ------------------------------------------------------------------ the loop
 
-    def _sub_targets(self) -> Iterator[tuple[FloatArray, int, float | None, str, bool]]:
-        """(pose, waypoint index, t, label of the waypoint ahead, whether it is the waypoint) of every sub-step, the first waypoint first.
+    def _sub_blocks(self) -> Iterator[tuple[FloatArray, NDArray[np.intp], list | None, str, NDArray[np.bool_]]]:
+        """The sub-steps of the path in blocks, the first waypoint first (a block of its own): (poses (B, 4, 4), the
+        waypoint index of each (B,), their times (B floats, or None), the label of the waypoint ahead, whether each
+        is that waypoint (B,)).
 
         Raises _BadPath for a waypoint that cannot be read or whose time does not increase.
         """
@@ -464,7 +479,7 @@ class Tracker:
             except RmmsInputError as exc:
                 raise _BadPath(k, str(exc)) from None
             if prev is None:
-                yield wp.pose, 0, wp.t, wp.label, True
+                yield np.asarray(wp.pose, dtype=float)[None], np.zeros(1, dtype=np.intp), [wp.t], wp.label, np.ones(1, dtype=bool)
             else:
                 if (wp.t is None) != (prev.t is None):
                     raise _BadPath(k, f"{wp.label}: a waypoint {'without' if wp.t is None else 'with'} a time after one {'with' if wp.t is None else 'without'}")
@@ -476,89 +491,164 @@ class Tracker:
                     raise _BadPath(k, f"{wp.label}: {exc}; use a larger --step / --angle-step") from None
                 done = 0
                 for block in substeps(prev.pose, wp.pose, total):
-                    for T in block:
-                        done += 1
-                        if done == total:
-                            yield T, k, wp.t, wp.label, True
-                        else:
-                            t = None if wp.t is None or prev.t is None else prev.t + (wp.t - prev.t) * done / total
-                            yield T, k - 1, t, wp.label, False
+                    steps = np.arange(done + 1, done + block.shape[0] + 1)
+                    done += block.shape[0]
+                    at = steps == total
+                    times = None
+                    if wp.t is not None and prev.t is not None:
+                        times = (prev.t + (wp.t - prev.t) * steps / total).tolist()
+                        if at[-1]:
+                            times[-1] = wp.t
+                    yield block, np.where(at, k, k - 1), times, wp.label, at
             prev = wp
             k += 1
 
+    def _block_engine(self) -> Callable[..., tuple[FloatArray, int, int]]:
+        """The block loop to run: the compiled one (:mod:`rmms_cli.ik.compiled_track`) when ``loop`` asks for it and
+        it can run this arm and objective, else :meth:`numpy_block`; :attr:`engine` says which."""
+        if self.loop != "numpy" and self.dh.n_joints:
+            from rmms_cli.ik import _compiled
+
+            module, strict = _compiled(self.dh, self.loop)
+            if module is not None and not (self.objective == "manipulability" and euler_task(self.rows_)):
+                from rmms_cli.ik import compiled_track
+
+                runner = compiled_track.Runner(self.dh, self.options, self.objective, self.bound, strict)
+                if runner.usable():
+                    self.engine = "numba"
+                    return runner.block
+        self.engine = "numpy"
+        return self.numpy_block
+
+    def numpy_block(self, targets: FloatArray, at_waypoint: NDArray[np.bool_], q_prev: FloatArray, omega_prev: float,
+                    ) -> tuple[FloatArray, int, int]:
+        """The sub-steps of a block of targets (B, 4, 4) from q_prev (N,) with the ω history, until a stop rule ends it.
+
+        The numpy form of :func:`rmms_cli.ik.kernel_track.track_block` (the reference): one :meth:`substep` each.
+
+        Returns
+        -------
+        rows
+            (B, N + N_ROW): q, then :data:`rmms_cli.ik.kernel_track.ROW_FIELDS`, for every sub-step computed.
+        count
+            The rows that count (the stop's row of a jump is written after them).
+        stop
+            :data:`rmms_cli.ik.kernel_track.STOP_NONE`, ``STOP_LOST``, ``STOP_JUMP`` or ``STOP_JUMP_LOST``.
+        """
+        n = self.dh.n_joints
+        out = np.zeros((targets.shape[0], n + N_ROW))
+        follow = self.options.follow_through
+        for b in range(targets.shape[0]):
+            step = self.substep(targets[b], q_prev, omega_prev)
+            dq = np.abs(step.q - q_prev)
+            out[b, :n] = step.q
+            out[b, n:] = (step.converged, step.iterations, step.position_error, step.orientation_error, step.omega,
+                          step.lam, step.omega_prev, float(np.max(dq)) if dq.size else 0.0)
+            lost = not step.converged and (
+                bool(at_waypoint[b]) or step.position_error > self.options.step or step.orientation_error > self.options.angle_step
+            ) and not follow
+            if not follow and np.any(dq > self.bound):
+                return out, b, STOP_JUMP_LOST if lost else STOP_JUMP
+            if lost:
+                return out, b + 1, STOP_LOST
+            q_prev = step.q
+            omega_prev = step.omega_prev
+        return out, targets.shape[0], STOP_NONE
+
+    def _singular(self, q: FloatArray) -> tuple[float, FloatArray | None]:
+        """The smallest singular value of the scaled task Jacobian at q and its right singular vector (for messages)."""
+        J = jacobian_from_frames(dh_frames(self.dh, q), self.dh.prismatic, self.dh.convention)[self.rows_] * self.row_scale[:, None] * self.col
+        _, S, Vt = np.linalg.svd(J, full_matrices=False)
+        return (float(S[-1]), Vt[-1]) if S.size else (0.0, None)
+
     def rows(self) -> Iterator[TrackRow]:
-        """The rows of the path, one per sub-step, as they are computed (see the class docstring)."""
+        """The rows of the path, one per sub-step, as they are computed (see the class docstring).
+
+        The first waypoint is :meth:`_first`; the sub-steps after it run in blocks on the engine (:attr:`engine`),
+        the numpy one a sub-step at a time (rows are handed out as they are computed), the compiled one in pieces of
+        :data:`COMPILED_PIECE`.
+        """
+        n = self.dh.n_joints
+        engine = self._block_engine()
+        piece = 1 if self.engine == "numpy" else COMPILED_PIECE
         q_prev = self.q0.copy()
         t_prev: float | None = None
         omega_prev = math.nan  # the ω history of equation (10)
-        omega_now = math.nan  # ω of the last row
-        sigma_now = math.nan  # the smallest singular value at the last row
-        v_now = None  # and its right singular vector
         index = 0
-        targets = self._sub_targets()
+        blocks = self._sub_blocks()
         while True:
             try:
-                item = next(targets, None)
+                item = next(blocks, None)
             except _BadPath as exc:
                 self.stop = TrackStop("bad_path", index, max(exc.waypoint - 1, 0), f"the path stops at waypoint {exc.waypoint}: {exc.message}", cause="input")
                 return
             if item is None:
                 return
-            target, waypoint, t, label, is_waypoint = item
-            first = index == 0
-            at_waypoint = first or is_waypoint
-            step = self._first(target) if first else self.substep(target, q_prev, omega_prev)
-            q = step.q
-            dq = np.abs(q - q_prev)
-            big = float(np.max(dq)) if dq.size else 0.0
-            where = f"the first waypoint ({label})" if first else f"sub-step {index} (toward {label})"
-            where = where.replace(" ()", "").replace(" (toward )", "")
-            # lost: a waypoint not reached, or the tool more than one sub-step behind the path
-            lost = not step.converged and (
-                at_waypoint or step.position_error > self.options.step or step.orientation_error > self.options.angle_step
-            ) and not (self.options.follow_through and not first)
-            if not first and not self.options.follow_through:
-                over = np.flatnonzero(dq > self.bound)
-                if over.size:
-                    if lost:  # the path has left the reachable set: say so rather than blame the jump
-                        self.stop = self._not_reached(index, waypoint, label, q, step, first, at_waypoint)
-                    else:
-                        self.stop = self._jump(index, waypoint, where, q_prev, q, dq, over, omega_now, sigma_now, v_now, step)
+            poses, waypoints, times, label, at_waypoint = item
+            if index == 0:  # the first waypoint: getting onto the path
+                step = self._first(poses[0])
+                q = step.q
+                dq = np.abs(q - q_prev)
+                row = TrackRow(0, 0, times[0] if times else None, q, step.converged, step.iterations, step.position_error,
+                               step.orientation_error, step.omega, step.lam, float(np.max(dq)) if dq.size else 0.0)
+                self._count(row, step.sigma_min)
+                yield row
+                if not step.converged:  # its best attempt is the last row
+                    where = f"the first waypoint ({label})".replace(" ()", "")
+                    self.stop = self._not_reached(0, 0, where, q, step, True)
                     return
-            row = TrackRow(
-                index=index,
-                waypoint=waypoint,
-                t=t,
-                q=q,
-                converged=step.converged,
-                iterations=step.iterations,
-                position_error=step.position_error,
-                orientation_error=step.orientation_error,
-                manipulability=step.omega,
-                lam=step.lam,
-                max_joint_step=big,
-            )
-            if t is not None and t_prev is not None and self.velocity is not None:
-                self._check_velocity(index, dq, t - t_prev)
-            self.count += 1
-            self.converged += step.converged
-            self.smallest_omega = min(self.smallest_omega, step.omega)
-            if self.first_omega is None:
-                self.first_omega = step.omega
-                self.first_sigma = step.sigma_min
-            if not first:
-                self.largest_step = max(self.largest_step, big)
-            yield row
-            if lost:  # its best attempt is the last row
-                self.stop = self._not_reached(index, waypoint, label if not first else where, q, step, first, at_waypoint)
-                return
-            q_prev = q
-            t_prev = t
-            omega_prev = step.omega_prev
-            omega_now = step.omega
-            sigma_now = step.sigma_min
-            v_now = step.v_min
-            index += 1
+                q_prev, t_prev, omega_prev, index = q, row.t, step.omega_prev, 1
+                continue
+            for a in range(0, poses.shape[0], piece):
+                b = min(a + piece, poses.shape[0])
+                out, count, stop = engine(poses[a:b], at_waypoint[a:b], q_prev, omega_prev)
+                values = out[:, n:].tolist()
+                for r in range(count):
+                    conv, its, pos, rot, omega, lam, history, big = values[r]
+                    q = out[r, :n].copy()
+                    t = times[a + r] if times is not None else None
+                    row = TrackRow(index, int(waypoints[a + r]), t, q, conv != 0.0, int(its), pos, rot, omega, lam, big)
+                    if t is not None and t_prev is not None and self.velocity is not None:
+                        self._check_velocity(index, np.abs(q - q_prev), t - t_prev)
+                    self._count(row)
+                    yield row
+                    q_prev, t_prev, omega_prev = q, t, history
+                    index += 1
+                if stop != STOP_NONE:
+                    self.stop = self._stopped(stop, out, count, index, int(waypoints[a + count - (stop == STOP_LOST)]), label,
+                                              bool(at_waypoint[a + count - (stop == STOP_LOST)]), q_prev)
+                    return
+
+    def _count(self, row: TrackRow, sigma: float = math.nan) -> None:
+        """Add a row to the run's statistics (:attr:`count`, :attr:`smallest_omega`, ...)."""
+        self.count += 1
+        self.converged += row.converged
+        self.smallest_omega = min(self.smallest_omega, row.manipulability)
+        if self.first_omega is None:
+            self.first_omega = row.manipulability
+            self.first_sigma = sigma
+        if row.index > 0:
+            self.largest_step = max(self.largest_step, row.max_joint_step)
+        self.omega_last = row.manipulability
+
+    def _stopped(self, stop: int, out: FloatArray, count: int, index: int, waypoint: int, label: str, at_waypoint: bool,
+                 q_prev: FloatArray) -> TrackStop:
+        """The stop of a block (:data:`rmms_cli.ik.kernel_track.STOP_LOST`, ``STOP_JUMP``, ``STOP_JUMP_LOST``) at its row
+        ``count`` (a jump) or ``count - 1`` (not reached), ``index`` the next row's index."""
+        n = self.dh.n_joints
+        r = count - 1 if stop == STOP_LOST else count
+        conv, its, pos, rot, omega, lam, history, _ = out[r, n:].tolist()
+        q = out[r, :n].copy()
+        step = SubStep(q, conv != 0.0, int(its), pos, rot, omega, lam, history)
+        if stop == STOP_LOST:
+            return self._not_reached(index - 1, waypoint, label, q, step, False, at_waypoint)
+        if stop == STOP_JUMP_LOST:  # the path has left the reachable set: say so rather than blame the jump
+            return self._not_reached(index, waypoint, label, q, step, False, at_waypoint)
+        dq = np.abs(q - q_prev)
+        where = f"sub-step {index} (toward {label})".replace(" (toward )", "")
+        sigma_prev, v_prev = self._singular(q_prev)
+        return self._jump(index, waypoint, where, q_prev, q, dq, np.flatnonzero(dq > self.bound), self.omega_last,
+                          sigma_prev, v_prev, step)
 
     # ------------------------------------------------------------------ checks and messages
 

@@ -1,0 +1,272 @@
+"""The tracking loop in the kernel's subset (rmms_cli.ik.kernel_track) against its numpy form (rmms_cli.ik.tracking).
+
+Three forms of one loop: the numpy reference (:meth:`Tracker.substep`, :meth:`Tracker.numpy_block`), the kernel's
+loop in plain Python (:data:`rmms_cli.ik.builds.TRACK_REFERENCE`, no numba) and the same code compiled
+(:mod:`rmms_cli.ik.compiled_track`). They must agree within 1e-12 sub-step by sub-step (from the same state) and on
+whole paths (line, circle, round trip; every null-space objective), and across random paths on the shipped arms.
+The numpy form is itself checked against the independent modular FK in tests/ik/test_tracking.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rmms_cli.arm import load_arm
+from rmms_cli.ik import IKOptions, builds
+from rmms_cli.ik.kernel_track import N_ROW, STOP_NONE
+from rmms_cli.ik.tracking import Tracker, TrackOptions, Waypoint
+from rmms_cli.kinematics.fk import fk
+from rmms_cli.spatial.interpolation import substep_count, substeps
+from tests.conftest import CONFIGS
+
+SEVEN = str(CONFIGS / "rmms_7dof.yaml")
+SIX = str(CONFIGS / "rmms_6dof.yaml")
+Q0 = {SIX: np.radians([30, -20, 100, 20, -60, 10]), SEVEN: np.radians([30, 50, -120, 70, 40, 60, 20])}
+OBJECTIVES = ("none", "limits", "manipulability")
+TOL = 1e-12
+#: The shipped arms of the sweep and a task each (a redundant one where the arm has spare joints for it).
+SWEEP_ARMS = {
+    "rmms_7dof.yaml": "full",
+    "rmms_6dof.yaml": "full",
+    "hebi_x5_4dof.yaml": "position",
+    "cylindrical_rppr.yaml": "position",
+    "planar_3dof.yaml": "planar",
+}
+
+
+def _compiled_track():
+    pytest.importorskip("numba")
+    from rmms_cli.ik import compiled_track
+
+    return compiled_track
+
+
+def _path(arm, q0, kind):
+    T0 = fk(arm.dh, q0)
+    if kind == "line":
+        T1 = T0.copy()
+        T1[:3, 3] += [0.05, -0.12, -0.08]
+        return [T0, T1]
+    if kind == "round_trip":  # out along a line, turning the tool, and back to the start
+        T1 = T0.copy()
+        T1[:3, 3] += [-0.04, 0.08, 0.06]
+        c, s = math.cos(0.4), math.sin(0.4)
+        T1[:3, :3] = T0[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        return [T0, T1, T0.copy()]
+    centre = T0[:3, 3] - [0.06, 0.0, 0.0]
+    out = []
+    for a in np.linspace(0.0, 2.0 * math.pi, 25):
+        T = T0.copy()
+        T[:3, 3] = centre + 0.06 * np.array([math.cos(a), math.sin(a), 0.0])
+        out.append(T)
+    return out
+
+
+def _rows(dh, poses, q0, options, loop):
+    tracker = Tracker(dh, [Waypoint(T) for T in poses], q0, options, loop=loop)
+    rows = list(tracker.rows())
+    return tracker, rows
+
+
+def _assert_same_rows(a, b, tol=TOL):
+    """Two runs' rows agree: the same count, indices, flags and iterations, every number within tol."""
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert (x.index, x.waypoint, x.converged, x.iterations) == (y.index, y.waypoint, y.converged, y.iterations)
+        assert np.max(np.abs(x.q - y.q), initial=0.0) <= tol, (x.index, x.q - y.q)
+        for name in ("position_error", "orientation_error", "manipulability", "lam", "max_joint_step"):
+            assert abs(getattr(x, name) - getattr(y, name)) <= tol, (x.index, name, getattr(x, name), getattr(y, name))
+
+
+def _assert_same_stop(ta, tb):
+    if ta.stop is None or tb.stop is None:
+        assert ta.stop is tb.stop is None
+        return
+    assert (ta.stop.kind, ta.stop.index, ta.stop.waypoint, ta.stop.cause, ta.stop.joints) == (
+        tb.stop.kind, tb.stop.index, tb.stop.waypoint, tb.stop.cause, tb.stop.joints)
+
+
+def _targets(poses, options):
+    """The sub-step targets (4, 4) after the first waypoint, as the loop cuts the path."""
+    out = []
+    for P, Q in zip(poses[:-1], poses[1:]):
+        for block in substeps(P, Q, substep_count(P, Q, options.step, options.angle_step)):
+            out.extend(block)
+    return out
+
+
+# --------------------------------------------------------------------------- sub-step by sub-step
+
+
+def _reference_block(tracker, target, q_prev, omega_prev):
+    """One sub-step by the kernel's loop in plain Python (TRACK_REFERENCE): (q, ROW_FIELDS)."""
+    dh, options = tracker.dh, tracker.options
+    arm = list(builds.packed_for(dh, options.ik.task).lists)
+    arm[3] = False  # the loop's rotation rows are those of the rotation vector, whatever the task
+    n = dh.n_joints
+    rows = [[0.0] * (n + N_ROW)]
+    count, stop = builds.TRACK_REFERENCE.track_block(
+        [np.asarray(target, dtype=float).ravel().tolist()], [0.0], list(map(float, q_prev)), float(omega_prev),
+        tuple(arm), builds.pack_track_options(options, tracker.objective), [math.inf] * n, rows)
+    assert (count, stop) == (1, STOP_NONE)
+    return np.array(rows[0][:n]), rows[0][n:]
+
+
+@pytest.mark.parametrize("objective", OBJECTIVES)
+@pytest.mark.parametrize("method", ["sr", "pinv"])
+def test_reference_kernel_loop_matches_numpy_substep_by_substep(objective, method):
+    """TRACK_REFERENCE (the kernel's loop as written, plain Python) = Tracker.substep, each from the same state."""
+    arm = load_arm(SEVEN)
+    q0 = Q0[SEVEN]
+    options = TrackOptions(ik=IKOptions(method=method), null_space=objective, follow_through=True)
+    tracker = Tracker(arm.dh, [], q0, options)
+    q_prev, omega_prev = q0.copy(), math.nan
+    targets = _targets(_path(arm, q0, "round_trip"), options)[::3]  # every third: larger steps, several iterations
+    iterations = []
+    for target in targets:
+        step = tracker.substep(target, q_prev, omega_prev)
+        q, (conv, its, pos, rot, omega, lam, history, big) = _reference_block(tracker, target, q_prev, omega_prev)
+        assert (conv != 0.0, int(its)) == (step.converged, step.iterations)
+        assert np.max(np.abs(q - step.q)) <= TOL
+        for mine, theirs in ((pos, step.position_error), (rot, step.orientation_error), (omega, step.omega),
+                             (lam, step.lam), (big, float(np.max(np.abs(step.q - q_prev))))):
+            assert abs(mine - theirs) <= TOL
+        assert history == step.omega_prev or abs(history - step.omega_prev) <= TOL
+        iterations.append(step.iterations)
+        q_prev, omega_prev = step.q, step.omega_prev
+    assert max(iterations) >= 2  # the sub-steps took more than one Newton step: λ and the ω history were exercised
+
+
+@pytest.mark.parametrize("objective", OBJECTIVES)
+def test_compiled_loop_matches_numpy_substep_by_substep(objective):
+    """The compiled block of one sub-step = Tracker.substep, each from the numpy loop's state."""
+    compiled_track = _compiled_track()
+    arm = load_arm(SEVEN)
+    q0 = Q0[SEVEN]
+    options = TrackOptions(null_space=objective, follow_through=True)
+    tracker = Tracker(arm.dh, [], q0, options)
+    runner = compiled_track.Runner(arm.dh, options, tracker.objective, tracker.bound, strict=True)
+    n = arm.dh.n_joints
+    q_prev, omega_prev = q0.copy(), math.nan
+    for target in _targets(_path(arm, q0, "round_trip"), options):
+        step = tracker.substep(target, q_prev, omega_prev)
+        out, count, stop = runner.block(target[None], np.zeros(1, dtype=bool), q_prev, omega_prev)
+        assert (count, stop) == (1, STOP_NONE)
+        conv, its, pos, rot, omega, lam, history, _ = out[0, n:].tolist()
+        assert (conv != 0.0, int(its)) == (step.converged, step.iterations)
+        assert np.max(np.abs(out[0, :n] - step.q)) <= TOL
+        for mine, theirs in ((pos, step.position_error), (rot, step.orientation_error), (omega, step.omega),
+                             (lam, step.lam), (history, step.omega_prev)):
+            assert abs(mine - theirs) <= TOL
+        q_prev, omega_prev = step.q, step.omega_prev
+
+
+# --------------------------------------------------------------------------- whole paths
+
+
+@pytest.mark.parametrize("config", [SEVEN, SIX])
+@pytest.mark.parametrize("kind", ["line", "circle", "round_trip"])
+@pytest.mark.parametrize("objective", OBJECTIVES)
+def test_compiled_and_numpy_loops_give_the_same_rows(config, kind, objective):
+    _compiled_track()
+    arm = load_arm(config)
+    poses = _path(arm, Q0[config], kind)
+    options = TrackOptions(null_space=objective)
+    ta, a = _rows(arm.dh, poses, Q0[config], options, "numpy")
+    tb, b = _rows(arm.dh, poses, Q0[config], options, "numba")
+    assert (ta.engine, tb.engine) == ("numpy", "numba")
+    assert ta.stop is None and len(a) > len(poses)  # the whole path was followed
+    _assert_same_rows(a, b)
+    _assert_same_stop(ta, tb)
+    assert (ta.count, ta.converged) == (tb.count, tb.converged)
+    assert abs(ta.smallest_omega - tb.smallest_omega) <= TOL and abs(ta.largest_step - tb.largest_step) <= TOL
+
+
+def test_the_compiled_loop_crosses_its_pieces():
+    """A segment longer than a piece of the compiled loop (COMPILED_PIECE sub-steps) carries q and ω across calls."""
+    from rmms_cli.ik.tracking import COMPILED_PIECE
+
+    _compiled_track()
+    arm = load_arm(SEVEN)
+    q0 = Q0[SEVEN]
+    T0 = fk(arm.dh, q0)
+    T1 = T0.copy()
+    T1[:3, 3] += [0.0, 0.0, -0.1]
+    options = TrackOptions(step=0.1 / (COMPILED_PIECE + 40))
+    ta, a = _rows(arm.dh, [T0, T1], q0, options, "numpy")
+    tb, b = _rows(arm.dh, [T0, T1], q0, options, "numba")
+    assert len(a) > COMPILED_PIECE + 1 and tb.engine == "numba"
+    _assert_same_rows(a, b)
+
+
+@pytest.mark.parametrize("objective", ["none", "limits"])
+def test_the_same_stop_at_a_configuration_jump(objective):
+    """Through the wrist singularity of rmms_6dof both loops stop at the same sub-step with the same message."""
+    _compiled_track()
+    arm = load_arm(SIX)
+    q0 = np.radians([0.0, 30.0, 60.0, 0.0, 8.0, 0.0])  # near wrist-flip: θ5 small
+    T0 = fk(arm.dh, q0)
+    T1 = fk(arm.dh, np.radians([0.0, 30.0, 60.0, 0.0, -8.0, 0.0]))
+    options = TrackOptions(null_space=objective, max_joint_step=math.radians(2.0))
+    ta, a = _rows(arm.dh, [T0, T1], q0, options, "numpy")
+    tb, b = _rows(arm.dh, [T0, T1], q0, options, "numba")
+    _assert_same_rows(a, b)
+    _assert_same_stop(ta, tb)
+    if ta.stop is not None:
+        assert ta.stop.message == tb.stop.message
+
+
+@pytest.mark.xfail(strict=True, reason="the stop's sub-step is not converged after max_iter non-contracting Newton steps: "
+                   "rounding differences of the two SVDs grow ~3x per step, and the stop's diagnosis can differ")
+def test_the_same_stop_past_reach():
+    """A path that leaves the workspace: both loops stop (not reached) at the same row, with the same message."""
+    _compiled_track()
+    arm = load_arm(SEVEN)
+    q0 = Q0[SEVEN]
+    T0 = fk(arm.dh, q0)
+    T1 = T0.copy()
+    T1[:3, 3] *= 4.0
+    ta, a = _rows(arm.dh, [T0, T1], q0, TrackOptions(), "numpy")
+    tb, b = _rows(arm.dh, [T0, T1], q0, TrackOptions(), "numba")
+    assert ta.stop is not None and ta.stop.kind in ("not_converged", "jump")
+    _assert_same_rows(a, b)
+    _assert_same_stop(ta, tb)
+    assert ta.stop.message == tb.stop.message
+
+
+# --------------------------------------------------------------------------- random paths on the shipped arms
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    name=st.sampled_from(sorted(SWEEP_ARMS)),
+    objective=st.sampled_from(OBJECTIVES),
+    method=st.sampled_from(["sr", "pinv"]),
+    seed=st.integers(0, 2**31 - 1),
+    waypoints=st.integers(2, 4),
+    spread=st.floats(0.05, 0.6),
+)
+def test_random_paths_on_the_shipped_arms(name, objective, method, seed, waypoints, spread):
+    """Random start within the limits, waypoints at the FK of nearby random joint vectors: the same rows and stop."""
+    _compiled_track()
+    arm = load_arm(str(CONFIGS / name))
+    dh = arm.dh
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(dh.limits[:, 0]), dh.limits[:, 0], -math.pi)
+    hi = np.where(np.isfinite(dh.limits[:, 1]), dh.limits[:, 1], math.pi)
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    q0 = mid + 0.8 * half * rng.uniform(-1.0, 1.0, dh.n_joints)
+    qs = [np.clip(q0 + spread * half * rng.uniform(-1.0, 1.0, dh.n_joints), lo, hi) for _ in range(waypoints - 1)]
+    poses = [fk(dh, q) for q in [q0, *qs]]
+    options = TrackOptions(ik=IKOptions(method=method, task=SWEEP_ARMS[name]), null_space=objective,
+                           step=0.01, angle_step=math.radians(3.0))
+    ta, a = _rows(dh, poses, q0, options, "numpy")
+    tb, b = _rows(dh, poses, q0, options, "numba")
+    _assert_same_rows(a, b)
+    _assert_same_stop(ta, tb)
+    assert len(a) >= 1
