@@ -119,3 +119,57 @@ def test_the_build_is_strict_in_ci() -> None:
     assert config().get("strict") is True
     ci = (REPO / ".ci" / "run").read_text(encoding="utf-8")
     assert re.search(r"^[^#\n]*mkdocs build --strict", ci, re.MULTILINE), ".ci/run does not build the reference strictly"
+
+
+# ---------------------------------------------------------------------------------------------- dotted names
+#: A dotted name in backticks in the prose (``rmms_cli.x.y``), and a Sphinx role in a docstring.
+PROSE_NAME = re.compile(r"`(rmms_cli(?:\.[A-Za-z_]\w*)+)")
+DOCSTRING_ROLE = re.compile(r":(?:func|class|mod|meth|data|attr|exc|obj):`~?(rmms_cli(?:\.[A-Za-z_]\w*)+)`")
+
+
+def _module_prefix(dotted: str) -> tuple[object, list[str]]:
+    """The longest importable module of ``dotted`` and the attribute names after it."""
+    import importlib
+
+    parts = dotted.split(".")
+    for n in range(len(parts), 0, -1):
+        try:
+            return importlib.import_module(".".join(parts[:n])), parts[n:]
+        except ImportError:
+            continue
+    raise ImportError(dotted)
+
+
+def _named_places() -> list[tuple[str, str]]:
+    found = []
+    for path in [REPO / "README.md", REPO / "CONTRIBUTING.md", *sorted(DOCS.rglob("*.md"))]:
+        found += [(str(path.relative_to(REPO)), m) for m in PROSE_NAME.findall(path.read_text(encoding="utf-8"))]
+    for path in sorted(PACKAGE.rglob("*.py")):
+        found += [(str(path.relative_to(REPO)), m) for m in DOCSTRING_ROLE.findall(path.read_text(encoding="utf-8"))]
+    return sorted(set(found))
+
+
+def test_every_dotted_name_in_the_docs_and_docstrings_exists_where_it_says() -> None:
+    """``rmms_cli.a.b.C`` in the README, docs/ or a docstring role names a real object, by its home or a package above it.
+
+    A re-export through a sibling module (``rmms_cli.cli.common.Arm`` for ``rmms_cli.arm.model.Arm``) is
+    refused: the reader would look for the object in the wrong file.
+    """
+    import inspect
+
+    places = _named_places()
+    assert len(places) > 50  # the scan sees the names
+    wrong = []
+    for where, dotted in places:
+        try:
+            obj, attrs = _module_prefix(dotted)
+            module_name = getattr(obj, "__name__", "")
+            for attr in attrs:
+                obj = getattr(obj, attr)
+        except (ImportError, AttributeError) as exc:
+            wrong.append(f"{where}: {dotted} does not exist ({type(exc).__name__})")
+            continue
+        home = getattr(obj, "__module__", None) if inspect.isclass(obj) or inspect.isfunction(obj) else None
+        if home and home.startswith("rmms_cli") and home != module_name and not home.startswith(f"{module_name}."):
+            wrong.append(f"{where}: {dotted} is defined in {home}, not under {module_name}")
+    assert not wrong, "\n".join(wrong)
