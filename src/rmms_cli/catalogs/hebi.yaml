@@ -23,78 +23,101 @@
 # Apache-2.0 hebi_description package; it gives none for R25/T25 actuators, R25 brackets and links,
 # and the grippers, which therefore have no `mass` here. See docs/hebi.md.
 units: {length: m, angle: deg}
+# Interfaces (HEBI's rule, the one HEBI's tools apply to a kit): every element's input and output
+# connector has a type, <family>-<face>-<polarity>. The face is AH (an actuator's housing) or AO
+# (an actuator's output flange); X5, X8 are family X, R8, T5, T8 family R8, R25, T25 family R25.
+# An output mates only with an input of the same family and face and the other polarity: an
+# actuator's output takes a bracket, a link or a gripper of its family, and a bracket's or a link's
+# output takes an actuator's housing. So an actuator cannot sit on an actuator, nor a bracket on a
+# bracket, and the R25-R8 link adapts an R25 output to an R8 actuator. An end effector has no
+# output (out: none): nothing follows it. rmms refuses an assembly of this catalog whose
+# neighbours do not mate, and rmms hrdf reads and writes kits by these declarations.
+# Checked against HEBI's own library: libhebi 2.25 (hebi-py 2.15, import_from_hrdf) loads
+# exactly the pairs these rules accept, over all 3136 ordered pairs of the 56 modules below
+# (tests/formats/test_interfaces_hebi.py).
+mates:
+  X-AO-A: [X-AO-B]
+  X-AH-B: [X-AH-A]
+  R8-AO-A: [R8-AO-B]
+  R8-AH-B: [R8-AH-A]
+  R25-AO-A: [R25-AO-B]
+  R25-AH-B: [R25-AH-A]
 modules:
   # X5 actuators (h = 0.03105 m)
-  X5-1: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.03105)", Ju: I, mass: 0.315}
-  X5-4: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.03105)", Ju: I, mass: 0.335}
-  X5-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.03105)", Ju: I, mass: 0.36}
+  X5-1: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.03105)", Ju: I, mass: 0.315, interfaces: {in: X-AH-A, out: X-AO-A}}
+  X5-4: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.03105)", Ju: I, mass: 0.335, interfaces: {in: X-AH-A, out: X-AO-A}}
+  X5-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.03105)", Ju: I, mass: 0.36, interfaces: {in: X-AH-A, out: X-AO-A}}
   # X8 actuators (h = 0.0451 m)
-  X8-3: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0451)", Ju: I, mass: 0.46}
-  X8-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0451)", Ju: I, mass: 0.48}
-  X8-16: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0451)", Ju: I, mass: 0.5}
+  X8-3: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0451)", Ju: I, mass: 0.46, interfaces: {in: X-AH-A, out: X-AO-A}}
+  X8-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0451)", Ju: I, mass: 0.48, interfaces: {in: X-AH-A, out: X-AO-A}}
+  X8-16: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0451)", Ju: I, mass: 0.5, interfaces: {in: X-AH-A, out: X-AO-A}}
   # R8 actuators (h = 0.051 m)
-  R8-3: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.051)", Ju: I, mass: 0.67}
-  R8-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.051)", Ju: I, mass: 0.685}
-  R8-16: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.051)", Ju: I, mass: 0.715}
+  R8-3: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.051)", Ju: I, mass: 0.67, interfaces: {in: R8-AH-A, out: R8-AO-A}}
+  R8-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.051)", Ju: I, mass: 0.685, interfaces: {in: R8-AH-A, out: R8-AO-A}}
+  R8-16: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.051)", Ju: I, mass: 0.715, interfaces: {in: R8-AH-A, out: R8-AO-A}}
   # T5 actuators (h = 0.034 m)
-  T5-1: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.034)", Ju: I, mass: 0.45}
-  T5-4: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.034)", Ju: I, mass: 0.45}
-  T5-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.034)", Ju: I, mass: 0.45}
+  T5-1: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.034)", Ju: I, mass: 0.45, interfaces: {in: R8-AH-A, out: R8-AO-A}}
+  T5-4: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.034)", Ju: I, mass: 0.45, interfaces: {in: R8-AH-A, out: R8-AO-A}}
+  T5-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.034)", Ju: I, mass: 0.45, interfaces: {in: R8-AH-A, out: R8-AO-A}}
   # T8 actuators (h = 0.0475 m)
-  T8-3: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0475)", Ju: I, mass: 0.575}
-  T8-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0475)", Ju: I, mass: 0.575}
-  T8-16: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0475)", Ju: I, mass: 0.575}
+  T8-3: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0475)", Ju: I, mass: 0.575, interfaces: {in: R8-AH-A, out: R8-AO-A}}
+  T8-9: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0475)", Ju: I, mass: 0.575, interfaces: {in: R8-AH-A, out: R8-AO-A}}
+  T8-16: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.0475)", Ju: I, mass: 0.575, interfaces: {in: R8-AH-A, out: R8-AO-A}}
   # R25 actuators (h = 0.069 m)
-  R25-8: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.069)", Ju: I}
-  R25-20: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.069)", Ju: I}
-  R25-40: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.069)", Ju: I}
+  R25-8: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.069)", Ju: I, interfaces: {in: R25-AH-A, out: R25-AO-A}}
+  R25-20: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.069)", Ju: I, interfaces: {in: R25-AH-A, out: R25-AO-A}}
+  R25-40: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.069)", Ju: I, interfaces: {in: R25-AH-A, out: R25-AO-A}}
   # T25 actuators (h = 0.067 m)
-  T25-8: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.067)", Ju: I}
-  T25-20: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.067)", Ju: I}
-  T25-40: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.067)", Ju: I}
+  T25-8: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.067)", Ju: I, interfaces: {in: R25-AH-A, out: R25-AO-A}}
+  T25-20: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.067)", Ju: I, interfaces: {in: R25-AH-A, out: R25-AO-A}}
+  T25-40: {kind: joint, joint: revolute, Jo: "Trans(0, 0, 0.067)", Ju: I, interfaces: {in: R25-AH-A, out: R25-AO-A}}
   # X5 brackets
-  X5LightLeft: {kind: link, L: "Trans(0, 0.043, 0.04) Rot(x, -90)", mass: 0.1}
-  X5LightRight: {kind: link, L: "Trans(0, -0.043, 0.04) Rot(x, 90)", mass: 0.1}
-  X5HeavyLeftInside: {kind: link, L: "Trans(0, -0.0225, 0.055) Rot(x, -90)", mass: 0.215}
-  X5HeavyLeftOutside: {kind: link, L: "Trans(0, 0.0375, 0.055) Rot(x, -90)", mass: 0.215}
-  X5HeavyRightInside: {kind: link, L: "Trans(0, 0.0225, 0.055) Rot(x, 90)", mass: 0.215}
-  X5HeavyRightOutside: {kind: link, L: "Trans(0, -0.0375, 0.055) Rot(x, 90)", mass: 0.215}
+  X5LightLeft: {kind: link, L: "Trans(0, 0.043, 0.04) Rot(x, -90)", mass: 0.1, interfaces: {in: X-AO-B, out: X-AH-B}}
+  X5LightRight: {kind: link, L: "Trans(0, -0.043, 0.04) Rot(x, 90)", mass: 0.1, interfaces: {in: X-AO-B, out: X-AH-B}}
+  X5HeavyLeftInside: {kind: link, L: "Trans(0, -0.0225, 0.055) Rot(x, -90)", mass: 0.215, interfaces: {in: X-AO-B, out: X-AH-B}}
+  X5HeavyLeftOutside: {kind: link, L: "Trans(0, 0.0375, 0.055) Rot(x, -90)", mass: 0.215, interfaces: {in: X-AO-B, out: X-AH-B}}
+  X5HeavyRightInside: {kind: link, L: "Trans(0, 0.0225, 0.055) Rot(x, 90)", mass: 0.215, interfaces: {in: X-AO-B, out: X-AH-B}}
+  X5HeavyRightOutside: {kind: link, L: "Trans(0, -0.0375, 0.055) Rot(x, 90)", mass: 0.215, interfaces: {in: X-AO-B, out: X-AH-B}}
   # R8 brackets
-  R8LightLeft: {kind: link, L: "Trans(0, 0.043, 0.04) Rot(x, -90)", mass: 0.1}
-  R8LightRight: {kind: link, L: "Trans(0, -0.043, 0.04) Rot(x, 90)", mass: 0.1}
-  R8HeavyLeftInside: {kind: link, L: "Trans(0, -0.0225, 0.055) Rot(x, -90)", mass: 0.215}
-  R8HeavyLeftOutside: {kind: link, L: "Trans(0, 0.0375, 0.055) Rot(x, -90)", mass: 0.215}
-  R8HeavyRightInside: {kind: link, L: "Trans(0, 0.0225, 0.055) Rot(x, 90)", mass: 0.215}
-  R8HeavyRightOutside: {kind: link, L: "Trans(0, -0.0375, 0.055) Rot(x, 90)", mass: 0.215}
+  R8LightLeft: {kind: link, L: "Trans(0, 0.043, 0.04) Rot(x, -90)", mass: 0.1, interfaces: {in: R8-AO-B, out: R8-AH-B}}
+  R8LightRight: {kind: link, L: "Trans(0, -0.043, 0.04) Rot(x, 90)", mass: 0.1, interfaces: {in: R8-AO-B, out: R8-AH-B}}
+  R8HeavyLeftInside: {kind: link, L: "Trans(0, -0.0225, 0.055) Rot(x, -90)", mass: 0.215, interfaces: {in: R8-AO-B, out: R8-AH-B}}
+  R8HeavyLeftOutside: {kind: link, L: "Trans(0, 0.0375, 0.055) Rot(x, -90)", mass: 0.215, interfaces: {in: R8-AO-B, out: R8-AH-B}}
+  R8HeavyRightInside: {kind: link, L: "Trans(0, 0.0225, 0.055) Rot(x, 90)", mass: 0.215, interfaces: {in: R8-AO-B, out: R8-AH-B}}
+  R8HeavyRightOutside: {kind: link, L: "Trans(0, -0.0375, 0.055) Rot(x, 90)", mass: 0.215, interfaces: {in: R8-AO-B, out: R8-AH-B}}
   # R25 brackets
-  R25LightLeft: {kind: link, L: "Trans(0, 0.055, 0.055) Rot(x, -90)"}
-  R25LightRight: {kind: link, L: "Trans(0, -0.055, 0.055) Rot(x, 90)"}
-  R25HeavyLeftInside: {kind: link, L: "Trans(0, -0.035, 0.07) Rot(x, -90)"}
-  R25HeavyLeftOutside: {kind: link, L: "Trans(0, 0.055, 0.07) Rot(x, -90)"}
-  R25HeavyRightInside: {kind: link, L: "Trans(0, 0.035, 0.07) Rot(x, 90)"}
-  R25HeavyRightOutside: {kind: link, L: "Trans(0, -0.055, 0.07) Rot(x, 90)"}
+  R25LightLeft: {kind: link, L: "Trans(0, 0.055, 0.055) Rot(x, -90)", interfaces: {in: R25-AO-B, out: R25-AH-B}}
+  R25LightRight: {kind: link, L: "Trans(0, -0.055, 0.055) Rot(x, 90)", interfaces: {in: R25-AO-B, out: R25-AH-B}}
+  R25HeavyLeftInside: {kind: link, L: "Trans(0, -0.035, 0.07) Rot(x, -90)", interfaces: {in: R25-AO-B, out: R25-AH-B}}
+  R25HeavyLeftOutside: {kind: link, L: "Trans(0, 0.055, 0.07) Rot(x, -90)", interfaces: {in: R25-AO-B, out: R25-AH-B}}
+  R25HeavyRightInside: {kind: link, L: "Trans(0, 0.035, 0.07) Rot(x, 90)", interfaces: {in: R25-AO-B, out: R25-AH-B}}
+  R25HeavyRightOutside: {kind: link, L: "Trans(0, -0.055, 0.07) Rot(x, 90)", interfaces: {in: R25-AO-B, out: R25-AH-B}}
   # X5 links (e = 0.02 m)
   X5_link:
     kind: link
     description: "X5 link, RightAngle -> RightAngle"
+    interfaces: {in: X-AO-B, out: X-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Trans(0, 0, 0.02) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.02)"
     mass: "0.4 * ({extension} + 0.03) + 0.26"
   X5_link_to_inline:
     kind: link
     description: "X5 link, RightAngle -> Inline"
+    interfaces: {in: X-AO-B, out: X-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Trans(0, 0, 0.02) Trans({extension}, 0, 0) Rot(x, {twist}) Rot(y, 90)"
     mass: "0.4 * ({extension} + 0.03) + 0.26"
   X5_link_from_inline:
     kind: link
     description: "X5 link, Inline -> RightAngle"
+    interfaces: {in: X-AO-B, out: X-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Rot(y, -90) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.02)"
     mass: "0.4 * ({extension} + 0.03) + 0.26"
   X5_link_inline:
     kind: link
     description: "X5 link, Inline -> Inline"
+    interfaces: {in: X-AO-B, out: X-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Rot(z, {twist}) Trans(0, 0, {extension})"
     mass: "0.4 * ({extension} + 0.03) + 0.26"
@@ -102,24 +125,28 @@ modules:
   R8_link:
     kind: link
     description: "R8 link, RightAngle -> RightAngle"
+    interfaces: {in: R8-AO-B, out: R8-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Trans(0, 0, 0.02) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.02)"
     mass: "0.4 * ({extension} + 0.03) + 0.26"
   R8_link_to_inline:
     kind: link
     description: "R8 link, RightAngle -> Inline"
+    interfaces: {in: R8-AO-B, out: R8-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Trans(0, 0, 0.02) Trans({extension}, 0, 0) Rot(x, {twist}) Rot(y, 90)"
     mass: "0.4 * ({extension} + 0.03) + 0.26"
   R8_link_from_inline:
     kind: link
     description: "R8 link, Inline -> RightAngle"
+    interfaces: {in: R8-AO-B, out: R8-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Rot(y, -90) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.02)"
     mass: "0.4 * ({extension} + 0.03) + 0.26"
   R8_link_inline:
     kind: link
     description: "R8 link, Inline -> Inline"
+    interfaces: {in: R8-AO-B, out: R8-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Rot(z, {twist}) Trans(0, 0, {extension})"
     mass: "0.4 * ({extension} + 0.03) + 0.26"
@@ -127,39 +154,46 @@ modules:
   R25_link:
     kind: link
     description: "R25 link, RightAngle -> RightAngle"
+    interfaces: {in: R25-AO-B, out: R25-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Trans(0, 0, 0.0275) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.0275)"
   R25_link_to_inline:
     kind: link
     description: "R25 link, RightAngle -> Inline"
+    interfaces: {in: R25-AO-B, out: R25-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Trans(0, 0, 0.0275) Trans({extension}, 0, 0) Rot(x, {twist}) Rot(y, 90)"
   R25_link_from_inline:
     kind: link
     description: "R25 link, Inline -> RightAngle"
+    interfaces: {in: R25-AO-B, out: R25-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Rot(y, -90) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.0275)"
   R25_link_inline:
     kind: link
     description: "R25 link, Inline -> Inline"
+    interfaces: {in: R25-AO-B, out: R25-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Rot(z, {twist}) Trans(0, 0, {extension})"
   # R25-R8 links (e = 0.0275 m)
   R25-R8_link:
     kind: link
     description: "R25-R8 link, RightAngle -> RightAngle"
+    interfaces: {in: R25-AO-B, out: R8-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Trans(0, 0, 0.0275) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.0275)"
   R25-R8_link_from_inline:
     kind: link
     description: "R25-R8 link, Inline -> RightAngle"
+    interfaces: {in: R25-AO-B, out: R8-AH-B}
     params: {extension: 0.325, twist: 0}
     L: "Rot(y, -90) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.0275)"
   # end effectors
-  X5Parallel: {kind: link, L: "Trans(0, 0, 0.095)", description: "X5 parallel jaw gripper end-effector frame"}
-  R8Parallel: {kind: link, L: "Trans(0, 0, 0.095)", description: "R8 parallel jaw gripper end-effector frame"}
+  X5Parallel: {kind: link, L: "Trans(0, 0, 0.095)", description: "X5 parallel jaw gripper end-effector frame", interfaces: {in: X-AO-B, out: none}}
+  R8Parallel: {kind: link, L: "Trans(0, 0, 0.095)", description: "R8 parallel jaw gripper end-effector frame", interfaces: {in: R8-AO-B, out: none}}
   Custom:
     kind: link
     description: "Custom end effector: output_trans (x, y, z) then output_rot (roll, pitch, yaw)"
+    interfaces: {out: none}
     params: {x: 0, y: 0, z: 0, roll: 0, pitch: 0, yaw: 0}
     L: "Trans({x}, {y}, {z}) Rot(z, {yaw}) Rot(y, {pitch}) Rot(x, {roll})"

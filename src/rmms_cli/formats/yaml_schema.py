@@ -17,6 +17,7 @@ from typing import Any, Literal
 import numpy as np
 
 from rmms_cli.errors import RmmsInputError, quote, suggest
+from rmms_cli.formats.yaml_interfaces import INTERFACE_KEYS, check_interface_types, parse_interfaces, parse_mates
 from rmms_cli.formats.yaml_physics import (
     PHYSICS_KEYS,
     parse_com,
@@ -37,16 +38,17 @@ from rmms_cli.modular.assembly import (
     ParametricModule,
     Stage,
 )
+from rmms_cli.modular.interfaces import MatingRules, find_mismatch
 from rmms_cli.spatial.notation import PARAM_NAME, CompiledTransform, compile_transform_string, parse_transform
 
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 ANGLE_UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
 
-_CATALOG_KEYS = {"units", "modules", "name", "description"}
+_CATALOG_KEYS = {"units", "modules", "name", "description", "mates"}
 _ASSEMBLY_KEYS = {"name", "description", "catalog", "modules", "units", "base", "sequence", "tool", "experiment"}
 _STAGE_KEYS = {"module", "sigma", "params"}
-_LINK_KEYS = {"kind", "L", "description", "params", *PHYSICS_KEYS}
-_JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "effort", "description", "params", *PHYSICS_KEYS}
+_LINK_KEYS = {"kind", "L", "description", "params", *PHYSICS_KEYS, *INTERFACE_KEYS}
+_JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "effort", "description", "params", *PHYSICS_KEYS, *INTERFACE_KEYS}
 
 
 _SEQUENCE_ITEM = re.compile(r"sequence\[(\d+)\]")
@@ -239,6 +241,7 @@ def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind
         velocity=getattr(plain, "velocity", None),
         length_scale=ctx.length_scale,
         angle_scale=ctx.angle_scale,
+        interfaces=plain.interfaces,
     )
     defaults = {k: ctx.number(v, _join(ppath, k)) * module.scale(k) for k, v in raw.items()}
     module = dataclasses.replace(module, defaults=defaults)
@@ -266,7 +269,8 @@ def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> Catalo
     if kind == "link":
         ctx.mapping(spec, path, _LINK_KEYS, "a link module")
         L = ctx.transform(ctx.require(spec, "L", path, "the link transform, lower -> upper connector"), _join(path, "L"))
-        return LinkModule(name=name, L=L, inertial=plain_inertial(ctx, spec, path))  # its mass is the inertial's
+        return LinkModule(name=name, L=L, inertial=plain_inertial(ctx, spec, path),  # its mass is the inertial's
+                          interfaces=parse_interfaces(ctx, spec, path))
     if kind != "joint":
         raise ctx.error(_join(path, "kind"), f"expected 'link' or 'joint', got {describe_value(kind)}{suggest(kind, ['link', 'joint'])}")
     ctx.mapping(spec, path, _JOINT_KEYS, "a joint module")
@@ -301,7 +305,8 @@ def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> Catalo
         if not 0 < velocity <= MAX_VELOCITY:
             raise ctx.error(vpath, f"expected a velocity limit > 0 (per second) of at most {MAX_VELOCITY:g} in SI, got {spec['velocity']!r}")
     return JointModule(name=name, joint=joint, Jo=Jo, Ju=Ju, limits=limits, velocity=velocity,
-                       effort=parse_effort(ctx, spec, path), inertial=plain_inertial(ctx, spec, path))
+                       effort=parse_effort(ctx, spec, path), inertial=plain_inertial(ctx, spec, path),
+                       interfaces=parse_interfaces(ctx, spec, path))
 
 
 
@@ -317,11 +322,40 @@ def parse_modules(ctx: SchemaContext, value: Any, path: str) -> dict[str, Catalo
     return modules
 
 
+@dataclasses.dataclass(frozen=True)
+class Catalog:
+    """A catalog file as read: its modules by name (SI) and its mating rule.
+
+    Attributes
+    ----------
+    modules
+        Name -> module (a :class:`~rmms_cli.modular.assembly.ParametricModule` for one with ``params``).
+    rules
+        The catalog's ``mates`` (:data:`~rmms_cli.modular.interfaces.ANY_TO_ANY` when it declares none).
+    """
+
+    modules: dict[str, CatalogEntry]
+    rules: MatingRules
+
+
 def load_catalog(path: str | os.PathLike) -> dict[str, CatalogEntry]:
-    """Read a module catalog file: ``{units?, modules: {name: module}}`` -> modules by name (SI).
+    """Read a module catalog file: ``{units?, mates?, modules: {name: module}}`` -> modules by name (SI).
 
     A module with ``params`` is a :class:`~rmms_cli.modular.assembly.ParametricModule`:
-    call its ``instantiate({name: SI value})`` for a module.
+    call its ``instantiate({name: SI value})`` for a module. :func:`read_catalog` gives the
+    mating rule too.
+    """
+    return read_catalog(path).modules
+
+
+def read_catalog(path: str | os.PathLike) -> Catalog:
+    """Read a module catalog file: its modules and its mating rule (``mates``, see :mod:`rmms_cli.modular.interfaces`).
+
+    Raises
+    ------
+    RmmsInputError
+        For every mistake (naming the key path), a module interface type that a declared
+        ``mates`` does not know among them.
     """
     source = str(path)
     doc = load_yaml_document(path)
@@ -338,7 +372,10 @@ def load_catalog(path: str | os.PathLike) -> dict[str, CatalogEntry]:
     ctx.mapping(data, "", _CATALOG_KEYS, "a module catalog with 'modules'")
     length_scale, angle_scale = parse_units(ctx, data.get("units"))
     ctx = SchemaContext(source, length_scale, angle_scale, doc)
-    return parse_modules(ctx, ctx.require(data, "modules", "", "the mapping of modules"), "modules")
+    rules = parse_mates(ctx, data.get("mates"))
+    modules = parse_modules(ctx, ctx.require(data, "modules", "", "the mapping of modules"), "modules")
+    check_interface_types(ctx, rules, modules)
+    return Catalog(modules=modules, rules=rules)
 
 
 def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", doc: YamlDocument | None = None) -> Assembly:
@@ -371,6 +408,7 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
     ctx = SchemaContext(source, length_scale, angle_scale, doc)
 
     modules: dict[str, CatalogEntry] = {}
+    rules = parse_mates(ctx, None)  # a catalog's rule, or any to any
     if data.get("catalog") is not None:
         rel = ctx.string(data["catalog"], "catalog")
         cat_path = Path(base_dir) / rel
@@ -378,9 +416,13 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
             why = "is not a file" if cat_path.exists() else "not found"
             relative = "" if Path(rel).is_absolute() else f" (a relative path is resolved from the directory of the assembly file, {Path(base_dir) or '.'})"
             raise ctx.error("catalog", f"catalog file {why}: {cat_path}{relative}")
-        modules.update(load_catalog(cat_path))
+        catalog = read_catalog(cat_path)
+        modules.update(catalog.modules)
+        rules = catalog.rules
     if data.get("modules") is not None:
-        modules.update(parse_modules(ctx, data["modules"], "modules"))
+        inline = parse_modules(ctx, data["modules"], "modules")
+        check_interface_types(ctx, rules, inline)  # inline modules obey the catalog's rule
+        modules.update(inline)
     if not modules:
         raise ctx.error("catalog", "no modules: give a 'catalog' file or an inline 'modules' mapping")
 
@@ -403,6 +445,9 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
             raise ctx.error(f"{path}.module", f"unknown module {quote(name)}{suggest(name, modules)}")
         sigma = ctx.number(item["sigma"], f"{path}.sigma") * angle_scale if item.get("sigma") is not None else 0.0
         stages.append(Stage(module=_stage_module(ctx, modules[name], item.get("params"), path), sigma=sigma))
+    bad = find_mismatch(rules, [s.module for s in stages])
+    if bad is not None:  # neighbours that cannot be bolted together: named at the upper one
+        raise ctx.error(f"sequence[{bad.index + 1}]", bad.message())
     n_joints = sum(isinstance(s.module, JointModule) for s in stages)
     if n_joints == 0:
         raise ctx.error("sequence", "the assembly has no joint modules: an arm needs at least one joint")
