@@ -72,24 +72,14 @@ def check_arm_size(n_modules: int, n_joints: int, source: str | None = None, key
 def read_input_file(path: str | os.PathLike, what: str, limit: int = MAX_FILE_BYTES) -> bytes:
     """The bytes of an input file read whole, at most ``limit`` bytes (every reader of YAML, URDF and HRDF uses it).
 
+    Read through :func:`rmms_cli.process.files.read_input`: a FIFO, a device or a
+    directory is refused at once, and the file counts as an input of the run.
+
     Raises
     ------
     RmmsInputError
-        For a missing file, a directory, an unreadable file or one over the limit.
+        For a missing file, one that is not a regular file, an unreadable file or one over the limit.
     """
-    source = str(path)
-    try:
-        size = os.path.getsize(path)
-        if size > limit:
-            raise RmmsInputError(f"file is {size} bytes, more than the limit of {limit} bytes", source=source)
-        with open(path, "rb") as fh:
-            raw = fh.read(limit + 1)
-    except FileNotFoundError:
-        raise RmmsInputError("file not found", source=source) from None
-    except IsADirectoryError:
-        raise RmmsInputError(f"is a directory, expected {what}", source=source) from None
-    except OSError as exc:
-        raise RmmsInputError(f"cannot read file: {exc.strerror or exc}", source=source) from None
-    if len(raw) > limit:
-        raise RmmsInputError(f"file is more than the limit of {limit} bytes", source=source)
-    return raw
+    from rmms_cli.process.files import read_input
+
+    return read_input(path, what, limit)

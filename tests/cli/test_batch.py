@@ -20,12 +20,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rmms_cli.batch import jobs as batch
-from rmms_cli.spatial import se3
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.arm import load_arm
+from rmms_cli.batch import jobs as batch
 from rmms_cli.kinematics.fk import fk
-
+from rmms_cli.modular.assembly import modular_fk
+from rmms_cli.spatial import se3
 from tests.conftest import CONFIGS, REPO, run_cli
 from tests.support import random_q
 
@@ -249,7 +248,7 @@ def test_fk_batch_option_errors(tmp_path: Path) -> None:
     cases = [
         (["--q-file", q, "--resume"], r"Error: --resume: needs -o/--output FILE .*"),
         (["--q-file", q, "--chunk-size", "0"], r"Error: --chunk-size: expected an integer from 1 to 100000, got 0"),
-        (["--q-file", q, "-o", q], rf"Error: {re.escape(str(q))}: the output file is the input file"),
+        (["--q-file", q, "-o", q], rf"Error: {re.escape(str(q))}: the output file is an input of this run \(a file of rows\); choose another output file"),
         (["--q-file", q, "-o", tmp_path], r"Error: Invalid value for '-o' / '--output': .* is a directory\."),
         (["--q-file", q, "--json"], r"Error: --frames and --json are for a single --q; .*"),
         (["--q-file", tmp_path / "none.csv"], rf"Error: {re.escape(str(tmp_path / 'none.csv'))}: file not found"),

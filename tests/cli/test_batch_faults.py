@@ -78,7 +78,7 @@ def _slow_run(tmp_path: Path, out: Path, *extra: str) -> tuple[subprocess.Popen,
     os.mkfifo(fifo)
     proc = subprocess.Popen(_cli("fk", ARM6, "--q-file", fifo, "-o", out, "--chunk-size", "2", *extra), env=_env(),
                             stderr=subprocess.PIPE, text=True)
-    feed = open(fifo, "w")
+    feed = open(fifo, "w")  # noqa: SIM115 - the caller closes it
     return proc, feed
 
 
@@ -297,13 +297,13 @@ def test_a_signal_during_start_up_of_a_batch_run(tmp_path: Path, arm6, sig, dela
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a FIFO")
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_ctrl_c_of_any_command_is_one_line_and_130(tmp_path: Path, sig) -> None:
-    fifo = tmp_path / "arm.yaml"  # the command waits, reading its config
+    fifo = tmp_path / "q.csv"  # the command waits, reading its streamed input (a config that is a FIFO is refused at once)
     os.mkfifo(fifo)
-    proc = subprocess.Popen(_cli("dh", fifo), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(_cli("fk", ARM6, "--q-file", fifo), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(1.0)
     proc.send_signal(sig)
     assert proc.wait(timeout=60) == 130
-    assert _one_line_no_traceback(proc.stderr.read()) == f"Interrupted by {sig.name}"
+    assert _one_line_no_traceback(proc.stderr.read()) == f"Interrupted by {sig.name}: 0 rows written"
     assert proc.stdout.read() == ""
 
 
@@ -368,7 +368,7 @@ def test_a_broken_pipe_ends_quietly_with_141(tmp_path: Path, arm6) -> None:
 def test_a_non_utf8_output_encoding_gets_ascii_spellings(encoding: str) -> None:
     for args in (("dh", ARM6), ("fk", ARM6, "--q", "0 10 20 30 40 50"), ("ik", ARM6, "--target", "0.3 0.1 0.4 0 90 0", "--method", "sr"),
                  ("ik", "--help")):
-        r = subprocess.run(_cli(*args), env=_env(PYTHONIOENCODING=encoding), stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60)
+        r = subprocess.run(_cli(*args), env=_env(PYTHONIOENCODING=encoding), capture_output=True, timeout=60)
         assert r.returncode in (0, 3), (args, r.stderr)
         assert b"Traceback" not in r.stderr
         text = r.stdout.decode(encoding)  # only characters of the encoding

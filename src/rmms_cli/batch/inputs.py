@@ -25,7 +25,6 @@ import json
 import math
 import os
 import re
-import sys
 import unicodedata
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -53,22 +52,19 @@ MATRIX_COLUMNS = tuple(f"m{i}{j}" for i in range(4) for j in range(4))
 STDIN = "-"
 
 
-def open_input(path: str) -> IO[bytes]:
+def open_input(path: str, stream: bool = True) -> IO[bytes]:
     """Open a batch input file for reading (bytes), ``-`` standard input; raises RmmsInputError naming the file.
 
-    Lines are numbered the same way whatever the file is (see :func:`data_lines`): the
-    same text gives the same line numbers from a file, a pipe or standard input.
+    Through :func:`rmms_cli.process.files.open_input`: with ``stream`` (``--q-file``,
+    ``--targets``) ``-`` and a pipe are read as they come; without (``rmms search``'s
+    targets, ``rmms track --path``) only a regular file is read, a FIFO is refused at once.
+    A device or a directory is always refused. Lines are numbered the same way whatever
+    the file is (see :func:`data_lines`): the same text gives the same line numbers from a
+    file, a pipe or standard input.
     """
-    if path == STDIN:
-        return sys.stdin.buffer
-    try:
-        if os.path.isdir(path):
-            raise RmmsInputError("is a directory, expected a file", source=path)
-        return open(path, "rb")
-    except FileNotFoundError:
-        raise RmmsInputError("file not found", source=path) from None
-    except OSError as exc:
-        raise RmmsInputError(f"cannot read file: {exc.strerror}", source=path) from None
+    from rmms_cli.process.files import open_input as open_file
+
+    return open_file(path, "a file of rows", stream=stream)
 
 
 def data_lines(path: str, fh: IO[bytes]) -> Iterator[tuple[int, str]]:

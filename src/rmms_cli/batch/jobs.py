@@ -34,9 +34,11 @@ import os
 import re
 import stat
 import sys
-from typing import Any, Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 import numpy as np
+
 from rmms_cli.batch.inputs import (  # noqa: F401  (MAX_LINE_BYTES: a name of rmms 0.1's batch module)
     MATRIX_COLUMNS,
     MAX_LINE_BYTES,
@@ -59,10 +61,10 @@ from rmms_cli.batch.runner import (  # noqa: F401
     MAX_REPORTED_BAD_ROWS,
     BatchInterrupted,
     BatchSpec,
-    _SignalGuard,
     Chunk,
     RunStats,
     StartProgress,
+    _SignalGuard,
     check_options,
     interrupt_reporter,
     run_batch,
@@ -283,7 +285,7 @@ MATRIX_INPUT = tuple(Column(name) for name in MATRIX_COLUMNS)
 IK_TARGETS_WHAT = "x,y,z,roll,pitch,yaw (m, deg) or m00,m01,...,m33"
 
 
-def read_targets(path: str, optional: Sequence[Column] = ()) -> tuple[tuple[str, ...], Iterator[tuple[int, FloatArray, tuple[float, ...]]]]:
+def read_targets(path: str, optional: Sequence[Column] = (), stream: bool = False) -> tuple[tuple[str, ...], Iterator[tuple[int, FloatArray, tuple[float, ...]]]]:
     """The target poses of a file in the formats of ``rmms ik --targets``, read lazily (``rmms search``, ``rmms track``).
 
     Parameters
@@ -293,6 +295,9 @@ def read_targets(path: str, optional: Sequence[Column] = ()) -> tuple[tuple[str,
         or ``m00..m33``, the columns of rmms's own output ignored.
     optional
         Further columns the file may have (``rmms track``'s ``t``), all or none.
+    stream
+        Whether ``-`` and a pipe may be read (:func:`rmms_cli.batch.inputs.open_input`);
+        without, a FIFO is refused at once.
 
     Returns
     -------
@@ -302,7 +307,7 @@ def read_targets(path: str, optional: Sequence[Column] = ()) -> tuple[tuple[str,
         a bad row raises :class:`RmmsInputError` (file, line, column) when the iterator
         reaches it. The file is closed when the iterator ends or is closed.
     """
-    fh = open_input(path)
+    fh = open_input(path, stream=stream)
     try:
         lines = data_lines(path, fh)
         first = next(lines, None)
@@ -436,7 +441,7 @@ def run_ik_targets(
     Parameters
     ----------
     arm
-        The loaded config (:class:`rmms_cli.cli.common.Arm`).
+        The loaded config (:class:`rmms_cli.arm.Arm`).
     targets_path
         CSV with the columns ``x,y,z,roll,pitch,yaw`` (m, deg; ``roll_rad`` etc. for
         radians) or ``m00..m33``; the other columns of rmms's own output are ignored.
@@ -521,7 +526,7 @@ def batch_fk(
     Parameters
     ----------
     arm
-        The loaded config (:class:`rmms_cli.cli.common.Arm`).
+        The loaded config (:class:`rmms_cli.arm.Arm`).
     q_file
         CSV with the columns ``q1..qN`` (degrees for revolute joints unless
         ``rad`` or the name says ``qJ_rad``, metres for prismatic; the other

@@ -12,19 +12,16 @@
 * :func:`scan_output` and :func:`done_lines`: what an existing output holds,
   checked line by line before anything is written.
 
-Locking uses the standard library: ``fcntl.flock`` (Linux, macOS, BSD) or
-``msvcrt.locking`` (Windows). The lock belongs to the open file and goes away
-with the process, however it ends, so there is no stale lock file to clean up.
+Opening, locking and writing the file are :class:`rmms_cli.process.files.LockedOutput`'s
+(``fcntl.flock`` or ``msvcrt.locking``: the lock belongs to the open file and goes
+away with the process, however it ends, so there is no stale lock file to clean up).
 """
 
 from __future__ import annotations
 
 import csv
-import errno
 import json
-import os
 import re
-import stat
 import sys
 from collections.abc import Hashable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -33,11 +30,10 @@ from typing import IO, Any, Protocol
 import numpy as np
 
 from rmms_cli.errors import RmmsInputError
+from rmms_cli.process.files import LockedOutput, io_reason
 
 #: Longest line of an existing output file that ``--resume`` reads (a longer one is not a result line).
 MAX_OUTPUT_LINE_BYTES = 1 << 20
-#: Where ``msvcrt.locking`` puts its one-byte lock (far past any data, so reading and writing are unaffected).
-_WINDOWS_LOCK_OFFSET = 0x7FFFFFFE
 
 
 # ----------------------------------------------------------------------------------------------
@@ -296,44 +292,20 @@ class ColumnLayout:
 # The output file
 
 
-def _lock(fd: int) -> str | None:
-    """Take an exclusive, non-blocking lock on an open file: None when taken, ``"busy"``, or why locking is not possible."""
-    if sys.platform == "win32":
-        import msvcrt
-
-        here = os.lseek(fd, 0, os.SEEK_CUR)
-        try:
-            os.lseek(fd, _WINDOWS_LOCK_OFFSET, os.SEEK_SET)
-            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
-            return None
-        except OSError as exc:
-            return "busy" if exc.errno in (errno.EACCES, errno.EDEADLK) else (exc.strerror or str(exc))
-        finally:
-            os.lseek(fd, here, os.SEEK_SET)
-    import fcntl
-
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return None
-    except OSError as exc:
-        if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-            return "busy"
-        return exc.strerror or str(exc)
-
-
 class OutputFile:
     """Where a batch run writes: a file held under an exclusive lock for the whole run, or stdout.
 
     Use :meth:`open`, then :meth:`begin` once (it truncates the file to what
     ``--resume`` keeps), then :meth:`write` whole chunks, then :meth:`close`.
-    Nothing in the file changes before :meth:`begin`.
+    Nothing in the file changes before :meth:`begin`. The file itself is a
+    :class:`rmms_cli.process.files.LockedOutput`: a write that fails (a full
+    disk) leaves the file cut back to its last whole line.
     """
 
-    def __init__(self, path: str | None, fd: int | None = None, regular: bool = False):
+    def __init__(self, path: str | None, file: LockedOutput | None = None):
         self.path = path
-        self._fd = fd
-        self.regular = regular
-        self._fh: IO[bytes] | None = None
+        self._file = file
+        self.regular = file is not None and file.regular
         self.begun = False
 
     @property
@@ -348,75 +320,33 @@ class OutputFile:
         ------
         RmmsInputError
             When the file cannot be opened for writing, is locked by another run,
-            or is not a regular file but ``resume`` asks to continue it.
+            is a symbolic link to a regular file, or is not a regular file but
+            ``resume`` asks to continue it.
         """
         if path is None:
             return cls(None)
-        try:
-            st = os.stat(path)
-            regular = stat.S_ISREG(st.st_mode)
-        except FileNotFoundError:
-            regular = True
-        except OSError as exc:
-            raise RmmsInputError(f"cannot write: {exc.strerror}", source=path) from None
-        if resume and not regular:
-            raise RmmsInputError("cannot resume: not a regular file", source=path)
-        flags = os.O_WRONLY | getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0) | (os.O_CREAT if regular else 0)
-        try:
-            fd = os.open(path, flags, 0o666)
-        except OSError as exc:
-            raise RmmsInputError(f"cannot write: {exc.strerror}", source=path) from None
-        if regular:
-            why = _lock(fd)
-            if why == "busy":
-                os.close(fd)
-                raise RmmsInputError(
-                    "another rmms run is writing to this file (it is locked); wait for it to finish or choose another output file",
-                    source=path,
-                )
-            if why is not None:
-                print(f"Warning: {path}: cannot lock the file ({why}); do not let two runs write to it at once", file=sys.stderr)
-        return cls(path, fd, regular)
+        return cls(path, LockedOutput.open(path, resume))
 
     def begin(self, keep_bytes: int = 0) -> None:
         """Truncate the file to its first ``keep_bytes`` (0: a fresh file) and get ready to append."""
         if self.begun:
             return
         self.begun = True
-        if self._fd is None:
-            return
-        try:
-            if self.regular:
-                os.ftruncate(self._fd, keep_bytes)
-                os.lseek(self._fd, keep_bytes, os.SEEK_SET)
-        except OSError as exc:
-            raise RmmsInputError(f"cannot write: {exc.strerror}", source=self.path) from None
-        self._fh = os.fdopen(self._fd, "wb", buffering=1 << 16, closefd=True)
-        self._fd = None
+        if self._file is not None:
+            self._file.begin(keep_bytes)
 
     def write(self, text: str) -> None:
-        """Write whole lines and flush them (OSError on a write error)."""
-        if self._fh is None:
+        """Write whole lines (OSError on a write error; the file then keeps only the lines before)."""
+        if self._file is None:
             sys.stdout.write(text)
             sys.stdout.flush()
         else:
-            self._fh.write(text.encode("utf-8"))
-            self._fh.flush()
+            self._file.write(text)
 
     def close(self) -> None:
-        """Close the file (releasing the lock); a write error at this point is ignored (it was reported)."""
-        fh, self._fh = self._fh, None
-        if fh is not None:
-            try:
-                fh.close()
-            except OSError:
-                try:
-                    os.close(fh.fileno())
-                except (OSError, ValueError):
-                    pass
-        if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
+        """Close the file (releasing the lock)."""
+        if self._file is not None:
+            self._file.close()
 
 
 # ----------------------------------------------------------------------------------------------
@@ -517,8 +447,8 @@ def done_lines(output: str, layout: OutputLayout, keep_bytes: int) -> Iterator[t
 
 
 def io_error_text(exc: OSError) -> str:
-    """The reason of a write error, in words (``No space left on device``)."""
-    return exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc)) or type(exc).__name__
+    """The reason of a write error, in words (``No space left on device``): :func:`rmms_cli.process.files.io_reason`."""
+    return io_reason(exc)
 
 
 __all__ = [

@@ -3,7 +3,7 @@
 One :class:`BatchSpec` describes a run: where the items come from (an iterator
 of :class:`Chunk`: the rows of a file, or generated candidates), how a chunk
 is computed, how results become lines (an
-:class:`~rmms_cli.batch.inputs.OutputLayout`), the output file, and the words
+:class:`~rmms_cli.batch.outputs.OutputLayout`), the output file, and the words
 and exit status of the summary. :func:`run_batch` does the rest, the same way
 for every batch command (``rmms fk --q-file``, ``rmms ik --targets``, the
 design search's ``-o FILE.jsonl``):
@@ -31,17 +31,25 @@ target was not reached), 141 when the reader of stdout went away.
 from __future__ import annotations
 
 import contextlib
-import os
 import sys
+from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Hashable, Iterable, Iterator, Protocol, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
-from rmms_cli.process import signals, streams
-from rmms_cli.batch.outputs import DoneLine, ExistingOutput, OutputFile, OutputLayout, done_lines, io_error_text, scan_output
-from rmms_cli.process.signals import Interrupted
+from rmms_cli.batch.outputs import (
+    DoneLine,
+    ExistingOutput,
+    OutputFile,
+    OutputLayout,
+    done_lines,
+    io_error_text,
+    scan_output,
+)
 from rmms_cli.errors import EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, RmmsInputError
+from rmms_cli.process import signals, streams
+from rmms_cli.process.signals import Interrupted
 
 #: Items computed (and written) together.
 DEFAULT_CHUNK_SIZE = 256
@@ -258,10 +266,13 @@ def check_options(on_error: str, chunk_size: int, resume: bool, output: str | No
     if resume and output is None:
         raise RmmsInputError("needs -o/--output FILE (the output file of the run to continue)", source="--resume")
     if output is not None:
-        if os.path.isdir(output):
-            raise RmmsInputError("is a directory, expected an output file name", source=output)
-        if inp is not None and os.path.exists(output) and os.path.exists(inp) and os.path.samefile(output, inp):
-            raise RmmsInputError("the output file is the input file", source=output)
+        # The one output check (rmms_cli.process.files): not the input file, the config, its catalog or another
+        # output of the run (hard links and symlinks included), not a directory, not written through a link.
+        from rmms_cli.process.files import RunFiles
+
+        run = RunFiles.current() or RunFiles()
+        run.input(inp, "a file of rows")
+        run.output(output, "-o/--output")
 
 
 # ----------------------------------------------------------------------------------------------

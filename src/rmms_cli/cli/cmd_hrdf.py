@@ -9,6 +9,7 @@ import click
 
 from rmms_cli.cli.common import (
     STDOUT_DASH_HELP,
+    check_text_output,
     config_options,
     load_arm,
     report_written,
@@ -59,6 +60,7 @@ def import_hrdf(hrdf_file: str, output: str | None) -> None:
     from rmms_cli.formats.hrdf import assembly_to_yaml_on_catalog, load_hrdf_assembly
 
     assembly = load_hrdf_assembly(hrdf_file)
+    check_text_output(output, "assembly YAML")
     generate_dh(assembly.chain(), assembly.name)  # an arm we cannot tabulate is refused here, not later
     text = assembly_to_yaml_on_catalog(assembly, _catalog_reference(output))
     write_text_output(text, output, "assembly YAML")
@@ -90,6 +92,7 @@ def export_hrdf(config: str, output: str | None, urdf_base: str | None, urdf_tip
     from rmms_cli.formats.hrdf import assembly_elements, assembly_to_hrdf
 
     arm = load_arm(config, urdf_base, urdf_tip)
+    check_text_output(output, "HRDF")
     text = assembly_to_hrdf(arm.assembly)
     write_text_output(text, output, "HRDF")
     if output is not None:

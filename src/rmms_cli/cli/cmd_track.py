@@ -17,7 +17,7 @@ import signal
 import sys
 import threading
 from collections.abc import Iterable, Iterator
-from typing import IO, TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any
 
 import click
 import numpy as np
@@ -28,6 +28,8 @@ from rmms_cli.cli.common import (
     STDOUT_DASH_HELP,
     Arm,
     UserError,
+    check_output,
+    check_picture_output,
     config_options,
     load_arm,
     note,
@@ -38,6 +40,7 @@ from rmms_cli.cli.common import (
     stdout_is_broken,
     user_errors,
     warn,
+    write_picture,
 )
 from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
 
@@ -48,6 +51,7 @@ _TIME_COLUMN = "t"
 
 if TYPE_CHECKING:
     from rmms_cli.ik.tracking import Tracker, TrackOptions, TrackRow, Waypoint
+    from rmms_cli.process.files import LockedOutput
 
 
 # ----------------------------------------------------------------------------------------------- the path
@@ -122,13 +126,23 @@ def csv_columns(arm: Arm, timed: bool) -> list[str]:
 
 
 class _Writer:
-    """Writes rows one at a time (each row one write call, flushed): an interrupted run keeps every row written."""
+    """Writes rows one at a time (each row one write call, whole or not at all): an interrupted run keeps every row written.
 
-    def __init__(self, fh: IO[str], csv: bool, arm: Arm, timed: bool):
-        self.fh, self.csv, self.timed = fh, csv, timed
+    ``out`` is the locked ``-o`` file (:class:`rmms_cli.process.files.LockedOutput`: a write that fails
+    leaves the file cut back to its last whole row), or None for stdout.
+    """
+
+    def __init__(self, out: LockedOutput | None, csv: bool, arm: Arm, timed: bool):
+        self.out, self.csv, self.timed = out, csv, timed
         if csv:
-            fh.write(",".join(csv_columns(arm, timed)) + "\n")
-            fh.flush()
+            self._put(",".join(csv_columns(arm, timed)) + "\n")
+
+    def _put(self, text: str) -> None:
+        if self.out is not None:
+            self.out.write(text)
+        else:
+            sys.stdout.write(text)
+            sys.stdout.flush()
 
     def write(self, row: TrackRow) -> None:
         d = row_dict(row, self.timed)
@@ -141,10 +155,9 @@ class _Writer:
                     cells.append("true" if v else "false")
                 else:
                     cells.append(repr(v) if isinstance(v, float) else str(v))
-            self.fh.write(",".join(cells) + "\n")
+            self._put(",".join(cells) + "\n")
         else:
-            self.fh.write(json.dumps(d, allow_nan=False) + "\n")
-        self.fh.flush()
+            self._put(json.dumps(d, allow_nan=False) + "\n")
 
 
 # ----------------------------------------------------------------------------------------------- the command
@@ -201,6 +214,8 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     else:
         assert path_file is not None  # _track_options: exactly one of --path and --line
         timed, waypoints = read_path(path_file)
+    check_output(output)  # every output name, before any work: not the config, its catalog or the path file
+    check_picture_output(plot_path, "--plot")
     tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=arm.chain.velocity)
     history, stats, interrupted = _follow(tracker, arm, output, timed, keep_rows=plot_path is not None)
     for v in tracker.violations[:20]:
@@ -279,21 +294,19 @@ def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_ro
             ) -> tuple[list, _Stats, bool]:
     """Run the tracker, writing each row whole (to -o FILE or stdout); the rows kept for a plot, the statistics and
     whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
-    fh: IO[str]
+    from rmms_cli.process.files import LockedOutput
+
+    out = None
     if output is not None:
-        try:
-            fh = open(output, "w", encoding="utf-8", newline="")  # noqa: SIM115 - closed in the finally below
-        except OSError as exc:
-            raise UserError(f"{output}: cannot write: {exc.strerror}") from None
-    else:
-        fh = sys.stdout
-    writer = _Writer(fh, output is not None and output.lower().endswith(".csv"), arm, timed)
+        out = LockedOutput.open(output)  # locked for the whole run: a second run on the same file is refused at once
+        out.begin(0)
     history: list = []
     stats = _Stats()
     interrupted = False
     signals: list[int] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
     try:
+        writer = _Writer(out, output is not None and output.lower().endswith(".csv"), arm, timed)
         for row in tracker.rows():
             writer.write(row)
             stats.add(row)
@@ -307,11 +320,18 @@ def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_ro
     except BrokenPipeError:
         stdout_is_broken()
         raise SystemExit(141) from None
+    except OSError as exc:
+        if out is None:
+            raise  # stdout: the command line's write-error line
+        from rmms_cli.process.files import io_reason
+
+        rows = f"{stats.count} row{'s' if stats.count != 1 else ''}"
+        raise UserError(f"{output}: cannot write: {io_reason(exc)} ({rows} written, every one whole)") from None
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
-        if output is not None:
-            fh.close()
+        if out is not None:
+            out.close()
     return history, stats, interrupted
 
 
@@ -372,8 +392,5 @@ def _plot(runs: dict, path: str, arm: Arm) -> None:
         }
         for m, rows in runs.items()
     }
-    try:
-        render_track(series, path, title=f"{plain_text(arm.assembly.name)}: tracking the path")
-    except (OSError, ValueError) as exc:
-        raise UserError(f"--plot: cannot write {path}: {exc}") from None
+    write_picture(path, "--plot", lambda name: render_track(series, name, title=f"{plain_text(arm.assembly.name)}: tracking the path"))
     report_written(path, "ω, λ and the largest joint step along the path")

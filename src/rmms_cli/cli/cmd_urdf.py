@@ -6,6 +6,7 @@ import click
 
 from rmms_cli.cli.common import (
     STDOUT_DASH_HELP,
+    check_text_output,
     config_options,
     load_arm,
     report_written,
@@ -33,6 +34,7 @@ def import_urdf(urdf_file: str, base_link: str | None, tip_link: str | None, out
     from rmms_cli.formats.urdf import assembly_to_yaml, load_urdf_assembly
 
     assembly = load_urdf_assembly(urdf_file, base_link=base_link, tip_link=tip_link)
+    check_text_output(output, "assembly YAML")
     generate_dh(assembly.chain(), assembly.name)  # an arm we cannot tabulate is refused here, not later
     text = assembly_to_yaml(assembly)
     write_text_output(text, output, "assembly YAML")
@@ -56,6 +58,7 @@ def export_urdf(config: str, output: str | None, urdf_base: str | None, urdf_tip
     from rmms_cli.formats.urdf import assembly_to_urdf
 
     arm = load_arm(config, urdf_base, urdf_tip)
+    check_text_output(output, "URDF")
     text = assembly_to_urdf(arm.assembly)
     write_text_output(text, output, "URDF")
     if output is not None:

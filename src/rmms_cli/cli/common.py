@@ -25,6 +25,7 @@ import errno
 import functools
 import json
 import math
+import os
 import re
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -69,12 +70,19 @@ class UserError(click.ClickException):
 
 
 def user_errors(func: Callable) -> Callable:
-    """Decorator: turn :class:`RmmsInputError` raised by a command into :class:`UserError`."""
+    """Decorator: turn :class:`RmmsInputError` raised by a command into :class:`UserError`.
+
+    The command runs inside a :class:`rmms_cli.process.files.RunFiles`: every input it
+    opens is recorded, and :func:`check_output` refuses an output that is one of them.
+    """
 
     @wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from rmms_cli.process.files import RunFiles
+
         try:
-            return func(*args, **kwargs)
+            with RunFiles():  # every input the command opens is recorded, for check_output
+                return func(*args, **kwargs)
         except RmmsInputError as exc:
             raise UserError(str(exc)) from None
 
@@ -416,16 +424,87 @@ def stdout_dash(_ctx: click.Context | None, _param: click.Parameter | None, valu
     return None if value == "-" else value
 
 
+def check_output(path: str | None, what: str = "-o/--output", *, stream_ok: bool = True, new_directory: bool = False) -> str | None:
+    """Check an output name before any work starts (:meth:`rmms_cli.process.files.RunFiles.output`).
+
+    Against every input the command has opened so far and every output it has
+    checked: the same file (symlinks and hard links included), a directory, a
+    symbolic link, a missing directory are refused with one line (exit 2).
+    Returns the name (None for stdout).
+    """
+    from rmms_cli.process.files import RunFiles
+
+    run = RunFiles.current() or RunFiles()
+    return run.output(path, what, stream_ok=stream_ok, new_directory=new_directory)
+
+
+@contextlib.contextmanager
+def _output_errors(output: str, what: str) -> Iterator[None]:
+    from rmms_cli.process.files import OutputError
+
+    try:
+        yield
+    except OutputError as exc:
+        raise UserError(f"-o/--output {output}: cannot write the {what}: {exc.reason}") from None
+    except RmmsInputError as exc:
+        raise UserError(f"-o/--output {exc}") from None
+
+
+def check_text_output(output: str | None, what: str) -> None:
+    """:func:`check_output` for the ``-o`` of :func:`write_text_output`, before the text is made (the same messages)."""
+    if output is not None:
+        with _output_errors(output, what):
+            check_output(output)
+
+
 def write_text_output(text: str, output: str | None, what: str) -> None:
     """Write a whole text file to ``output`` (or stdout when None); an unwritable path is a user error.
 
-    ``what`` names the content for the message ("URDF", "HRDF", "assembly YAML").
+    ``what`` names the content for the message ("URDF", "HRDF", "assembly YAML"). The
+    name is checked (:func:`check_output`), then the file is written through a temporary
+    file and ``os.replace`` (:func:`rmms_cli.process.files.write_file`): on a full disk
+    the earlier file is left as it was.
     """
+    from rmms_cli.process.files import write_file
+
     if output is None:
         click.echo(text, nl=False)
         return
+    with _output_errors(output, what):
+        check_output(output)
+        write_file(output, text)
+
+
+#: Picture formats every ``--plot`` and ``rmms plot -o`` write (matplotlib reads the format from the suffix).
+PICTURE_FORMATS = (".png", ".svg", ".pdf")
+
+
+def check_picture_output(path: str | None, option: str) -> str | None:
+    """Check a picture's file name before any work: a known suffix (:data:`PICTURE_FORMATS`), then :func:`check_output`.
+
+    A name without a suffix is refused (matplotlib would write ``NAME.png`` beside it).
+    """
+    if path is None:
+        return None
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in PICTURE_FORMATS:
+        raise UserError(f"{option} {path}: unknown picture format {suffix or '(none)'!r}; use {', '.join(PICTURE_FORMATS[:-1])} or {PICTURE_FORMATS[-1]}")
     try:
-        with open(output, "w", encoding="utf-8") as fh:
-            fh.write(text)
-    except OSError as exc:
-        raise UserError(f"-o/--output {output}: cannot write the {what}: {exc.strerror}") from None
+        return check_output(path, option)
+    except RmmsInputError as exc:
+        raise UserError(f"{option} {exc}") from None
+
+
+def write_picture(path: str, option: str, render: Callable[[str], None]) -> None:
+    """Draw a picture into ``path`` through a temporary file and ``os.replace``: ``render(name)`` saves it to ``name``.
+
+    A write error (a full disk) is one line naming ``option``; the earlier file is left as it was.
+    """
+    from rmms_cli.process.files import OutputError, atomic_path
+
+    check_picture_output(path, option)
+    try:
+        with atomic_path(path) as name:
+            render(name)
+    except OutputError as exc:
+        raise UserError(f"{option} {path}: cannot write the picture: {exc.reason}") from None

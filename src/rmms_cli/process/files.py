@@ -69,6 +69,14 @@ def file_kind(mode: int) -> str:
     return "a regular file" if stat.S_ISREG(mode) else "not a regular file"
 
 
+class OutputError(RmmsInputError):
+    """An output that cannot be written: ``path: cannot write: <reason>`` (exit status 2); ``reason`` alone for a caller's own line."""
+
+    def __init__(self, path: str, reason: str, after: str = ""):
+        super().__init__(f"cannot write: {reason}{after}", source=path)
+        self.reason = reason
+
+
 def io_reason(exc: OSError) -> str:
     """The reason of an OSError, in words (``No space left on device``)."""
     return exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc)) or type(exc).__name__
@@ -242,7 +250,8 @@ class RunFiles:
             return  # its reader says what is wrong with it
         self._add_input(source, what, st)
 
-    def output(self, path: str | os.PathLike[str] | None, what: str, *, stream_ok: bool = True) -> str | None:
+    def output(self, path: str | os.PathLike[str] | None, what: str, *, stream_ok: bool = True,
+               new_directory: bool = False) -> str | None:
         """Check an output name before any work; returns it (None for stdout: None or ``-``).
 
         Parameters
@@ -254,6 +263,8 @@ class RunFiles:
         stream_ok
             Whether an existing FIFO or character device (``/dev/null``, a pipe
             through ``/dev/fd/N``) may be written as a stream.
+        new_directory
+            The writer creates the file's directory when it is missing (``--write-top K DIR``).
 
         Raises
         ------
@@ -287,23 +298,27 @@ class RunFiles:
                     raise RmmsInputError(f"is {file_kind(st.st_mode)}, expected an output file name", source=source)
         else:
             parent = os.path.dirname(source) or "."
-            if not os.path.isdir(parent):
-                raise RmmsInputError("cannot write: the directory does not exist", source=source)
+            if not new_directory and not os.path.isdir(parent):
+                raise OutputError(source, "No such file or directory (the directory does not exist)")
         resolved = _resolved(source)
         ident = _ident(st) if st is not None and stat.S_ISREG(st.st_mode) else None
+        again = [o for o in self.outputs if o.path == source and o.what == what]  # a command checks first, its writer again
         for other in (*self.inputs, *self.outputs):
+            if other in again:
+                continue
             same = ident is not None and other.ident == ident
             if not same and st is None:
                 same = other.resolved == resolved
             if not same and ident is None and st is not None:
                 continue  # a stream (/dev/null) may be named twice
             if same:
-                role = "input" if other in self.inputs else "output"
-                if other.path == source:
-                    told = f"named twice ({other.what} and {what})" if role == "output" else f"an input of this run ({other.what})"
-                    raise RmmsInputError(f"is {told}; choose another output file", source=source)
-                raise RmmsInputError(f"is the same file as the {role} {other.path} ({other.what}); choose another output file", source=source)
-        self.outputs.append(_Known(source, what, ident, resolved))
+                if other in self.outputs:
+                    told = f"named twice ({other.what} and {what})" if other.path == source else f"the same file as the output {other.path} ({other.what})"
+                    raise RmmsInputError(f"the output file is {told}; choose another output file", source=source)
+                told = "an input" if other.path == source else f"the same file as the input {other.path}"
+                raise RmmsInputError(f"the output file is {told} of this run ({other.what}); choose another output file", source=source)
+        if not again:
+            self.outputs.append(_Known(source, what, ident, resolved))
         return source
 
 
@@ -311,7 +326,7 @@ class RunFiles:
 # Text written to files
 
 
-def file_text(text: object) -> str:
+def file_text(text: object, keep_newlines: bool = False) -> str:
     """Text that came from a user's file, made safe to write into a file rmms writes (YAML, HRDF, URDF, CSV, comments).
 
     The one escaping of every writer: control characters (C0 but also tab and
@@ -319,9 +334,10 @@ def file_text(text: object) -> str:
     and format characters (bidirectional overrides) become Python escapes
     (``\\x1b``, ``\\n``, ``\\u202e``), the same as :func:`rmms_cli.errors.printable`
     does for the terminal. What is left is printable text; each format's own
-    quoting (YAML, XML, CSV) is the writer's.
+    quoting (YAML, XML, CSV) is the writer's. ``keep_newlines``: text meant to
+    be several lines (a comment block) keeps its ``\\n``.
     """
-    return printable(text)
+    return printable(text, keep_newlines=keep_newlines)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -356,7 +372,7 @@ def atomic_output(path: str) -> Iterator[IO[bytes]]:
 
     Raises
     ------
-    RmmsInputError
+    OutputError
         When the file cannot be written (a full disk, ``ulimit -f``, no
         permission): ``path: cannot write: <reason>``.
     """
@@ -365,13 +381,13 @@ def atomic_output(path: str) -> Iterator[IO[bytes]]:
             with open(path, "wb") as fh:
                 yield fh
         except OSError as exc:
-            raise RmmsInputError(f"cannot write: {io_reason(exc)}", source=path) from None
+            raise OutputError(path, io_reason(exc)) from None
         return
     directory, name = os.path.split(path)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=".tmp", dir=directory or ".")
     except OSError as exc:
-        raise RmmsInputError(f"cannot write: {io_reason(exc)}", source=path) from None
+        raise OutputError(path, io_reason(exc)) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             yield fh
@@ -383,7 +399,48 @@ def atomic_output(path: str) -> Iterator[IO[bytes]]:
     except OSError as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
-        raise RmmsInputError(f"cannot write: {io_reason(exc)} (the earlier file, if any, is left as it was)", source=path) from None
+        raise OutputError(path, io_reason(exc), " (the earlier file, if any, is left as it was)") from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_path(path: str) -> Iterator[str]:
+    """:func:`atomic_output` for a writer that wants a file name (matplotlib's ``savefig``): a temporary name to write.
+
+    The temporary file is in the directory of ``path`` and has its extension
+    (so a writer that reads the format from the name sees the same one); it is
+    put in place with ``os.replace`` when the block ends, removed when the block
+    raises. An existing FIFO or character device is given as it is.
+
+    Raises
+    ------
+    OutputError
+        When the file cannot be written (a full disk, ``ulimit -f``, no permission).
+    """
+    if _is_stream(path):
+        try:
+            yield path
+        except OSError as exc:
+            raise OutputError(path, io_reason(exc)) from None
+        return
+    directory, name = os.path.split(path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=f".tmp{os.path.splitext(name)[1][:16]}", dir=directory or ".")
+        os.close(fd)
+    except OSError as exc:
+        raise OutputError(path, io_reason(exc)) from None
+    try:
+        yield tmp
+        if hasattr(os, "chmod"):
+            os.chmod(tmp, _new_mode(path))
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise OutputError(path, io_reason(exc), " (the earlier file, if any, is left as it was)") from None
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
@@ -542,8 +599,10 @@ __all__ = [
     "LOCKED_MESSAGE",
     "STDIO",
     "LockedOutput",
+    "OutputError",
     "RunFiles",
     "atomic_output",
+    "atomic_path",
     "file_kind",
     "file_text",
     "io_reason",
