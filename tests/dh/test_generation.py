@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.dh.generation import generate_dh
+from rmms_cli.dh.generation import REL_TOL, generate_dh
 from rmms_cli.dh.table import DHTable, dh_matrices, to_modified
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.kinematics.fk import fk
@@ -66,7 +66,11 @@ def assert_dh_matches_modular(asm: Assembly, rng: np.random.Generator, n_q: int 
     # every DH row is a real DH transform: |x_i . z_{i-1}| = 0 is built in, so check the form instead
     A = dh_matrices(dh.theta, dh.d, dh.a, dh.alpha)
     assert np.all(np.isfinite(A))
-    assert np.all(dh.a >= 0)
+    # a is the lines' distance: positive for skew and parallel lines; for lines that meet (to the
+    # tolerance) the signed distance left, below the tolerance (0 when they meet to rounding)
+    meet = np.isin(dh.cases, ("intersecting", "coincident"))
+    assert np.all(dh.a[~meet] >= 0)
+    assert np.all(np.abs(dh.a[meet]) < REL_TOL * scale)
     return dh
 
 
@@ -286,6 +290,49 @@ def test_tolerances_are_scale_aware(scale):
     np.testing.assert_allclose(dh.theta, ref.theta, atol=1e-12)
     np.testing.assert_allclose(dh.a, ref.a * scale, atol=1e-12 * scale)
     np.testing.assert_allclose(dh.d, ref.d * scale, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("dx,dy", [(1e-13, 0.0), (-3e-12, 0.0), (0.0, 2e-12), (-7e-12, 5e-12), (2e-11, -1e-11)])
+def test_axes_a_hair_apart_keep_their_offset_exactly(dx, dy):
+    """Axes closer than the tolerance are named meeting (intersecting or coincident), but the row
+    keeps their distance: DH FK equals the modular FK to rounding (1e-15 m on a 0.5 m arm), far
+    below the offset, where the tolerance (REL_TOL · size, 5e-11 m) as a length would cost 1e-11."""
+    e = math.hypot(dx, dy)
+    # a roll axis parallel to the previous roll axis, shifted (dx, dy): coincident to the tolerance
+    shifted_roll = revolute("sr", f"Trans({dx},{dy},0.04)", "Trans(0,0,0.04)")
+    # a pivot axis crossing the roll axis, shifted sideways (along the roll's x and y) by (dx, dy)
+    shifted_pivot = revolute("sp", f"Trans({dx},{dy},0.05) Rot(x,-90)", "Rot(x,90) Trans(0,0,0.05)")
+    rng = np.random.default_rng(15)
+    for asm, case in ((arm(ROLL, LINK, shifted_roll), "coincident"), (arm(ROLL, shifted_pivot), "intersecting")):
+        chain = asm.chain()
+        dh = assert_dh_matches_modular(asm, rng, tol=1e-15)
+        assert e < REL_TOL * chain.length_scale()
+        assert dh.cases[0] == case
+        if case == "coincident":
+            assert abs(dh.a[0]) == pytest.approx(e, rel=1e-3)  # the whole offset, along x_1
+        else:
+            assert abs(dh.a[0]) == pytest.approx(abs(dx), rel=1e-3, abs=1e-16)  # the offset off the pivot axis
+        Q = random_q_uniform(rng, chain.n_joints)
+        np.testing.assert_allclose(fk(dh, Q), modular_fk(chain, Q), rtol=0, atol=1e-15)
+
+
+def test_axes_just_outside_the_tolerance_are_skew_and_parallel():
+    """The tolerance is a case boundary, not a snap: at 2 · REL_TOL · size the same arms are skew and parallel."""
+    for first, make, case in (
+        (ROLL, lambda e: revolute("sp", f"Trans({e},0,0.05) Rot(x,-90)", "Rot(x,90) Trans(0,0,0.05)"), "skew"),
+        (ROLL, lambda e: revolute("sr", f"Trans({e},0,0.04)", "Trans(0,0,0.04)"), "parallel"),
+    ):
+        stages = (first, make(0.0)) if case == "skew" else (first, LINK, make(0.0))
+        scale = arm(*stages).chain().length_scale()
+        e = 2 * REL_TOL * scale
+        asm = arm(*stages[:-1], make(e))
+        dh = assert_dh_matches_modular(asm, np.random.default_rng(16), tol=1e-15)
+        assert dh.cases[0] == case
+        assert dh.a[0] == pytest.approx(e, rel=1e-3)
+
+
+def random_q_uniform(rng: np.random.Generator, n: int, k: int = 16) -> np.ndarray:
+    return rng.uniform(-math.pi, math.pi, (k, n))
 
 
 def PIVOT_SCALED(s: float) -> JointModule:

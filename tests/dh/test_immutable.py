@@ -34,7 +34,6 @@ from rmms_cli.kinematics.fk import dh_frames, fk, link_matrices
 from rmms_cli.kinematics.jacobian import geometric_jacobian
 from rmms_cli.modular.assembly import JointModule, LinkModule, ModularChain, modular_fk
 from rmms_cli.spatial import se3
-
 from tests.support import random_q
 
 REPO = Path(__file__).resolve().parents[2]

@@ -28,7 +28,6 @@ from rmms_cli.formats.urdf import parse_urdf
 from rmms_cli.ik.analytic.classify import classify, lockable_joints
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import modular_fk
-
 from tests.conftest import run_cli
 from tests.support import random_q
 
@@ -151,11 +150,9 @@ REFUSED_TO_PARSE = {
     "iris_description/robots/iris_simple.urdf": "expected finite numbers",
 }
 
-#: The DH FK agrees with the readers to 1e-12 (the modular FK always does), except for Baxter: its
-#: URDF writes π/2 as 1.57079632679, which leaves axes that pass ~1e-12 m apart; the DH generator
-#: takes them as meeting (within REL_TOL · arm size, :mod:`rmms_cli.dh.generation`), which costs
-#: 2.2e-12 at the hand.
-DH_TOL = {"baxter_description/urdf/baxter.urdf": 5e-12}
+#: Both FKs (modular and DH) agree with the readers to 1e-12, Baxter's included: its URDF writes π/2 as
+#: 1.57079632679, which leaves axes that pass ~1e-12 m apart; the DH rows carry that offset
+#: (:mod:`rmms_cli.dh.generation`) instead of rounding it to 0.
 TOL = 1e-12
 N_CONFIGS = 64
 
@@ -229,7 +226,7 @@ def test_arm_fk_equals_yourdfpy(file, base, tip, n):
     for k, q in enumerate(Q):
         T_ref = _reference_pose(robot, arm.joint_names, q, base, tip)
         np.testing.assert_allclose(T_modular[k], T_ref, rtol=0, atol=TOL)
-        np.testing.assert_allclose(T_dh[k], T_ref, rtol=0, atol=DH_TOL.get(file, TOL))
+        np.testing.assert_allclose(T_dh[k], T_ref, rtol=0, atol=TOL)
 
 
 @pytest.mark.parametrize("file,base,tip,n", ARMS, ids=_IDS)
@@ -255,7 +252,7 @@ def test_arm_fk_equals_pinocchio(file, base, tip, n):
         pin.framesForwardKinematics(model, data, config)
         T_ref = (data.oMf[base_id].inverse() * data.oMf[tip_id]).homogeneous
         np.testing.assert_allclose(T_modular[k], T_ref, rtol=0, atol=TOL)
-        np.testing.assert_allclose(T_dh[k], T_ref, rtol=0, atol=DH_TOL.get(file, TOL))
+        np.testing.assert_allclose(T_dh[k], T_ref, rtol=0, atol=TOL)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -7,12 +7,15 @@ lines (``_dh_step``):
 
 * **skew** lines: x_i lies on their common normal, a_i is its length (> 0),
   d_i the distance along z_{i-1} to its foot;
-* **intersecting** lines (a = 0): x_i = ±(z_{i-1} × z_i) through the
+* **intersecting** lines (a = 0, or the tiny signed distance of lines that
+  meet only to the tolerance): x_i = ±(z_{i-1} × z_i) through the
   intersection, with the sign that keeps x_i closest to x_{i-1} (|β_i| ≤ 90°);
 * **parallel** lines: the common normal is not unique. Like the paper we take
   d_i = 0 (the normal through the origin of frame i-1), so that the axial
   offset between the modules shows up once, in the next row's d;
-* **coincident** lines: a_i = d_i = 0 and x_i = x_{i-1} (β_i = 0), α_i = 0 or π.
+* **coincident** lines: a_i = d_i = 0 and x_i = x_{i-1} (β_i = 0), α_i = 0 or π;
+  lines that coincide only to the tolerance keep their offset: x_i along it, on
+  x_{i-1}'s side (|β_i| ≤ 90°), a_i the signed offset.
 
 β_i (the ``theta`` column) is the angle from x_{i-1} to x_i about z_{i-1} at
 q = 0, α_i the angle from z_{i-1} to z_i about x_i. Frame 0 lies on the first
@@ -25,7 +28,13 @@ paper's footnote 4: offsets along y, tool orientation) goes into the constant
 modular FK for every q.
 
 Classification tolerances are scale-aware: two lines closer than
-``rel_tol · (arm size)`` count as meeting. Nearly parallel lines are the one
+``rel_tol · (arm size)`` count as meeting. The tolerance decides the case (and so the
+frame's orientation, which stays clear of rounding noise), never a length: lines that pass
+a small distance e apart are "intersecting" (or "coincident") and their row keeps
+a = ±e, the signed length along the x_i the case chose, so the DH frames stay on the
+joint axes. Only lengths below ``_LENGTH_NOISE · (arm size)`` (rounding) are written as 0.
+For intersecting and coincident rows, a can therefore be a tiny negative number
+(|a| < rel_tol · size); skew and parallel rows have a > 0. Nearly parallel lines are the one
 ill-conditioned case of standard DH: an angle s apart and offset by r, their
 common normal lies about r/s away. They are treated as parallel (cost ≈ s·size)
 only when that is cheaper than the rounding at that distance (≈ 1e-15·r/s);
@@ -53,6 +62,9 @@ REL_TOL = 1e-10
 ANG_TOL = 1e-12
 #: Relative rounding error of a length computed through a few products (a few machine epsilons).
 _ROUNDING = 1e-15
+#: Lengths below this fraction of the arm's size are rounding noise of the frame products (about
+#: fifty roundings of the size) and written as 0; every longer length is kept as measured.
+_LENGTH_NOISE = 1e-14
 #: Supported arm sizes (sum of the module lengths, metres). Far outside, squared lengths under- or
 #: overflow and the scale-aware tolerances stop meaning anything; no real arm is there.
 ARM_SIZE_RANGE = (1e-100, 1e100)
@@ -109,28 +121,41 @@ def base_frame(point: FloatArray, direction: FloatArray) -> FloatArray:
     return F
 
 
-def _dh_parallel(p: FloatArray, u: FloatArray, tol_len: float, tiny: float) -> tuple[float, float, float, float, str]:
-    """Row for (nearly) parallel axes in frame i-1 coordinates: d = 0, a = distance, α = 0 or π."""
+def _dh_parallel(p: FloatArray, u: FloatArray, tol_len: float, noise: float) -> tuple[float, float, float, float, str]:
+    """Row for (nearly) parallel axes in frame i-1 coordinates: d = 0, a = distance, α = 0 or π.
+
+    Lines closer than ``tol_len`` are coincident: x_i = x_{i-1} (β = 0, a = 0) when they are
+    the same line to rounding (``noise``); otherwise x_i points along their offset, on the side
+    of x_{i-1} (|β| ≤ 90°), and a is the signed offset, so that z_i lies on the new axis.
+    """
     alpha = 0.0 if u[2] > 0 else math.pi
     radial = (p - (p[2] / u[2]) * u)[:2]  # the new axis where it crosses the plane z = 0
     dist = float(np.linalg.norm(radial))
-    if dist < tol_len:
+    if dist >= tol_len:
+        theta = math.atan2(radial[1], radial[0])
+        return _snap_angle(theta), 0.0, _snap_length(dist, noise), alpha, "parallel"
+    if dist < noise:
         return 0.0, 0.0, 0.0, alpha, "coincident"
-    theta = math.atan2(radial[1], radial[0])
-    return _snap_angle(theta), 0.0, _snap_length(dist, tiny), alpha, "parallel"
+    flip = radial[0] < 0 if abs(radial[0]) > 1e-12 * dist else radial[1] < 0
+    x = -radial if flip else radial
+    return _snap_angle(math.atan2(x[1], x[0])), 0.0, -dist if flip else dist, alpha, "coincident"
 
 
 def _dh_step(
     F: FloatArray, point: FloatArray, direction: FloatArray, tol_len: float, ang_tol: float, scale: float
 ) -> tuple[float, float, float, float, str]:
-    """DH row (θ, d, a, α, case) from frame i-1 (world_T_dh{i-1}) to the next joint's axis line."""
+    """DH row (θ, d, a, α, case) from frame i-1 (world_T_dh{i-1}) to the next joint's axis line.
+
+    ``tol_len`` decides the case only; a is the signed distance of the lines along the chosen
+    x_i in every case (below ``tol_len`` in magnitude for intersecting and coincident lines).
+    """
     R, O = F[:3, :3], F[:3, 3]
     p = R.T @ (point - O)
     u = _unit(R.T @ direction)
     s = math.hypot(u[0], u[1])
-    tiny = 1e-3 * tol_len
+    noise = _LENGTH_NOISE * scale
     if s < ang_tol:
-        return _dh_parallel(p, u, tol_len, tiny)
+        return _dh_parallel(p, u, tol_len, noise)
     n = np.array([-u[1], u[0], 0.0]) / s  # e_z × u, normalized
     signed = float(np.dot(n, p))
     b = u[2]
@@ -141,24 +166,27 @@ def _dh_step(
     if s * scale < _ROUNDING * abs(t):
         # Nearly parallel axes whose common normal lies very far away: rounding at that distance
         # (about 1e-15·|t|) would cost more than treating them as parallel (about s·scale).
-        return _dh_parallel(p, u, tol_len, tiny)
+        return _dh_parallel(p, u, tol_len, noise)
     if abs(signed) < tol_len:
-        case, a = "intersecting", 0.0
-        if abs(n[0]) > 1e-12:
-            x = n if n[0] > 0 else -n
-        else:
-            x = n if n[1] > 0 else -n
+        # the lines meet (to tol_len): x_i = ±(z_{i-1} × z_i), the sign closest to x_{i-1}
+        case = "intersecting"
+        flip = n[0] < 0 if abs(n[0]) > 1e-12 else not n[1] > 0
     else:
-        case, a = "skew", abs(signed)
-        x = n if signed > 0 else -n
+        case = "skew"
+        flip = signed < 0
+    x = -n if flip else n
+    a = -signed if flip else signed  # the lines' distance along x_i: > 0 for skew lines
     theta = math.atan2(x[1], x[0])
     y_rot = np.array([-x[1], x[0], 0.0])  # e_z × x
     alpha = math.atan2(-np.dot(u, y_rot), u[2])
-    return _snap_angle(theta), _snap_length(t, tiny), _snap_length(a, tiny), _snap_angle(alpha), case
+    return _snap_angle(theta), _snap_length(t, noise), _snap_length(a, noise), _snap_angle(alpha), case
 
 
-def _dh_last(F: FloatArray, world_T_tool: FloatArray, tol_len: float) -> tuple[float, float, float, float]:
-    """Last DH row (θ, d, a, α): frame N on z_{N-1}'s side, reaching the tool point."""
+def _dh_last(F: FloatArray, world_T_tool: FloatArray, tol_len: float, noise: float) -> tuple[float, float, float, float]:
+    """Last DH row (θ, d, a, α): frame N on z_{N-1}'s side, reaching the tool point.
+
+    Nothing is lost here: the constant tool transform takes whatever the row does not reach.
+    """
     R, O = F[:3, :3], F[:3, 3]
     local = R.T @ world_T_tool[:3, :3]
     p = R.T @ (world_T_tool[:3, 3] - O)
@@ -175,8 +203,7 @@ def _dh_last(F: FloatArray, world_T_tool: FloatArray, tol_len: float) -> tuple[f
     theta = _snap_angle(math.remainder(theta, 2 * math.pi))
     v = se3.rot("z", theta)[:3, :3].T @ local[:, 2]
     alpha = _snap_angle(math.atan2(-v[1], v[2])) if abs(v[0]) < 1e-9 else 0.0
-    tiny = 1e-3 * tol_len
-    return theta, _snap_length(float(p[2]), tiny), _snap_length(a, tiny), alpha
+    return theta, _snap_length(float(p[2]), noise), _snap_length(a, noise), alpha
 
 
 def generate_dh(
@@ -191,7 +218,8 @@ def generate_dh(
     name
         Name stored in the table.
     rel_tol
-        Two axes closer than ``rel_tol`` times the arm's size (metres) meet.
+        Two axes closer than ``rel_tol`` times the arm's size (metres) meet: the row's case is
+        "intersecting" or "coincident", and its a is their distance, signed (|a| < rel_tol · size).
     ang_tol
         Two axes whose directions differ by less than ``ang_tol`` radians are parallel. Axes
         further apart are also treated as parallel when their common normal is so far away
@@ -230,7 +258,7 @@ def generate_dh(
         rows.append((theta, d, a, alpha))
         cases.append(case)
         F = F @ dh_matrices(theta, d, a, alpha)
-    rows.append(_dh_last(F, world_T_tool, tol_len))
+    rows.append(_dh_last(F, world_T_tool, tol_len, _LENGTH_NOISE * scale))
     cases.append("tool")
     F = F @ dh_matrices(*rows[-1])
     columns = [frozen_array(col) for col in zip(*rows)]
