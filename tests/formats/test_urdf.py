@@ -12,13 +12,9 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.spatial import se3
-from rmms_cli.modular.assembly import JointModule, LinkModule, modular_fk
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.errors import RmmsInputError
-from rmms_cli.kinematics.fk import fk
 from rmms_cli.formats.load import load_assembly
-from rmms_cli.spatial.notation import parse_transform
 from rmms_cli.formats.urdf import (
     assembly_to_urdf,
     assembly_to_yaml,
@@ -28,7 +24,10 @@ from rmms_cli.formats.urdf import (
     rotation_z_to,
     transform_to_spec,
 )
-
+from rmms_cli.kinematics.fk import fk
+from rmms_cli.modular.assembly import JointModule, LinkModule, modular_fk
+from rmms_cli.spatial import se3
+from rmms_cli.spatial.notation import parse_transform
 from tests.conftest import CONFIGS, DATA, assembly_files, run_cli
 from tests.support import random_q
 
@@ -286,8 +285,8 @@ def test_yaml_writer_keeps_different_modules_with_one_name_apart():
     link_a = LinkModule(name="seg", L=se3.trans(0, 0, 0.1))
     link_b = LinkModule(name="seg", L=se3.trans(0, 0, 0.2))
     joint = JointModule(name="j", joint="revolute", Jo=np.eye(4), Ju=np.eye(4), limits=(-1.0, 1.0))
-    from rmms_cli.modular.assembly import Assembly, Stage
     from rmms_cli.formats.yaml_schema import parse_assembly
+    from rmms_cli.modular.assembly import Assembly, Stage
 
     asm = Assembly(name="dup", stages=(Stage(joint), Stage(link_a), Stage(joint, sigma=0.5), Stage(link_b)))
     data = yaml.safe_load(assembly_to_yaml(asm))
@@ -491,6 +490,56 @@ def test_xacro_content_is_refused_naming_its_line_and_what_was_found(body, ns, f
 def test_no_xacro_content_is_read(body, ns):
     robot = parse_urdf(_two_line_robot(body, ns), "arm.urdf")
     assert robot.links == ("a", "b")
+
+
+_XACRO_UNDECLARED = "(xacro markup, and the file does not even declare xmlns:xacro); this is a xacro file, not a URDF: expand it first, e.g. `xacro robot.urdf.xacro > robot.urdf`"
+
+
+@pytest.mark.parametrize(
+    "body,line,found",
+    [
+        ('<xacro:property name="l" value="0.1"/>', 3, "<xacro:property>"),
+        ('<xacro:if value="1">\n<link name="b"/></xacro:if>', 3, "<xacro:if>"),
+        ('<link name="b" xacro:targetNamespace="urn:x"/>', 3, "the attribute xacro:targetNamespace of <link>"),
+        ('<link name="b"><visual><geometry><xacro:box size="1 1 1"/></geometry></visual></link>', 3, "<xacro:box>"),
+        # xacro quoted in a comment first: the line is that of the markup, after it
+        ('<!-- <xacro:macro name="m"/>\n\n -->\n<xacro:arm prefix="left_"/>', 6, "<xacro:arm>"),
+        ('<link name="b"/>\n<link name="c" note="a > b"\n  xacro:x="1"/>', 4, "the attribute xacro:x of <link>"),
+    ],
+)
+def test_an_undeclared_xacro_prefix_is_named_as_xacro_on_its_line(body, line, found):
+    """Without xmlns:xacro the XML parser can only say "unbound prefix": the message names the xacro markup."""
+    raw = _two_line_robot(body, ns="")
+    with pytest.raises(RmmsInputError) as err:
+        parse_urdf(raw, "arm.urdf")
+    assert str(err.value) == f"arm.urdf: line {line}: found {found} {_XACRO_UNDECLARED}"
+
+
+def test_an_undeclared_xacro_prefix_is_one_line_and_exit_2_in_the_cli(tmp_path):
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(b'<robot name="r">\n<link name="a"/>\n<xacro:include filename="arm.xacro"/>\n</robot>')
+    for command in ("dh", "import-urdf"):
+        res = run_cli(command, path)
+        assert res.exit_code == 2, res
+        assert res.stderr.count("\n") == 1 and "Traceback" not in res.stderr, res.stderr
+        assert "line 3: found <xacro:include>" in res.stderr and "expand it first" in res.stderr
+        assert "unbound prefix" not in res.stderr
+
+
+@pytest.mark.parametrize(
+    "body,message",
+    [
+        ('<gz:plugin name="p"/>', "line 3: <gz:plugin> uses the namespace prefix 'gz:', which the file never declares"),
+        ('<link name="b" s:rate="30"/>', "line 3: the attribute s:rate of <link> uses the namespace prefix 's:'"),
+        # the declared prefix is fine, the undeclared one is named
+        ('<g:a xmlns:g="urn:g"/><hü:b/>', "line 3: <hü:b> uses the namespace prefix 'hü:'"),
+    ],
+)
+def test_another_undeclared_prefix_is_named(body, message):
+    with pytest.raises(RmmsInputError) as err:
+        parse_urdf(_two_line_robot(body, ns=""), "arm.urdf")
+    assert str(err.value).startswith(f"arm.urdf: {message}")
+    assert "xacro" not in str(err.value)
 
 
 _XML_TEXT = st.text(st.characters(exclude_categories=("Cs", "Cc", "Co", "Cn")), max_size=20)

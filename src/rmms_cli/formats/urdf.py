@@ -326,6 +326,64 @@ def _parse_inertial(link: ET.Element, source: str) -> Inertial | str | None:
         return f"its <inertial> is not a body: {exc.message}"
 
 
+#: What an undeclared prefix is looked for outside of: comments, CDATA sections, processing instructions.
+_NOT_MARKUP = re.compile(r"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>", re.DOTALL)
+#: A start or end tag with its attributes (quoted values may hold ``>``).
+_TAG = re.compile(r"</?([^\s/>!?]+)((?:\s+[^\s=/>]+\s*=\s*(?:\"[^\"]*\"|'[^']*'))*)\s*/?>")
+_ATTRIBUTE = re.compile(r"([^\s=/>]+)\s*=\s*(?:\"[^\"]*\"|'[^']*')")
+_DECLARED = re.compile(r"\bxmlns:([^\s=/>]+)\s*=")
+
+
+def _blanked(text: str) -> str:
+    """``text`` with comments, CDATA and processing instructions blanked (newlines kept, so lines still count)."""
+    return _NOT_MARKUP.sub(lambda m: re.sub(r"[^\n]", " ", m.group()), text)
+
+
+def check_undeclared_prefix(text: str, source: str) -> None:
+    """Refuse a document whose element or attribute name uses a namespace prefix it never declares.
+
+    XML cannot read ``<xacro:property>`` without ``xmlns:xacro="..."``: a xacro file whose
+    declaration was dropped. This names it as xacro (with the hint to expand it), and any other
+    undeclared prefix by name, instead of the XML parser's "unbound prefix".
+
+    Parameters
+    ----------
+    text
+        The decoded document.
+    source
+        File name for the message.
+
+    Raises
+    ------
+    RmmsInputError
+        At the first name (in document order) whose prefix no ``xmlns:prefix`` declares,
+        with its line. Returns when there is none (the caller keeps the parser's message).
+    """
+    text = _blanked(text)
+    declared = {"xml", "xmlns", *_DECLARED.findall(text)}
+    for tag in _TAG.finditer(text):
+        names = [(tag.group(1), "element")] + [(a.group(1), "attribute") for a in _ATTRIBUTE.finditer(tag.group(2))]
+        for name, kind in names:
+            prefix, colon, _ = name.partition(":")
+            if not colon or prefix in declared:
+                continue
+            line = text.count("\n", 0, tag.start()) + 1
+            shown_tag = quote(tag.group(1), 60)[1:-1]
+            where = f"<{shown_tag}>" if kind == "element" else f"the attribute {quote(name, 60)[1:-1]} of <{shown_tag}>"
+            if prefix == "xacro":
+                raise RmmsInputError(
+                    f"line {line}: found {where} (xacro markup, and the file does not even declare xmlns:xacro); "
+                    f"this is a xacro file, not a URDF: expand it first, e.g. `{_XACRO_HINT}`",
+                    source=source,
+                )
+            shown = quote(prefix, 40)[1:-1]
+            raise RmmsInputError(
+                f"line {line}: {where} uses the namespace prefix '{shown}:', which the file never declares "
+                f"(xmlns:{shown}=\"...\"); a URDF's own elements have no prefix",
+                source=source,
+            )
+
+
 def parse_urdf(raw: bytes, source: str) -> UrdfRobot:
     """Parse URDF text into its kinematic tree, safely.
 
@@ -339,12 +397,19 @@ def parse_urdf(raw: bytes, source: str) -> UrdfRobot:
     Raises
     ------
     RmmsInputError
-        For refused content (xacro, see :func:`check_xacro_element`; DTDs and
+        For refused content (xacro, see :func:`check_xacro_element` and
+        :func:`check_undeclared_prefix`; DTDs and
         entities, see :mod:`rmms_cli.formats.xml_reader`), malformed XML
         (with line and column), a root element other than ``<robot>``,
         duplicate names, joints naming unknown links, and links with two parents.
     """
-    root = parse_untrusted_xml(raw, source, "URDF", check_element=check_xacro_element)
+    decoded: list[str] = []
+    try:
+        root = parse_untrusted_xml(raw, source, "URDF", check_text=decoded.append, check_element=check_xacro_element)
+    except RmmsInputError as exc:
+        if "unbound prefix" in exc.message and decoded:  # expat's words for a prefix without xmlns:prefix
+            check_undeclared_prefix(decoded[0], source)
+        raise
     if root.tag != "robot":
         raise RmmsInputError(f"the root element is <{quote(root.tag)[1:-1]}>, expected <robot>", source=source)
     links: list[str] = []
@@ -1008,5 +1073,6 @@ __all__ = [
     "transform_to_spec",
     "assembly_to_yaml",
     "assembly_to_urdf",
+    "check_undeclared_prefix",
     "check_xacro_element",
 ]
