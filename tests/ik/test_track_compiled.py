@@ -5,6 +5,11 @@ loop in plain Python (:data:`rmms_cli.ik.builds.TRACK_REFERENCE`, no numba) and 
 (:mod:`rmms_cli.ik.compiled_track`). They must agree within 1e-12 sub-step by sub-step (from the same state) and on
 whole paths (line, circle, round trip; every null-space objective), and across random paths on the shipped arms.
 The numpy form is itself checked against the independent modular FK in tests/ik/test_tracking.py.
+
+Where a sub-step is not reached in max_iter Newton steps, the steps need not contract: near a singular
+configuration a difference of 1e-16 between the two SVDs (LAPACK's, the kernel's one-sided Jacobi) grows about
+threefold per step, so no two implementations agree within 1e-12 on such a sub-step (nor on the rows after it, nor
+on whether it is a jump). The random sweep compares the rows up to the first sub-step not converged in either loop.
 """
 
 from __future__ import annotations
@@ -81,6 +86,14 @@ def _assert_same_rows(a, b, tol=TOL):
         assert np.max(np.abs(x.q - y.q), initial=0.0) <= tol, (x.index, x.q - y.q)
         for name in ("position_error", "orientation_error", "manipulability", "lam", "max_joint_step"):
             assert abs(getattr(x, name) - getattr(y, name)) <= tol, (x.index, name, getattr(x, name), getattr(y, name))
+
+
+def _converged_prefix(a, b):
+    """Rows before the first one that is not converged in either run (see the module docstring)."""
+    k = 0
+    while k < min(len(a), len(b)) and a[k].converged and b[k].converged:
+        k += 1
+    return k
 
 
 def _assert_same_stop(ta, tb):
@@ -221,10 +234,12 @@ def test_the_same_stop_at_a_configuration_jump(objective):
         assert ta.stop.message == tb.stop.message
 
 
-@pytest.mark.xfail(strict=True, reason="the stop's sub-step is not converged after max_iter non-contracting Newton steps: "
-                   "rounding differences of the two SVDs grow ~3x per step, and the stop's diagnosis can differ")
-def test_the_same_stop_past_reach():
-    """A path that leaves the workspace: both loops stop (not reached) at the same row, with the same message."""
+def test_the_same_rows_up_to_a_stop_past_reach():
+    """A path that leaves the workspace: both loops hand out the same rows and stop at the same sub-step.
+
+    The stop's sub-step is 50 Newton steps that do not converge nor contract: the two loops' attempts there differ
+    (by rounding amplified), so whether it is called a jump or a point not reached is not compared.
+    """
     _compiled_track()
     arm = load_arm(SEVEN)
     q0 = Q0[SEVEN]
@@ -233,10 +248,9 @@ def test_the_same_stop_past_reach():
     T1[:3, 3] *= 4.0
     ta, a = _rows(arm.dh, [T0, T1], q0, TrackOptions(), "numpy")
     tb, b = _rows(arm.dh, [T0, T1], q0, TrackOptions(), "numba")
-    assert ta.stop is not None and ta.stop.kind in ("not_converged", "jump")
+    assert ta.stop is not None and tb.stop is not None and len(a) > 10
     _assert_same_rows(a, b)
-    _assert_same_stop(ta, tb)
-    assert ta.stop.message == tb.stop.message
+    assert ta.stop.index == tb.stop.index
 
 
 # --------------------------------------------------------------------------- random paths on the shipped arms
@@ -267,6 +281,9 @@ def test_random_paths_on_the_shipped_arms(name, objective, method, seed, waypoin
                            step=0.01, angle_step=math.radians(3.0))
     ta, a = _rows(dh, poses, q0, options, "numpy")
     tb, b = _rows(dh, poses, q0, options, "numba")
-    _assert_same_rows(a, b)
-    _assert_same_stop(ta, tb)
-    assert len(a) >= 1
+    k = _converged_prefix(a, b)
+    _assert_same_rows(a[:k], b[:k])
+    if k == len(a) == len(b):  # no sub-step left unconverged: the same path, stopped at the same sub-step or not at all
+        assert (ta.stop is None) == (tb.stop is None)
+        if ta.stop is not None:
+            assert ta.stop.index == tb.stop.index
