@@ -9,6 +9,7 @@ import numpy as np
 
 from rmms_cli.cli.common import (
     UserError,
+    check_picture_output,
     config_options,
     console,
     echo_json,
@@ -17,6 +18,7 @@ from rmms_cli.cli.common import (
     report_written,
     text_block,
     user_errors,
+    write_picture,
 )
 
 
@@ -31,6 +33,7 @@ def _check_common(lambda0: float | None, mu: float | None, plot_path: str | None
     for flag, problem in (("--lambda0", None if lambda0 is None else lambda0_problem(lambda0)), ("--mu", None if mu is None else mu_problem(mu))):
         if problem is not None:
             raise UserError(f"{flag}: {problem}")
+    check_picture_output(plot_path, "--plot")  # the name, before any work
     if plot_path is not None:
         try:
             import matplotlib  # noqa: F401
@@ -38,12 +41,13 @@ def _check_common(lambda0: float | None, mu: float | None, plot_path: str | None
             raise UserError("--plot needs matplotlib, which is not installed: pip install matplotlib (or, from a clone of rmms: pip install '.[plot]')") from None
 
 
-def _load(config: str, urdf_base: str | None, urdf_tip: str | None, mu: float | None):  # noqa: ANN202
+def _load(config: str, urdf_base: str | None, urdf_tip: str | None, mu: float | None, plot_path: str | None):  # noqa: ANN202
     import dataclasses
 
     from rmms_cli.experiments.singularity import parse_experiment
 
     arm = load_arm(config, urdf_base, urdf_tip)
+    check_picture_output(plot_path, "--plot")  # again, now that the config and its catalog are known: not one of them
     spec = parse_experiment(arm.assembly.metadata.get("experiment"), arm.dh, config)
     if mu is not None:
         spec = dataclasses.replace(spec, mu=mu)
@@ -79,7 +83,7 @@ def singularity(config: str, plot_path: str | None, lambda0: float | None, mu: f
     from rmms_cli.experiments.singularity import table1_runs
 
     _check_common(lambda0, mu, plot_path)
-    arm, spec = _load(config, urdf_base, urdf_tip, mu)
+    arm, spec = _load(config, urdf_base, urdf_tip, mu, plot_path)
     runs = table1_runs(arm.dh, spec, lambda0)
     if plot_path is not None:
         _plot({f"{m}, {_fraction_label(run)}": r for run in runs for m, r in run["methods"].items()}, plot_path, arm.assembly.name, "path point")
@@ -145,7 +149,7 @@ def roundtrip(config: str, plot_path: str | None, lambda0: float | None, mu: flo
     from rmms_cli.experiments.singularity import roundtrip_experiment
 
     _check_common(lambda0, mu, plot_path)
-    arm, spec = _load(config, urdf_base, urdf_tip, mu)
+    arm, spec = _load(config, urdf_base, urdf_tip, mu, plot_path)
     result = roundtrip_experiment(arm.dh, spec, lambda0)
     if plot_path is not None:
         _plot(result["methods"], plot_path, arm.assembly.name, "path point (out and back)")
@@ -171,7 +175,5 @@ def _plot(results: dict, path: str, name: str, xlabel: str) -> None:
     from rmms_cli.plotting.figures import plain_text, render_series
 
     series = {f"{m} (ω_f = {r['omega_end']:.2e})": np.maximum(r["omega"], 1e-300) for m, r in results.items()}
-    try:
-        render_series(series, path, title=f"{plain_text(name)}: manipulability along the path", ylabel="ω (scaled arm)", xlabel=xlabel)
-    except (OSError, ValueError) as exc:
-        raise UserError(f"--plot: cannot write {path}: {exc}") from None
+    write_picture(path, "--plot", lambda tmp: render_series(series, tmp, title=f"{plain_text(name)}: manipulability along the path",
+                                                            ylabel="ω (scaled arm)", xlabel=xlabel))

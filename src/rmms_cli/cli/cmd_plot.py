@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import os
 import re
 import sys
 
@@ -11,6 +10,7 @@ import click
 
 from rmms_cli.cli.common import (
     UserError,
+    check_picture_output,
     config_options,
     joint_values_option,
     limit_violations,
@@ -19,12 +19,12 @@ from rmms_cli.cli.common import (
     report_written,
     user_errors,
     warn,
+    write_picture,
 )
 
 #: Largest --workspace cloud (points).
 MAX_WORKSPACE = 200_000
 _SIZE = re.compile(r"\s*(\d+)\s*[xX]\s*(\d+)\s*\Z")
-_FORMATS = {".png", ".svg", ".pdf"}
 
 
 def _parse_size(text: str) -> tuple[int, int]:
@@ -74,12 +74,8 @@ def plot(
     to_stdout = output == "-"
     if to_stdout and sys.stdout.isatty():
         raise UserError("-o -: stdout is a terminal, not a place for a PNG; redirect it (> arm.png) or give a file name")
-    suffix = ".png" if to_stdout else os.path.splitext(output)[1].lower()
-    if suffix not in _FORMATS:
-        raise UserError(f"-o/--output {output}: unknown picture format {suffix or '(none)'!r}; use .png, .svg or .pdf")
-    directory = os.path.dirname(os.path.abspath(output))
-    if not to_stdout and not os.path.isdir(directory):
-        raise UserError(f"-o/--output {output}: directory {directory} does not exist")
+    if not to_stdout:
+        check_picture_output(output, "-o/--output")  # the format and the directory, before the arm is loaded
     size = _parse_size(size_text)
     view = (22.0, -58.0)
     if view_text is not None:
@@ -89,14 +85,20 @@ def plot(
     q = joint_values_option(arm, q_text, "--q", rad)
     for line in limit_violations(arm, q):
         warn(line)
-    target = io.BytesIO() if to_stdout else output
+    if not to_stdout:
+        check_picture_output(output, "-o/--output")  # again, now that the config and its catalog are known: not one of them
     try:
-        render_arm(arm.assembly, arm.dh, q, target, frames=frames, workspace=workspace, size_px=size, view=view, seed=seed)  # type: ignore[arg-type]  # matplotlib writes a PNG to a file object
+        if to_stdout:
+            target = io.BytesIO()
+            render_arm(arm.assembly, arm.dh, q, target, frames=frames, workspace=workspace, size_px=size, view=view, seed=seed)  # type: ignore[arg-type]  # matplotlib writes a PNG to a file object
+        else:
+            write_picture(output, "-o/--output", lambda name: render_arm(arm.assembly, arm.dh, q, name, frames=frames, workspace=workspace,
+                                                                         size_px=size, view=view, seed=seed))
     except MatplotlibMissing as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:
         raise UserError(f"-o/--output {output}: cannot write the picture: {exc.strerror or exc}") from None
-    if isinstance(target, io.BytesIO):
+    if to_stdout:
         sys.stdout.buffer.write(target.getvalue())
         sys.stdout.buffer.flush()
         return
