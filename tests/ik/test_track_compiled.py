@@ -217,21 +217,57 @@ def test_the_compiled_loop_crosses_its_pieces():
     _assert_same_rows(a, b)
 
 
-@pytest.mark.parametrize("objective", ["none", "limits"])
-def test_the_same_stop_at_a_configuration_jump(objective):
-    """Through the wrist singularity of rmms_6dof both loops stop at the same sub-step with the same message."""
-    _compiled_track()
+# The wrist singularity of rmms_6dof (as in tests/ik/test_tracking.py): the exact inverse kinematics turns joints 4
+# and 6 by more than 10° per 5 mm sub-step near q5 = 0.
+WRIST_Q0 = np.radians([0, 30, 60, 20, 8, 0])
+WRIST_Q1 = np.radians([0, 40, 50, 20, -8, 0])
+WRIST_RUNS = {
+    "pinv": dict(method="pinv"),  # a configuration jump
+    "pinv_two_steps": dict(method="pinv", max_iter=2, eps=1e-5),  # a jump, after sub-steps not converged
+    "sr_damped": dict(method="sr", max_iter=2, eps=1e-5, damping=1e-3),  # lags behind near the singularity, no jump
+}
+
+
+def _wrist(run):
     arm = load_arm(SIX)
-    q0 = np.radians([0.0, 30.0, 60.0, 0.0, 8.0, 0.0])  # near wrist-flip: θ5 small
-    T0 = fk(arm.dh, q0)
-    T1 = fk(arm.dh, np.radians([0.0, 30.0, 60.0, 0.0, -8.0, 0.0]))
-    options = TrackOptions(null_space=objective, max_joint_step=math.radians(2.0))
-    ta, a = _rows(arm.dh, [T0, T1], q0, options, "numpy")
-    tb, b = _rows(arm.dh, [T0, T1], q0, options, "numba")
+    poses = [fk(arm.dh, WRIST_Q0), fk(arm.dh, WRIST_Q1)]
+    return arm, poses, TrackOptions(ik=IKOptions(**WRIST_RUNS[run]))
+
+
+@pytest.mark.parametrize("run", sorted(WRIST_RUNS))
+def test_the_same_rows_and_stop_through_a_wrist_singularity(run):
+    """Both loops give the same rows and the same stop (kind, index, joints, message) at a configuration jump."""
+    _compiled_track()
+    arm, poses, options = _wrist(run)
+    ta, a = _rows(arm.dh, poses, WRIST_Q0, options, "numpy")
+    tb, b = _rows(arm.dh, poses, WRIST_Q0, options, "numba")
+    assert tb.engine == "numba"
     _assert_same_rows(a, b)
     _assert_same_stop(ta, tb)
-    if ta.stop is not None:
-        assert ta.stop.message == tb.stop.message
+    if run == "sr_damped":
+        assert ta.stop is None and not all(r.converged for r in a)  # rows not converged, and still the same
+    else:
+        assert ta.stop.kind == "jump" and ta.stop.message == tb.stop.message
+
+
+def test_reference_kernel_block_stops_at_the_jump_as_numpy_does():
+    """TRACK_REFERENCE.track_block (the kernel's stop rules, plain Python) = Tracker.numpy_block on a whole segment."""
+    arm, poses, options = _wrist("pinv")
+    tracker = Tracker(arm.dh, [], WRIST_Q0, options)
+    targets = np.array(_targets(poses, options))
+    n = arm.dh.n_joints
+    # start on the path, as the loop does after its first waypoint
+    q_start = tracker._first(poses[0]).q
+    out, count, stop = tracker.numpy_block(targets, np.zeros(len(targets), dtype=bool), q_start, math.nan)
+    arm_lists = list(builds.packed_for(arm.dh, options.ik.task).lists)
+    arm_lists[3] = False
+    rows = [[0.0] * (n + N_ROW) for _ in targets]
+    got = builds.TRACK_REFERENCE.track_block([T.ravel().tolist() for T in targets], [0.0] * len(targets),
+                                             q_start.tolist(), math.nan, tuple(arm_lists),
+                                             builds.pack_track_options(options, tracker.objective),
+                                             tracker.bound.tolist(), rows)
+    assert stop != STOP_NONE and got == (count, stop)
+    assert np.max(np.abs(np.array(rows[: count + 1]) - out[: count + 1])) <= TOL  # the jump's row too
 
 
 def test_the_same_rows_up_to_a_stop_past_reach():
