@@ -107,6 +107,8 @@ class Arm:
         *,
         method: str = "auto",
         fix: tuple[int, float] | None = None,
+        payload: Any = None,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
         **options: Any,
     ) -> IKResult | list[IKResult]:
         """Inverse kinematics, with the command line's method choice and defaults.
@@ -124,6 +126,14 @@ class Arm:
             ``"pinv"``.
         fix
             ``(joint, value)``: lock joint (0-based) at value (rad / m); a 7-joint arm's closed form.
+        payload
+            A body held at the tool, as for :meth:`torque` (``0.0``: the arm's own weight only); None: no
+            torque check. With it every result has ``tau`` and ``load``, and a solution over an effort
+            limit is not converged: the numeric methods go on with their other restarts, the closed
+            form with its other solutions inside the limits (nearest to q0 first), and when every one
+            is over a limit the result is the least loaded, not converged, its ``message`` saying so.
+        gravity
+            (3,) m/s² in the world frame, for the payload check.
         **options
             Fields of :class:`rmms_cli.ik.IKOptions` (``eps``, ``max_iter``, ``task``, ``restarts``, ...):
             they belong to the numeric methods, so with ``method="auto"`` they choose ``"sr"``.
@@ -136,9 +146,10 @@ class Arm:
         Raises
         ------
         RmmsInputError
-            An unknown method or option, or ``method="analytic"`` on an arm without a closed form.
+            An unknown method or option, ``method="analytic"`` on an arm without a closed form, or with a
+            payload a module without a mass (see :meth:`link_inertials`), a payload or gravity that is not one.
         """
-        from rmms_cli.arm.solve import analytic_result, choose_method
+        from rmms_cli.arm.solve import EffortCheck, analytic_result, analytic_with_effort, choose_method, with_effort
 
         if method not in IK_METHODS:
             raise RmmsInputError(f"expected one of {', '.join(IK_METHODS)}, got {method!r}", source="method")
@@ -147,24 +158,31 @@ class Arm:
         task = options.get("task", "full")
         numeric = [f"--{k.replace('_', '-')}" for k in options if k != "task"]
         chosen, _ = choose_method(self, method, task if isinstance(task, str) else "custom", numeric, fix, False)
+        check = None if payload is None else EffortCheck(self, payload, gravity)
+        from rmms_cli.ik.options import check_targets
+
+        start = None if q0 is None else np.asarray(q0, dtype=float)
         if chosen == "analytic":
             solver = self.analytic_solver(fix)
-            from rmms_cli.ik.options import check_targets
-
             targets = check_targets(T)
-            start = None if q0 is None else np.asarray(q0, dtype=float)
+
+            def answers(sol: Any, q_ref: Any) -> list[IKResult]:
+                if check is not None:
+                    return analytic_with_effort(self, solver, sol, q_ref, check)
+                return [analytic_result(self, solver, sol, b, q_ref) for b in range(len(sol.offsets) - 1)]
+
             if start is not None and start.ndim == 2:
-                results = [analytic_result(self, solver, solver.solve(targets[b:b + 1], start[b]), 0, start[b]) for b in range(len(targets))]
+                results = [answers(solver.solve(targets[b:b + 1], start[b]), start[b])[0] for b in range(len(targets))]
             else:
-                sol = solver.solve(targets, start)
-                results = [analytic_result(self, solver, sol, b, start) for b in range(len(targets))]
+                results = answers(solver.solve(targets, start), start)
             return results[0] if one else results
         from rmms_cli.ik import solve, solve_batch
 
         opts = IKOptions(method=chosen, **options)
-        if one:
-            return solve(self.dh, T, q0, opts)
-        return solve_batch(self.dh, T, q0, opts)
+        results = [solve(self.dh, T, start, opts)] if one else solve_batch(self.dh, T, start, opts)
+        if check is not None:
+            results = with_effort(self, check_targets(T), start, opts, results, check)
+        return results[0] if one else results
 
     def ik_all(self, world_T_target: ArrayLike, q0: ArrayLike | None = None, *, fix: tuple[int, float] | None = None) -> list[IKResult]:
         """Every closed-form solution inside the joint limits, nearest to q0 (home when None) first.

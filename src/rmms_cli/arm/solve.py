@@ -28,8 +28,11 @@ from rmms_cli.errors import RmmsInputError
 from rmms_cli.typing import FloatArray
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from rmms_cli.arm.model import Arm
     from rmms_cli.dh.table import DHTable
+    from rmms_cli.ik.options import IKResult
 
 #: Options of the Newton iteration only; with one of them ``auto`` means ``sr``.
 NUMERIC_OPTIONS = ("--eps", "--max-iter", "--mu", "--lambda0", "--damping", "--restarts", "--seed", "--trace")
@@ -38,7 +41,8 @@ NUMERIC_OPTIONS = ("--eps", "--max-iter", "--mu", "--lambda0", "--damping", "--r
 NUMBA_MIN_TARGETS = 1000
 
 
-def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fix, want_all: bool):
+def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fix: tuple[int, float] | None,
+                  want_all: bool) -> tuple[str, Any]:
     """The method to run (``"analytic"``, ``"sr"`` or ``"pinv"``) and the analytic solver (or None).
 
     :func:`closed_form_choice` for the arm's DH table, its messages naming the arm.
@@ -52,7 +56,8 @@ def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fi
 
 
 def closed_form_choice(dh: DHTable, method: str, task: str, numeric_given: list[str] | tuple[str, ...] = (),
-                       fix: tuple[int, float] | None = None, want_all: bool = False, name: str | None = None):
+                       fix: tuple[int, float] | None = None, want_all: bool = False, name: str | None = None,
+                       ) -> tuple[str, Any]:
     """The method choice (see the module docstring) for a DH table.
 
     Parameters
@@ -127,7 +132,7 @@ def batch_backend(rows: int | None) -> str:
     return "numpy" if rows is not None and rows <= NUMBA_MIN_TARGETS else "auto"
 
 
-def analytic_result(arm: Arm, solver: Any, sol: Any, b: int, q0: FloatArray | None):  # -> IKResult
+def analytic_result(arm: Arm, solver: Any, sol: Any, b: int, q0: FloatArray | None) -> IKResult:
     """The IKResult of target b of a Solutions: the solution in the limits closest to q0, else the best attempt."""
     from rmms_cli.ik import IKResult
 
@@ -166,8 +171,11 @@ def analytic_result(arm: Arm, solver: Any, sol: Any, b: int, q0: FloatArray | No
     )
 
 
-def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray) -> list[dict]:
-    """Every exact solution of target b, inside the limits and outside, sorted by distance from q0 (SI)."""
+def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, check: EffortCheck | None = None) -> list[dict]:
+    """Every exact solution of target b, inside the limits and outside, sorted by distance from q0 (SI).
+
+    With a payload check each also has ``tau``, ``load`` (``None`` for a joint without a limit) and ``within_effort``.
+    """
     rows = []
     for qs, ps, rs, off, inside in (
         (sol.q, sol.position_error, sol.orientation_error, sol.offsets, True),
@@ -177,16 +185,26 @@ def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray) ->
             rows.append({"q": qs[k], "position_error": float(ps[k]), "orientation_error": float(rs[k]), "in_limits": inside})
     ref = np.zeros(len(scale)) if q0 is None else np.asarray(q0, dtype=float)
     rows.sort(key=lambda r: float(np.sum(((r["q"] - ref) / scale) ** 2)))
+    if check is not None and rows:
+        tau, load, ok = check.torques(np.array([r["q"] for r in rows], dtype=float))
+        for r, t, lo, fine in zip(rows, tau, load, ok):
+            r["tau"] = [float(v) + 0.0 for v in t]
+            r["load"] = [float(v) + 0.0 if np.isfinite(v) else None for v in lo]
+            r["within_effort"] = bool(fine)
     for r in rows:
         r["q"] = [float(v) + 0.0 for v in r["q"]]
     return rows
 
 
-def all_json(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray) -> dict:
-    """The ``--all --json`` object of target b."""
+def all_json(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, check: EffortCheck | None = None) -> dict:
+    """The ``--all --json`` object of target b; with a payload check converged means a solution inside the limits and within effort."""
+    solutions = all_solutions(sol, b, q0, scale, check)
+    converged = bool(sol.offsets[b + 1] > sol.offsets[b])
+    if check is not None:
+        converged = any(r["in_limits"] and r["within_effort"] for r in solutions)
     obj = {
-        "converged": bool(sol.offsets[b + 1] > sol.offsets[b]),
-        "solutions": all_solutions(sol, b, q0, scale),
+        "converged": converged,
+        "solutions": solutions,
         "method": "analytic",
         "family": sol.family,
     }
@@ -221,7 +239,8 @@ def nearest_solutions(dh: DHTable, sol: Any) -> tuple[FloatArray, np.ndarray, Fl
     return q, found, omega
 
 
-def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, options: Any = None, rows: int | None = None):
+def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, options: Any = None, rows: int | None = None,
+                check: EffortCheck | None = None) -> Callable[[FloatArray], list]:
     """``solve_chunk`` of a batch run (:func:`rmms_cli.batch.jobs.run_ik_targets`): (B, 4, 4) SI targets -> B results.
 
     Parameters
@@ -238,6 +257,9 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
         The :class:`~rmms_cli.ik.IKOptions` of the numeric method (solver None).
     rows
         The number of targets when known to be few (:func:`batch_backend`).
+    check
+        A payload check (:class:`EffortCheck`): results over an effort limit do not count
+        (:func:`with_effort`, :func:`analytic_with_effort`), and each has ``tau`` and ``load``.
 
     Returns
     -------
@@ -251,7 +273,8 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
         backend = batch_backend(rows)
 
         def numeric(world_T_targets: FloatArray) -> list:
-            return solve_batch(arm.dh, world_T_targets, q0, options, backend=backend, screened=True)
+            results = solve_batch(arm.dh, world_T_targets, q0, options, backend=backend, screened=True)
+            return results if check is None else with_effort(arm, world_T_targets, q0, options, results, check, backend)
 
         return numeric
     from rmms_cli.ik import result_to_json
@@ -262,7 +285,9 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
         sol = solver.solve(world_T_targets, q0, screened=True)
         B = world_T_targets.shape[0]
         if want_all:
-            return [all_json(sol, b, q0, scale) for b in range(B)]
+            return [all_json(sol, b, q0, scale, check) for b in range(B)]
+        if check is not None:
+            return analytic_with_effort(arm, solver, sol, q0, check)
         q, found, omega = nearest_solutions(arm.dh, sol)
         out = []
         for b in range(B):
@@ -287,3 +312,174 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
         return out
 
     return chunk
+
+
+# ---------------------------------------------------------------------------------------------- payloads and effort limits
+
+
+class EffortCheck:
+    """The torques of IK solutions against the joints' effort limits: the arm holding a payload (issue 22).
+
+    A solution is *within effort* when every joint's |τ| is at most its effort limit (a joint without a
+    limit always is), τ being the gravity torque of :meth:`rmms_cli.arm.Arm.torque` with the payload.
+
+    Parameters
+    ----------
+    arm
+        The arm; every module after the first joint needs a mass.
+    payload
+        As for :meth:`rmms_cli.arm.Arm.torque`: a mass in kg at the tool point, ``(mass, com)`` with the
+        CoM (3,) m in the tool frame, or an :class:`~rmms_cli.dynamics.inertial.Inertial`.
+    gravity
+        (3,) m/s² in the world frame.
+
+    Raises
+    ------
+    RmmsInputError
+        A module without a mass (naming it), a payload or gravity that is not one.
+    """
+
+    def __init__(self, arm: Arm, payload: Any = 0.0, gravity: Any = (0.0, 0.0, -9.81)):
+        from rmms_cli.arm.model import _payload_body
+
+        body = _payload_body(payload)
+        arm.torque(np.zeros(arm.n), payload=body, gravity=gravity)  # every input checked once, here
+        self.arm = arm
+        self.payload = body
+        self.gravity = np.asarray(gravity, dtype=float)
+
+    def torques(self, Q: FloatArray) -> tuple[FloatArray, FloatArray, np.ndarray]:
+        """τ (B, N) N·m or N, load (B, N) (NaN: no limit) and within effort (B,) at the configurations Q (B, N)."""
+        tau = self.arm.torque(Q, payload=self.payload, gravity=self.gravity)
+        return tau, self.arm.load(tau), np.atleast_1d(self.arm.within_effort(tau))
+
+
+def _peak(load: FloatArray) -> FloatArray:
+    """The largest load of each row (B, N) -> (B,), a joint without a limit counting as 0."""
+    return np.max(np.where(np.isnan(load), 0.0, load), axis=-1, initial=0.0)
+
+
+def over_effort_message(arm: Arm, load: FloatArray, reached: int, noun: str, where: str = "") -> str:
+    """Why a reached target is not converged: ``reached`` of ``noun`` (an s added for several) ``where`` reach it, every one over a limit; ``load`` (N,)
+    is the least loaded one's (|τ| / effort, NaN for no limit), e.g. ``... the least loaded needs 146 % of joint 2 (elbow))``."""
+    over = [k for k in range(arm.n) if load[k] > 1.0]
+    needs = ", ".join(f"{100.0 * load[k]:.1f} % of joint {k + 1} ({arm.joint_names[k]})" for k in over)
+    return (f"the target is reached only over an effort limit ({reached} {noun}{'s' if reached != 1 else ''}{where}, every one over; "
+            f"the least loaded needs {needs})")
+
+
+def with_effort(arm: Arm, world_T_targets: FloatArray, q0: Any, options: Any, results: list, check: EffortCheck,
+                backend: str = "auto") -> list:
+    """Numeric IK results with the payload check: a converged solution over an effort limit does not count.
+
+    For each such target the solver goes on with its next restarts (the same seeded starts that
+    :func:`rmms_cli.ik.solve` would have tried next, one attempt each, the pending targets of a batch
+    together) until an attempt converges within effort or the restarts run out. Every result gets
+    ``tau`` and ``load`` (at its q, the best attempt's when not converged).
+
+    Parameters
+    ----------
+    arm
+        The arm.
+    world_T_targets
+        (B, 4, 4) the targets (m), screened already (rigid).
+    q0
+        Unused (the first attempt was the solver's); kept for the symmetry with the solve functions.
+    options
+        The :class:`~rmms_cli.ik.IKOptions` of the solve (its ``restarts`` and ``seed``).
+    results
+        The B :class:`~rmms_cli.ik.IKResult` of ``solve``/``solve_batch`` with these options.
+    check
+        The payload and the effort limits.
+    backend
+        The IK backend of the further attempts.
+
+    Returns
+    -------
+    list of IKResult
+        Converged only within effort; a target reached by every converged attempt over a limit is
+        not converged, with the least loaded of them and a message that says so.
+    """
+    import dataclasses
+
+    from rmms_cli.ik import DEFAULT_SEED, solve_batch
+    from rmms_cli.ik.steps import limits, restart_starts
+
+    del q0
+    out = list(results)
+    if not out:
+        return out
+    tau, load, ok = check.torques(np.array([r.q for r in out], dtype=float))
+    best: dict[int, Any] = {}
+    reached: dict[int, int] = {}
+    for b, r in enumerate(out):
+        r.tau, r.load = tau[b], load[b]
+        if r.converged and not ok[b]:
+            best[b], reached[b] = r, 1
+    attempt = {b: out[b].restarts_used + 1 for b in best}
+    single = dataclasses.replace(options, restarts=0, trace=False)
+    seed = DEFAULT_SEED if options.seed is None else int(options.seed)
+    pending = [b for b in best if attempt[b] <= options.restarts]
+    while pending:
+        raw = restart_starts(arm.dh.limits, np.array([attempt[b] for b in pending]), seed)
+        starts = limits(raw, arm.dh.limits, arm.dh.prismatic)  # as the solver brings its restarts inside the limits
+        tries = solve_batch(arm.dh, world_T_targets[pending], starts, single, backend=backend, screened=True)
+        hit = [k for k, t in enumerate(tries) if t.converged]
+        done = set()
+        if hit:
+            t_tau, t_load, t_ok = check.torques(np.array([tries[k].q for k in hit], dtype=float))
+            for i, k in enumerate(hit):
+                b, t = pending[k], tries[k]
+                t.tau, t.load, t.restarts_used = t_tau[i], t_load[i], attempt[b]
+                if t_ok[i]:
+                    out[b] = t
+                    done.add(b)
+                else:
+                    reached[b] += 1
+                    if _peak(t.load[None])[0] < _peak(best[b].load[None])[0]:
+                        best[b] = t
+        for b in pending:
+            attempt[b] += 1
+        pending = [b for b in pending if b not in done and attempt[b] <= options.restarts]
+        for b in done:
+            del best[b]
+    for b, r in best.items():
+        r.converged = False
+        r.message = over_effort_message(arm, r.load, reached[b], "converged attempt")
+        out[b] = r
+    return out
+
+
+def analytic_with_effort(arm: Arm, solver: Any, sol: Any, q0: FloatArray | None, check: EffortCheck) -> list:
+    """The closed-form results of every target of a Solutions with the payload check.
+
+    Each target's answer is the solution inside the limits nearest to q0 among those within effort
+    (the other branches are tried in order of distance); when every branch inside the limits is
+    over a limit, the least loaded one, not converged, with a message that says so. Every result
+    gets ``tau`` and ``load`` (see :func:`with_effort`).
+    """
+    from rmms_cli.ik import IKResult
+    from rmms_cli.kinematics.jacobian import manipulability
+
+    B = len(sol.offsets) - 1
+    if len(sol.q):
+        tau, load, ok = check.torques(np.asarray(sol.q, dtype=float))
+    out = []
+    for b in range(B):
+        k0, k1 = int(sol.offsets[b]), int(sol.offsets[b + 1])
+        if k1 == k0:
+            r = analytic_result(arm, solver, sol, b, q0)
+            t, lo, _ = check.torques(r.q[None])
+            r.tau, r.load = t[0], lo[0]
+            out.append(r)
+            continue
+        good = [k for k in range(k0, k1) if ok[k]]
+        k = good[0] if good else k0 + int(np.argmin(_peak(load[k0:k1])))
+        q = np.asarray(sol.q[k], dtype=float)
+        out.append(IKResult(
+            converged=bool(good), q=q, iterations=0, restarts_used=0, position_error=float(sol.position_error[k]),
+            orientation_error=float(sol.orientation_error[k]), manipulability=float(manipulability(arm.dh, q)), method="analytic",
+            message="" if good else over_effort_message(arm, load[k], k1 - k0, "solution", " inside the joint limits"),
+            tau=tau[k], load=load[k],
+        ))
+    return out

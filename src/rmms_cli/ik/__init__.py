@@ -522,7 +522,8 @@ def backend() -> str:
 
 
 def result_to_json(result: IKResult) -> dict:
-    """The ``--json`` object of one result: the output contract's keys (+ ``message``), SI units.
+    """The ``--json`` object of one result: the output contract's keys (+ ``tau``, ``load`` and ``within_effort``
+    with a payload check, + ``message``), SI units (``null`` load for a joint without an effort limit).
 
     Raises
     ------
@@ -540,9 +541,13 @@ def result_to_json(result: IKResult) -> dict:
         "manipulability": float(result.manipulability),
         "method": str(result.method),
     }
+    if result.tau is not None and result.load is not None:
+        obj["tau"] = [float(v) + 0.0 for v in np.asarray(result.tau, dtype=float)]
+        obj["load"] = [float(v) + 0.0 if math.isfinite(v) else None for v in np.asarray(result.load, dtype=float).tolist()]
+        obj["within_effort"] = result.within_effort
     if result.message:
         obj["message"] = result.message
-    values = q + [obj["position_error"], obj["orientation_error"], obj["manipulability"]]
+    values = [*q, float(result.position_error), float(result.orientation_error), float(result.manipulability)]
     if not all(math.isfinite(v) for v in values):
         raise ValueError(f"non-finite value in an IK result: {obj}")
     return obj

@@ -16,8 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rmms_cli.errors import RmmsInputError
-from rmms_cli.limits import EPS_RANGE, MAX_ITER, MAX_LAMBDA
 from rmms_cli.kinematics.jacobian import GIMBAL_FLOOR, task_rows, task_tuple  # noqa: F401 (GIMBAL_FLOOR: one of the constants)
+from rmms_cli.limits import EPS_RANGE, MAX_ITER, MAX_LAMBDA
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -165,6 +165,13 @@ class IKResult:
         Why it did not converge (empty when it did).
     last_lambda
         λ of the last step of the reported attempt (0 without a step).
+    tau
+        With a payload check (:meth:`rmms_cli.arm.Arm.ik` ``payload=``): (N,) the joint torques that hold
+        the arm and its payload at q (N·m or N), else None.
+    load
+        With ``tau``: (N,) |τ| / each joint's effort limit (NaN for a joint without one), else None.
+        A solution with a load above 1 is not converged: the solver tried its other restarts or
+        closed-form branches, and ``message`` says that every one it reached was over a limit.
     """
 
     converged: bool
@@ -178,6 +185,15 @@ class IKResult:
     trace: list[dict] | None = None
     message: str = ""
     last_lambda: float = 0.0
+    tau: np.ndarray | None = None
+    load: np.ndarray | None = None
+
+    @property
+    def within_effort(self) -> bool | None:
+        """Whether every joint is within its effort limit at q (None without a payload check)."""
+        if self.load is None:
+            return None
+        return not bool(np.any(np.asarray(self.load, dtype=float) > 1.0))
 
 
 def _is_int(value: object) -> bool:
