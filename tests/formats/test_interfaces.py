@@ -201,3 +201,18 @@ def test_an_output_that_mates_with_nothing_is_allowed(tmp_path):
     with pytest.raises(RmmsInputError, match=re.escape("module 2 (k, input C) cannot follow module 1 (j, output A)")):
         load_assembly(asm)
 
+
+
+def test_module_names_in_a_mismatch_are_escaped(tmp_path):
+    """A module name with a terminal escape is shown escaped, never sent to the terminal."""
+    cat = tmp_path / "c.yaml"
+    cat.write_text(f'mates: {{A: [B]}}\nmodules:\n  "j\\e[31m": {JOINT}, interfaces: {{in: B, out: A}}}}\n'
+                   f"  k: {JOINT}, interfaces: {{in: B, out: A}}}}\n  tip: {{kind: link, L: I, interfaces: {{in: B, out: none}}}}\n")
+    asm = tmp_path / "a.yaml"
+    asm.write_text('catalog: c.yaml\nsequence: ["j\\e[31m", tip, k]\n')
+    r = run_cli("dh", asm)
+    assert r.exit_code == 2, r
+    assert "\x1b" not in r.stderr and "module 3 (k, input B) cannot follow module 2 (tip, no output)" in r.stderr, r
+    asm.write_text('catalog: c.yaml\nsequence: [k, tip, "j\\e[31m"]\n')
+    r = run_cli("dh", asm)
+    assert r.exit_code == 2 and "\x1b" not in r.stderr and "module 3 (j\\x1b[31m, input B)" in r.stderr, r
