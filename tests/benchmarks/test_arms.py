@@ -19,12 +19,11 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.generation import generate_dh
-from rmms_cli.kinematics.fk import fk
 from rmms_cli.formats.load import load_assembly
 from rmms_cli.formats.yaml_schema import parse_assembly
-
+from rmms_cli.kinematics.fk import fk
+from rmms_cli.modular.assembly import modular_fk
 from tests.support import random_q
 
 REPO = Path(__file__).resolve().parents[2]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import builtins
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -45,22 +46,28 @@ def test_one_read_and_one_screen_per_target(tmp_path: Path, monkeypatch, matrix:
     opened: list[str] = []
     screened: list[int] = []
     orthonormal_calls: list[int] = []
-    real_open, real_screen, real_orthonormal = builtins.open, se3.rigid_defects, se3.orthonormal
+    real_open, real_os_open, real_screen, real_orthonormal = builtins.open, os.open, se3.rigid_defects, se3.orthonormal
 
-    def counting_open(file, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+    def counting_open(file, *args, **kwargs):
         if str(file) == str(path):
             opened.append(str(file))
         return real_open(file, *args, **kwargs)
 
-    def counting_screen(T, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+    def counting_os_open(file, *args, **kwargs):  # the inputs' one opener (process.files.open_input) uses os.open
+        if str(file) == str(path):
+            opened.append(str(file))
+        return real_os_open(file, *args, **kwargs)
+
+    def counting_screen(T, *args, **kwargs):
         screened.append(int(np.prod(np.shape(T)[:-2], dtype=int)))
         return real_screen(T, *args, **kwargs)
 
-    def counting_orthonormal(R, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+    def counting_orthonormal(R, *args, **kwargs):
         orthonormal_calls.append(1)
         return real_orthonormal(R, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "open", counting_open)
+    monkeypatch.setattr(os, "open", counting_os_open)
     monkeypatch.setattr(se3, "rigid_defects", counting_screen)
     monkeypatch.setattr(se3, "orthonormal", counting_orthonormal)
     out = tmp_path / "out.jsonl"

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
 
 import numpy as np
 import pytest
 
-from rmms_cli.spatial import se3
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.table import dh_matrices
 from rmms_cli.formats.load import load_assembly
-
+from rmms_cli.modular.assembly import modular_fk
+from rmms_cli.spatial import se3
 from tests.conftest import CONFIGS, assembly_files, run_cli
 from tests.support import random_q
 
@@ -150,7 +150,7 @@ def test_fk_wrong_q_length_is_exit_2_one_line():
     assert res.stderr.strip().splitlines() == ["Error: --q: expected 7 joint values, got 3"]
 
 
-def _bare_interpreter_run(args: list[str]) -> "subprocess.CompletedProcess[str]":
+def _bare_interpreter_run(args: list[str]) -> subprocess.CompletedProcess[str]:
     """``rmms ARGS`` as the console script runs it: a fresh interpreter that has imported nothing else.
 
     Site ``.pth`` files are not processed (``-S``), so no editable-install finder or test plugin

@@ -19,9 +19,8 @@ import yaml
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.arm import load_arm
-
+from rmms_cli.modular.assembly import modular_fk
 from tests.conftest import CATALOG, CONFIGS, run_cli
 
 IK_FAST = ("--restarts", "0", "--max-iter", "15")

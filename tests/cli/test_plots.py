@@ -11,10 +11,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.generation import generate_dh
-from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.formats.load import load_assembly
+from rmms_cli.kinematics.fk import dh_frames
+from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.plotting.figures import (
     MATPLOTLIB_HINT,
     arm_geometry,
@@ -24,7 +24,6 @@ from rmms_cli.plotting.figures import (
     sample_joint_values,
     workspace_points,
 )
-
 from tests.conftest import CONFIGS, DATA, run_cli
 from tests.support import random_q
 

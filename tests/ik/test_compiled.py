@@ -7,7 +7,6 @@ loads it from numba's cache); the shared ``compiled`` fixture does it once.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import subprocess
@@ -21,14 +20,13 @@ import pytest
 pytest.importorskip("numba")
 
 from rmms_cli import ik
+from rmms_cli.arm import load_arm
+from rmms_cli.dh.table import to_modified
+from rmms_cli.ik import IKOptions, result_to_json, solve, solve_batch
+from rmms_cli.kinematics.fk import fk
+from rmms_cli.kinematics.jacobian import geometric_jacobian
+from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
-from rmms_cli.modular.assembly import modular_fk  # noqa: E402
-from rmms_cli.arm import load_arm  # noqa: E402
-from rmms_cli.dh.table import to_modified  # noqa: E402
-from rmms_cli.kinematics.fk import dh_frames, fk  # noqa: E402
-from rmms_cli.ik import IKOptions, result_to_json, solve, solve_batch  # noqa: E402
-from rmms_cli.kinematics.jacobian import geometric_jacobian, scaled_jacobian  # noqa: E402
-
 from tests.support import random_q
 
 REPO = Path(__file__).resolve().parents[2]
@@ -404,7 +402,7 @@ def test_parallel_pieces_cover_every_target_once_and_stop_on_an_error(compiled):
         seen = np.zeros(B, dtype=int)
         lock = threading.Lock()
 
-        def solve(a, b, seen=seen, lock=lock):
+        def solve(a, b, seen=seen, lock=lock, B=B):
             assert 0 <= a < b <= B and b - a <= compiled.PIECE_MAX
             with lock:
                 seen[a:b] += 1

@@ -18,11 +18,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rmms_cli.arm import load_arm
-from rmms_cli.ik import IKOptions, builds, kernel, kernel_linalg, lapack, steps
+from rmms_cli.ik import IKOptions, builds, kernel, lapack, steps
 from rmms_cli.ik.kernel_linalg import MODE_FIXED, MODE_PINV, MODE_SR
 from rmms_cli.ik.vectorized import solve_many
 from rmms_cli.kinematics.fk import fk
-
 from tests.support import random_q
 
 try:

@@ -32,7 +32,7 @@ def experiment():
     return arm.dh, dict(arm.assembly.metadata["experiment"])
 
 
-def _accepts(fn) -> bool:  # noqa: ANN001
+def _accepts(fn) -> bool:
     try:
         fn()
     except (RmmsInputError, UserError):
@@ -40,12 +40,12 @@ def _accepts(fn) -> bool:  # noqa: ANN001
     return True
 
 
-def _lambda0_ok_in_file(experiment, value: float) -> bool:  # noqa: ANN001
+def _lambda0_ok_in_file(experiment, value: float) -> bool:
     dh, raw = experiment
     return _accepts(lambda: parse_experiment({**raw, "lambda0": value}, dh, "exp.yaml"))
 
 
-def _mu_ok_in_file(experiment, value: float) -> bool:  # noqa: ANN001
+def _mu_ok_in_file(experiment, value: float) -> bool:
     dh, raw = experiment
     return _accepts(lambda: parse_experiment({**raw, "mu": value}, dh, "exp.yaml"))
 

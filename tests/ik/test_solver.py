@@ -10,8 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.spatial import se3
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.arm import load_arm
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik import (
@@ -26,7 +24,8 @@ from rmms_cli.ik import (
     sr_lambda,
 )
 from rmms_cli.kinematics.jacobian import geometric_jacobian
-
+from rmms_cli.modular.assembly import modular_fk
+from rmms_cli.spatial import se3
 from tests.conftest import CONFIGS
 from tests.support import random_q
 

@@ -19,11 +19,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.dh.table import to_modified
-from rmms_cli.kinematics.fk import dh_frames, fk, link_matrices
 from rmms_cli.formats.load import load_assembly
+from rmms_cli.kinematics.fk import dh_frames, fk, link_matrices
+from rmms_cli.modular.assembly import modular_fk
 from tests.conftest import assembly_files
 from tests.support import random_q
 
