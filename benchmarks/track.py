@@ -1,27 +1,33 @@
-"""Time per sub-step of the tracking loop (`rmms track`) on rmms_7dof: the highest control rate each backend sustains.
+"""Rate per path point of the tracking loop (`rmms track`) on rmms_7dof: numpy and compiled, per null-space objective.
 
 The paper's loop needs one closed-loop solve per control tick; the paper reports 35 ms per
 Newton iteration. Path: examples/path.csv (181 sub-steps of at most 5 mm / 1°) from
-q0 = 0 30 0 60 0 45 0 (deg). Each figure is the median over REPEATS runs of the whole path,
-divided by its number of sub-steps, all in this one process. Times are CPU time of this
-process (time.process_time), so that other load on the machine does not count:
+q0 = 0 30 0 60 0 45 0 (deg). For each null space (none, limits, manipulability) the two loops
+of :class:`rmms_cli.ik.tracking.Tracker` run the path in turn, ``loop="numpy"`` (the
+reference, :meth:`Tracker.numpy_block`) then ``loop="numba"`` (:mod:`rmms_cli.ik.compiled_track`),
+REPEATS rounds, alternating, all in this one process. A run's time is from the first row (the
+first waypoint, an ``ik.solve`` with restarts that is not a control tick) to the last, over the
+rows after the first: it includes making the rows (``TrackRow``), which ``rmms track`` pays.
+Each figure is the median over the rounds. Times are CPU time of this process
+(``time.process_time``), so that other load on the machine counts less; wall-clock medians are
+printed beside them, with the load average before and after.
 
-* ``tracking loop, numpy``: :meth:`rmms_cli.ik.tracking.Tracker.substep` (what `rmms track` runs),
-  with --null-space none, limits and manipulability;
-* ``ik.solve warm start, numpy`` / ``compiled``: :func:`rmms_cli.ik.solve` from the previous
-  sub-step's solution with restarts=0 on the same sub-step targets: the IK kernel's cost per
-  tick, which the loop would have once its step (null-space term included) moves into the kernel.
-  The compiled line needs numba (the ``fast`` extra) and is skipped without it.
+Also printed: the compiled kernel alone (the whole path as one block, no rows made), and
+:func:`rmms_cli.ik.solve` warm-started from the previous sub-step (restarts=0), numpy and compiled.
+Every round checks that the two loops' rows agree within 1e-12. The compiled lines need numba
+(the ``fast`` extra); the first run compiles the loop (about a minute of CPU).
 
     python benchmarks/track.py
 """
 
 from __future__ import annotations
 
+import math
+import os
 import platform
 import statistics
 import time
-from datetime import date
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -32,69 +38,147 @@ from rmms_cli.ik import IKOptions, solve
 from rmms_cli.ik.tracking import Tracker, TrackOptions
 
 REPO = Path(__file__).resolve().parent.parent
-REPEATS = 7
+REPEATS = 15
+OBJECTIVES = ("none", "limits", "manipulability")
 PAPER_MS_PER_ITERATION = 35.0
+Q0_DEG = [0, 30, 0, 60, 0, 45, 0]
 
 
-def _path_run(arm, q0, objective):
-    tracker = Tracker(arm.dh, read_path(str(REPO / "examples" / "path.csv"))[1], q0, TrackOptions(null_space=objective))
-    t = time.process_time()
-    rows = list(tracker.rows())
-    dt = time.process_time() - t
-    assert tracker.stop is None
-    return dt, rows
+def _machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores"
 
 
-def _median_per_substep(fn) -> tuple[float, int]:
-    times, n = [], 0
-    fn()  # warm-up (imports, caches, compilation)
-    for _ in range(REPEATS):
-        dt, n = fn()
-        times.append(dt / n)
-    return statistics.median(times), n
+def _load() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "n/a"
+
+
+def _waypoints():
+    return read_path(str(REPO / "examples" / "path.csv"))[1]
+
+
+def _loop_run(arm, q0, objective, loop):
+    """(CPU s, wall s, rows after the first, all rows, engine) of one run of the path."""
+    tracker = Tracker(arm.dh, _waypoints(), q0, TrackOptions(null_space=objective), loop=loop)
+    rows = tracker.rows()
+    first = next(rows)  # the first waypoint: getting onto the path, not a control tick
+    c, w = time.process_time(), time.perf_counter()
+    rest = list(rows)
+    cpu, wall = time.process_time() - c, time.perf_counter() - w
+    assert tracker.stop is None, tracker.stop
+    return cpu, wall, len(rest), [first, *rest], tracker.engine
+
+
+def _max_difference(a, b) -> float:
+    assert len(a) == len(b) and all(x.iterations == y.iterations and x.converged == y.converged for x, y in zip(a, b))
+    return max(max(float(np.max(np.abs(x.q - y.q))), abs(x.manipulability - y.manipulability),
+                   abs(x.position_error - y.position_error), abs(x.lam - y.lam)) for x, y in zip(a, b))
 
 
 def main() -> None:
     arm = load_arm(str(REPO / "configs" / "rmms_7dof.yaml"))
-    q0 = np.radians([0, 30, 0, 60, 0, 45, 0])
-    _, rows = _path_run(arm, q0, "none")
-    iterations = statistics.median(r.iterations for r in rows[1:])
-    # the sub-step targets, from the modular-free DH FK of the loop's own solutions (they are on the path within eps)
-    from rmms_cli.kinematics.fk import fk
-
-    targets = fk(arm.dh, np.array([r.q for r in rows]))
-    print(f"benchmarks/track.py, {date.today()}, {platform.processor() or platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}")
-    print(f"rmms_7dof, examples/path.csv: {len(rows)} sub-steps, median {iterations:g} Newton steps per sub-step; median of {REPEATS} runs")
-    print(f"{'backend':<50} {'per sub-step':>14} {'control rate':>14}")
-
-    def line(label, seconds):
-        print(f"{label:<50} {seconds * 1e6:11.0f} µs {1.0 / seconds:11.0f} Hz")
-
-    for objective in ("none", "limits", "manipulability"):
-        s, _ = _median_per_substep(lambda objective=objective: (lambda r: (r[0], len(r[1])))(_path_run(arm, q0, objective)))
-        line(f"tracking loop, numpy, --null-space {objective}", s)
-
-    def warm(backend):
-        options = IKOptions(restarts=0)
-
-        def run():
-            q = rows[0].q
-            t = time.process_time()
-            for T in targets[1:]:
-                q = solve(arm.dh, T, q, options, backend=backend).q
-            return time.process_time() - t, len(targets) - 1
-
-        return run
-
-    line("ik.solve warm start, numpy", _median_per_substep(warm("numpy"))[0])
+    q0 = np.radians(Q0_DEG)
     try:
         import numba  # noqa: F401 - only whether it imports
     except ImportError:
-        print("ik.solve warm start, compiled: skipped (numba is not installed: pip install '.[fast]')")
+        loops: tuple[str, ...] = ("numpy",)
     else:
-        line("ik.solve warm start, compiled (numba)", _median_per_substep(warm("auto"))[0])
+        loops = ("numpy", "numba")
+    load_before = _load()
+    for objective in OBJECTIVES:  # warm-up: imports, caches, the compile of the loop
+        for loop in loops:
+            _loop_run(arm, q0, objective, loop)
+    cpu: dict = {(o, lp): [] for o in OBJECTIVES for lp in loops}
+    wall: dict = {(o, lp): [] for o in OBJECTIVES for lp in loops}
+    worst = 0.0
+    count = 0
+    _, _, _, rows0, _ = _loop_run(arm, q0, "none", "numpy")
+    iterations = statistics.median(r.iterations for r in rows0[1:])
+    for _ in range(REPEATS):
+        for objective in OBJECTIVES:
+            got = {}
+            for loop in loops:  # alternating: numpy, then compiled, each round and objective
+                c, w, count, rows, engine = _loop_run(arm, q0, objective, loop)
+                assert engine == loop, (engine, loop)
+                cpu[objective, loop].append(c / count)
+                wall[objective, loop].append(w / count)
+                got[loop] = rows
+            if len(loops) == 2:
+                worst = max(worst, _max_difference(got["numpy"], got["numba"]))
+    load_after = _load()
+
+    now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    print(f"benchmarks/track.py, {now}, {_machine()}, Python {platform.python_version()}, numpy {np.__version__}")
+    print(f"load average (1, 5, 15 min) before {load_before}, after {load_after}")
+    print(f"rmms_7dof, examples/path.csv: {count} sub-steps after the first waypoint, median {iterations:g} Newton steps "
+          f"per sub-step; median of {REPEATS} alternating rounds")
+    print(f"{'loop':<52} {'CPU per point':>14} {'rate':>10} {'wall per point':>15}")
+
+    def line(label, c, w):
+        print(f"{label:<52} {c * 1e6:11.1f} µs {1.0 / c:7.0f} Hz {w * 1e6:12.1f} µs")
+
+    for objective in OBJECTIVES:
+        for loop in loops:
+            name = "numpy" if loop == "numpy" else "compiled"
+            line(f"tracking loop, {name}, --null-space {objective}", statistics.median(cpu[objective, loop]),
+                 statistics.median(wall[objective, loop]))
+    if len(loops) == 2:
+        print(f"largest difference of the rows, numpy vs compiled, over all rounds: {worst:.1e}")
+        _kernel_only(arm, q0, rows0)
+    else:
+        print("compiled loop: skipped (numba is not installed: pip install '.[fast]')")
+    _warm_start(arm, rows0, loops)
     print(f"paper: {PAPER_MS_PER_ITERATION:g} ms per iteration, {iterations:g} iterations per sub-step -> "
           f"{PAPER_MS_PER_ITERATION * iterations:g} ms per sub-step ({1000.0 / (PAPER_MS_PER_ITERATION * iterations):.1f} Hz)")
+
+
+def _kernel_only(arm, q0, rows0) -> None:
+    """The compiled kernel on the whole path as one block (the rows' targets), without making rows."""
+    from rmms_cli.ik import compiled_track
+    from rmms_cli.kinematics.fk import fk
+
+    targets = fk(arm.dh, np.array([r.q for r in rows0[1:]]))  # on the path within eps: the loop's own solutions
+    for objective in OBJECTIVES:
+        tracker = Tracker(arm.dh, [], q0, TrackOptions(null_space=objective))
+        runner = compiled_track.Runner(arm.dh, tracker.options, tracker.objective, tracker.bound, strict=True)
+        at = np.zeros(len(targets), dtype=bool)
+        times = []
+        for _ in range(REPEATS):
+            c = time.process_time()
+            _, done, _ = runner.block(targets, at, rows0[0].q, math.nan)
+            times.append((time.process_time() - c) / len(targets))
+            assert done == len(targets)
+        s = statistics.median(times)
+        print(f"{'compiled kernel alone, one block, ' + objective:<52} {s * 1e6:11.1f} µs {1.0 / s:7.0f} Hz")
+
+
+def _warm_start(arm, rows0, loops) -> None:
+    """ik.solve from the previous sub-step's solution, restarts=0, on the same targets: the IK kernel's cost per tick."""
+    from rmms_cli.kinematics.fk import fk
+
+    targets = fk(arm.dh, np.array([r.q for r in rows0]))
+    options = IKOptions(restarts=0)
+    for backend in ("numpy", "auto") if len(loops) == 2 else ("numpy",):
+        times = []
+        for _ in range(REPEATS):
+            q = rows0[0].q
+            c = time.process_time()
+            for T in targets[1:]:
+                q = solve(arm.dh, T, q, options, backend=backend).q
+            times.append((time.process_time() - c) / (len(targets) - 1))
+        s = statistics.median(times)
+        name = "numpy" if backend == "numpy" else "compiled"
+        print(f"{'ik.solve warm start, ' + name:<52} {s * 1e6:11.1f} µs {1.0 / s:7.0f} Hz")
 
 
 if __name__ == "__main__":
