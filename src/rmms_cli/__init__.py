@@ -20,6 +20,9 @@ The package is laid out in the order of the paper:
 ``formats``      YAML catalogs and assemblies, URDF, HEBI's HRDF
 ``experiments``  the paper's experiments
 ``cli``          the ``rmms`` command line
+
+``__all__`` and ``dir(rmms_cli)`` hold the names above (``load``, ``Arm``, ... imported on first use) and
+the subpackages; ``rmms_cli.cli`` (the click commands) is reachable but not part of the library's API.
 """
 
 __version__ = "0.1.0"
@@ -49,20 +52,28 @@ _EXPORTS = {
     "modular_fk": "rmms_cli.modular.assembly",
     "to_modified": "rmms_cli.dh.table",
 }
-_SUBPACKAGES = ("spatial", "modular", "dh", "kinematics", "ik", "formats", "arm", "batch", "plotting", "experiments", "design", "cli")
+#: The library's subpackages, imported on first use (the layers of the docstring's table).
+_SUBPACKAGES = (
+    "spatial", "modular", "dh", "kinematics", "dynamics", "ik", "formats", "arm", "batch", "plotting",
+    "experiments", "design", "process",
+)  # fmt: skip
+#: Reachable as ``rmms_cli.cli`` but not the library's API (click commands; ``rmms --help`` documents them).
+_NOT_API = ("cli",)
 
-__all__ = sorted(_EXPORTS)
+__all__ = sorted(_EXPORTS) + sorted(_SUBPACKAGES)
 
 
 def __getattr__(name: str):  # noqa: ANN202 - any value; typing is not imported here (import rmms_cli stays cheap)
+    # a name of _EXPORTS or a subpackage, imported on first access (no docstring: griffe would render it)
     if name in _EXPORTS:
         value = getattr(_importlib.import_module(_EXPORTS[name]), name)
         globals()[name] = value
         return value
-    if name in _SUBPACKAGES:
+    if name in _SUBPACKAGES or name in _NOT_API:
         return _importlib.import_module(f"rmms_cli.{name}")
     raise AttributeError(f"module 'rmms_cli' has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS) | set(_SUBPACKAGES))
+    # __all__ (and __version__): dir() shows the API and nothing else
+    return sorted([*__all__, "__version__"])

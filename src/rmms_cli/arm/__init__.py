@@ -6,9 +6,24 @@ form and the numeric solver for it, for the command line, the search, the tracke
 experiments alike.
 """
 
-from __future__ import annotations
+import importlib as _importlib
 
 from rmms_cli.arm.joints import joint_values_from_user, joint_values_to_user, limit_violations
 from rmms_cli.arm.model import Arm, load, load_arm
 
-__all__ = ["Arm", "joint_values_from_user", "joint_values_to_user", "limit_violations", "load", "load_arm"]
+#: The submodules, imported on first use where they are not already (PEP 562).
+_SUBMODULES = ("joints", "model", "solve")
+
+__all__ = ["Arm", "joint_values_from_user", "joint_values_to_user", "limit_violations", "load", "load_arm", "joints", "model", "solve"]
+
+
+def __getattr__(name: str) -> object:
+    """The submodule ``name`` (``solve``), imported on first access."""
+    if name in _SUBMODULES:
+        return _importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """``__all__``: ``dir()`` shows the API and nothing else."""
+    return sorted(__all__)

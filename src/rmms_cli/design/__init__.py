@@ -13,3 +13,20 @@
 Nothing here imports dask at start-up: :mod:`rmms_cli.design.executors` imports
 it only for a Dask cluster.
 """
+
+import importlib as _importlib
+
+#: The public submodules, imported on first use (PEP 562): ``import rmms_cli.design`` stays cheap.
+__all__ = ["bounds", "canonical", "executors", "objectives", "records", "scoring", "search", "space", "strategies"]
+
+
+def __getattr__(name: str) -> object:
+    """The submodule ``name`` of ``__all__``, imported on first access."""
+    if name in __all__:
+        return _importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """``__all__``: ``dir()`` shows the API and nothing else."""
+    return sorted(__all__)

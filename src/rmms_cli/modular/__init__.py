@@ -1,1 +1,18 @@
 """Modules, assemblies and the modular forward kinematics (paper, section 3): the ground truth every other computation is tested against."""
+
+import importlib as _importlib
+
+#: The public submodules, imported on first use (PEP 562): ``import rmms_cli.modular`` stays cheap.
+__all__ = ["assembly", "frozen", "interfaces"]
+
+
+def __getattr__(name: str) -> object:
+    """The submodule ``name`` of ``__all__``, imported on first access."""
+    if name in __all__:
+        return _importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """``__all__``: ``dir()`` shows the API and nothing else."""
+    return sorted(__all__)
