@@ -13,17 +13,21 @@ result.
   (``concurrent.futures``); the problem is sent to each once, by the initializer.
 * :class:`DaskExecutor` — ``--scheduler ADDRESS``: futures on a Dask distributed
   cluster (``client.submit``, ``distributed.as_completed``); the problem is
-  scattered to every worker once. Dask reschedules the chunk of a worker that is
-  lost; the coordinator counts each chunk once. Needs the ``distributed`` extra,
-  imported only here and only when used.
+  scattered to every worker once. Several chunks go into one Dask task, so that a
+  task holds about :data:`TASK_SECONDS` of work (:func:`task_groups`, from the work
+  per candidate measured on the tasks done so far). Dask reschedules the task of a
+  worker that is lost; the coordinator counts each chunk once. Needs the
+  ``distributed`` extra, imported only here and only when used.
 """
 
 from __future__ import annotations
 
 import collections
+import itertools
 import os
 import signal
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from rmms_cli.errors import RmmsInputError
@@ -140,8 +144,108 @@ class ProcessExecutor:
         self._pending.clear()
 
 
+#: Seconds of work a Dask task aims at. Dask puts the overhead of every task at 200 µs to 1 ms
+#: (https://docs.dask.org/en/stable/best-practices.html, "Avoid Very Large Graphs"): at 100 ms of work a
+#: task, that is at most 1 %; tasks of a few milliseconds would spend as much time in the scheduler as working.
+TASK_SECONDS = 0.1
+#: Most chunks in one Dask task.
+MAX_GROUP = 64
+#: Weight of the newest task in the running estimate of the work per candidate (the work of a candidate
+#: falls as a search goes on: more of them are dropped before or during their IK).
+NEWEST_WEIGHT = 0.5
+
+
+def task_groups(
+    estimates: Sequence[float | None],
+    *,
+    target: float = TASK_SECONDS,
+    most: int = MAX_GROUP,
+    keep_all: bool = True,
+) -> list[int]:
+    """Cut a queue of chunks into Dask tasks of about ``target`` seconds of work each.
+
+    Parameters
+    ----------
+    estimates
+        The estimated work of each queued chunk (s), in queue order; None where nothing has been
+        measured yet (such a chunk is a task of its own, so that its time gets measured).
+    target
+        Seconds of work a task aims at (s).
+    most
+        Most chunks in one task (at least 1).
+    keep_all
+        True: every chunk goes into a task (the last one may hold less work than ``target``).
+        False: a last group short of ``target`` and of ``most`` chunks stays queued (left out).
+
+    Returns
+    -------
+    list of int
+        The number of chunks of each task, in queue order; their sum is ``len(estimates)`` when
+        ``keep_all``, else at most that. Each is at least 1 and at most ``most``. A group is
+        closed as soon as its work reaches ``target``, so only its last chunk takes it over.
+    """
+    most = max(1, int(most))
+    sizes: list[int] = []
+    n, work = 0, 0.0
+    for e in estimates:
+        if e is None:  # nothing measured: a task of its own
+            if n:
+                sizes.append(n)
+            sizes.append(1)
+            n, work = 0, 0.0
+            continue
+        n += 1
+        work += max(0.0, float(e))
+        if work >= target or n >= most:
+            sizes.append(n)
+            n, work = 0, 0.0
+    if n and keep_all:
+        sizes.append(n)
+    return sizes
+
+
+def _items(args: tuple) -> int:
+    """Candidates in a chunk (its first argument: the sequences, or the arms, of the chunk)."""
+    try:
+        return max(1, len(args[0]))
+    except (IndexError, TypeError):
+        return 1
+
+
+def _one_numba_thread() -> None:
+    """One numba thread for this (Dask worker) thread: the workers already share the cores (like
+    :func:`_init_worker`). numba's thread count is per calling thread, so nothing else changes."""
+    try:
+        import numba
+    except ImportError:  # the numpy backend
+        return
+    numba.set_num_threads(1)
+
+
+def run_group(problem: Any, calls: Sequence[tuple[Callable, tuple]]) -> tuple[list, float]:
+    """One Dask task: ``fn(problem, *args)`` for each ``(fn, args)`` of ``calls``, in order.
+
+    Returns
+    -------
+    results : list
+        One result per call.
+    seconds : float
+        The wall time of the calls on the worker (s), the measure the next tasks are sized from.
+    """
+    _one_numba_thread()
+    t0 = time.perf_counter()
+    out = [fn(problem, *args) for fn, args in calls]
+    return out, time.perf_counter() - t0
+
+
 class DaskExecutor:
-    """Chunks as futures on a Dask distributed cluster.
+    """Chunks as futures on a Dask distributed cluster, several chunks to a task.
+
+    A chunk whose function has not been timed yet is a task of its own; once a task of that
+    function is done, the work per candidate (seconds / candidates, a running estimate that
+    follows the newest tasks) sizes the next tasks to :data:`TASK_SECONDS` of work
+    (:func:`task_groups`). Grouping never changes a result: each chunk is still one call, with its
+    own arguments, and its result is handed back on its own.
 
     Parameters
     ----------
@@ -151,11 +255,14 @@ class DaskExecutor:
         An existing ``distributed.Client`` (left open by :meth:`close`).
     timeout
         Seconds to wait for the scheduler.
+    task_seconds
+        Seconds of work a task aims at (s); 0 gives one chunk a task.
     """
 
     name = "dask"
 
-    def __init__(self, address: str | None = None, client: Any = None, timeout: float = 30.0) -> None:
+    def __init__(self, address: str | None = None, client: Any = None, timeout: float = 30.0,
+                 task_seconds: float = TASK_SECONDS) -> None:
         try:
             import distributed
         except ImportError:
@@ -173,36 +280,103 @@ class DaskExecutor:
         self.client = client
         info = client.scheduler_info()
         self.workers = max(1, sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values()))
+        self.task_seconds = float(task_seconds)
         self._problem = None
         self._ac = distributed.as_completed(loop=client.loop)
-        self._pending: set = set()
+        self._handles = itertools.count()
+        self._queue: list[tuple[int, Callable, tuple, int]] = []  # (handle, fn, args, candidates), not sent yet
+        self._tasks: dict[Any, list[tuple[int, Callable, int]]] = {}  # future -> its chunks (handle, fn, candidates)
+        self._ready: collections.deque = collections.deque()  # (handle, result) of chunks done, not handed back yet
+        #: Seconds of work per candidate, by chunk function (a running estimate over the tasks done).
+        self.per_candidate: dict[str, float] = {}
+        #: Tasks and chunks sent, and the work the tasks reported (s): for the benchmark.
+        self.tasks_sent = 0
+        self.chunks_sent = 0
+        self.work_seconds = 0.0
 
     def start(self, problem: Any) -> None:
         self._problem = self.client.scatter(problem, broadcast=True, hash=False)
 
-    def submit(self, fn: Callable, *args: Any) -> Any:
-        fut = self.client.submit(fn, self._problem, *args, pure=False)
-        self._pending.add(fut)
-        self._ac.add(fut)
-        return fut
+    def submit(self, fn: Callable, *args: Any) -> int:
+        """Queue ``fn(problem, *args)``; a task is sent as soon as the queue holds :attr:`task_seconds` of work."""
+        handle = next(self._handles)
+        self._queue.append((handle, fn, args, _items(args)))
+        self._send(keep_all=False)
+        return handle
+
+    def _estimate(self, fn: Callable, candidates: int) -> float | None:
+        per = self.per_candidate.get(fn.__qualname__)
+        return None if per is None else per * candidates
+
+    def _send(self, keep_all: bool) -> None:
+        """Send the queued chunks as tasks of about :attr:`task_seconds` (``keep_all``: the short rest too).
+
+        A task holds at most a fraction of the chunks handed out and not yet back, so that every worker
+        has about two tasks to work on (the coordinator limits how many chunks are out at once).
+        """
+        if not self._queue:
+            return
+        out = len(self._queue) + sum(len(c) for c in self._tasks.values())
+        most = max(1, min(MAX_GROUP, out // (2 * self.workers)))
+        if self.task_seconds <= 0:
+            sizes = [1] * len(self._queue)
+        else:
+            sizes = task_groups([self._estimate(fn, n) for _, fn, _, n in self._queue],
+                                target=self.task_seconds, most=most, keep_all=keep_all)
+        i = 0
+        for size in sizes:
+            group, i = self._queue[i : i + size], i + size
+            fut = self.client.submit(run_group, self._problem, [(fn, args) for _, fn, args, _ in group], pure=False)
+            self._tasks[fut] = [(h, fn, n) for h, fn, _, n in group]
+            self._ac.add(fut)
+            self.tasks_sent += 1
+            self.chunks_sent += len(group)
+        del self._queue[:i]
 
     def next_done(self) -> tuple[Any, Any]:
+        """``(handle, result)`` of a finished chunk.
+
+        The queued rest, short of a task, is sent only when fewer than two tasks a worker are out (or
+        none): until then the workers have work, and the chunks the coordinator hands out meanwhile
+        join the rest, so that tasks grow to :attr:`task_seconds` even when the coordinator keeps only
+        a fixed number of chunks out at once.
+        """
+        if self._ready:
+            return self._ready.popleft()
+        if len(self._tasks) < 2 * self.workers:
+            self._send(keep_all=True)
         while True:
             fut = next(self._ac)
-            if fut in self._pending:  # count every chunk once
-                self._pending.discard(fut)
-                try:
-                    return fut, fut.result()
-                except self._distributed.KilledWorker as exc:
-                    raise RmmsInputError(f"the Dask cluster lost the workers running a chunk too often ({exc})", source="--scheduler") from None
+            chunks = self._tasks.pop(fut, None)
+            if chunks is None:  # a task already counted (every chunk counts once)
+                continue
+            try:
+                results, seconds = fut.result()
+            except self._distributed.KilledWorker as exc:
+                raise RmmsInputError(f"the Dask cluster lost the workers running a chunk too often ({exc})", source="--scheduler") from None
+            self._measured(chunks, float(seconds))
+            self._ready.extend((h, r) for (h, _, _), r in zip(chunks, results))
+            return self._ready.popleft()
+
+    def _measured(self, chunks: list[tuple[int, Callable, int]], seconds: float) -> None:
+        """Fold a task's work into the estimate per candidate of its chunk function."""
+        self.work_seconds += seconds
+        name = chunks[0][1].__qualname__
+        if any(fn.__qualname__ != name for _, fn, _ in chunks):
+            return  # a mixed task says nothing about one function (the coordinator does not mix them)
+        per = seconds / max(1, sum(n for _, _, n in chunks))
+        old = self.per_candidate.get(name)
+        self.per_candidate[name] = per if old is None else (1 - NEWEST_WEIGHT) * old + NEWEST_WEIGHT * per
 
     def close(self, cancel: bool = False) -> None:
-        if cancel and self._pending:
+        if cancel and self._tasks:
             try:
-                self.client.cancel(list(self._pending), force=True)
+                self.client.cancel(list(self._tasks), force=True)
             except Exception:  # noqa: BLE001 - the cluster may be gone already
                 pass
-        self._pending.clear()
+        self._tasks.clear()
+        self._queue.clear()
+        self._ready.clear()
         if self._own:
             try:
                 self.client.close()
