@@ -340,12 +340,9 @@ class EffortCheck:
     """
 
     def __init__(self, arm: Arm, payload: Any = 0.0, gravity: Any = (0.0, 0.0, -9.81)):
-        from rmms_cli.arm.model import _payload_body
-
-        body = _payload_body(payload)
-        arm.torque(np.zeros(arm.n), payload=body, gravity=gravity)  # every input checked once, here
+        arm.torque(np.zeros(arm.n), payload=payload, gravity=gravity)  # every input checked once, here
         self.arm = arm
-        self.payload = body
+        self.payload = payload
         self.gravity = np.asarray(gravity, dtype=float)
 
     def torques(self, Q: FloatArray) -> tuple[FloatArray, FloatArray, np.ndarray]:
@@ -359,12 +356,16 @@ def _peak(load: FloatArray) -> FloatArray:
     return np.max(np.where(np.isnan(load), 0.0, load), axis=-1, initial=0.0)
 
 
+#: The start of the message of a target reached only over an effort limit (:func:`over_effort_message`).
+OVER_EFFORT = "the target is reached only over an effort limit"
+
+
 def over_effort_message(arm: Arm, load: FloatArray, reached: int, noun: str, where: str = "") -> str:
     """Why a reached target is not converged: ``reached`` of ``noun`` (an s added for several) ``where`` reach it, every one over a limit; ``load`` (N,)
     is the least loaded one's (|τ| / effort, NaN for no limit), e.g. ``... the least loaded needs 146 % of joint 2 (elbow))``."""
     over = [k for k in range(arm.n) if load[k] > 1.0]
     needs = ", ".join(f"{100.0 * load[k]:.1f} % of joint {k + 1} ({arm.joint_names[k]})" for k in over)
-    return (f"the target is reached only over an effort limit ({reached} {noun}{'s' if reached != 1 else ''}{where}, every one over; "
+    return (f"{OVER_EFFORT} ({reached} {noun}{'s' if reached != 1 else ''}{where}, every one over; "
             f"the least loaded needs {needs})")
 
 

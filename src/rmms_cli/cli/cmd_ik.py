@@ -2,16 +2,19 @@
 
 The math is in :mod:`rmms_cli.ik`; this module parses options, prints and
 sets the exit status: 0 converged, 3 not converged (the best attempt is still
-printed, marked as such), 2 invalid input.
+printed, marked as such), 2 invalid input. With ``--payload`` a solution over an
+effort limit is not converged (:mod:`rmms_cli.cli.ik_effort`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import click
 import numpy as np
 
+from rmms_cli.batch.jobs import DEFAULT_CHUNK_SIZE
 from rmms_cli.cli.common import (
     EXIT_NOT_CONVERGED,
     FAST_INSTALL_HINT,
@@ -29,15 +32,18 @@ from rmms_cli.cli.common import (
     new_table,
     note,
     note_numpy_backend,
-    print_table,
     parse_numbers,
+    print_table,
     start_option,
     stdout_dash,
     styled,
     user_errors,
 )
-from rmms_cli.batch.jobs import DEFAULT_CHUNK_SIZE
 from rmms_cli.errors import RmmsInputError
+
+if TYPE_CHECKING:
+    from rmms_cli.arm.solve import EffortCheck
+    from rmms_cli.ik import IKOptions, IKResult
 
 
 def _target_from_options(target: str | None, target_matrix: str | None, rad: bool) -> np.ndarray:
@@ -64,12 +70,16 @@ def _cannot_meet_sentence(arm: Arm, n_rows: int) -> str:
     )
 
 
-def _print_result(arm: Arm, result, options, rows: np.ndarray) -> None:
+def _print_result(arm: Arm, result: IKResult, options: IKOptions, rows: np.ndarray, payload: float | None = None) -> None:
+    from rmms_cli.cli import ik_effort
+
     out = console()
     status = ("converged", "bold green") if result.converged else ("NOT converged", "bold red")
     out.print(styled((arm.assembly.name, "bold"), f": inverse kinematics ({result.method}, task {options.task}): ", status))
-    title = "joint solution" if result.converged else "best attempt (NOT a solution)"
-    table = new_table(title, [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")])
+    over = ik_effort.over_effort(result)
+    title = "joint solution" if result.converged else ("least loaded solution (NOT within effort)" if over else "best attempt (NOT a solution)")
+    columns = [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")]
+    table = new_table(title, columns + (ik_effort.COLUMNS if result.tau is not None else []))
     user_q = joint_values_to_user(arm, result.q)
     for j in range(arm.n):
         prismatic = bool(arm.chain.prismatic[j])
@@ -78,6 +88,7 @@ def _print_result(arm: Arm, result, options, rows: np.ndarray) -> None:
             arm.chain.joint_names[j],
             "P" if prismatic else "R",
             f"{fmt_number(user_q[j], 6)} m" if prismatic else f"{fmt_number(user_q[j], 4)}°",
+            *(ik_effort.cells(arm, result.tau, result.load, j) if result.tau is not None else []),
         )
     print_table(out, table)
     out.print(f"iterations:        {result.iterations}")
@@ -85,9 +96,13 @@ def _print_result(arm: Arm, result, options, rows: np.ndarray) -> None:
     out.print(f"position error:    {result.position_error:.3e} m")
     out.print(f"orientation error: {result.orientation_error:.3e} rad ({math.degrees(result.orientation_error):.3e}°)")
     out.print(f"manipulability ω:  {result.manipulability:.4e} (scaled arm, task rows)")
+    if result.tau is not None and payload is not None:
+        ik_effort.print_summary(out, arm, result, payload)
     if result.trace:
         _print_trace(result.trace)
-    if not result.converged:
+    if over:
+        out.print(styled(("No solution:", "bold red"), f" {result.message}. The values above reach the target."))
+    elif not result.converged:
         out.print(
             styled(
                 ("No solution:", "bold red"),
@@ -172,6 +187,12 @@ def _interrupt_report(params: dict):  # noqa: ANN202
 @click.option("--restarts", type=int, default=None, help="Random restarts after a failed attempt. Default 50; 0 = one attempt.")
 @click.option("--seed", type=int, default=None, help="Seed of the random restarts. Default 0: every run, and every row of --targets, gets the same restarts.")
 @click.option("--trace", is_flag=True, help="Show every iteration's error, ω and λ.")
+@click.option("--payload", type=float, default=None, metavar="KG",
+              help="A payload of this mass held at the tool: a solution over an effort limit does not count, the solver "
+              "tries its other restarts or branches; torques and loads are printed.")
+@click.option("--payload-com", metavar='"x y z"', help="The payload's centre of mass in the tool frame, m. Default: the tool point.")
+@click.option("--gravity", "gravity_text", metavar='"gx gy gz"', default=None,
+              help="With --payload: gravity in the world frame, m/s^2. Default: 0 0 -9.81.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SI units).")
 @config_options
 @user_errors
@@ -201,18 +222,29 @@ def ik(
     urdf_tip: str | None,
     want_all: bool = False,
     fix_text: str | None = None,
+    payload: float | None = None,
+    payload_com: str | None = None,
+    gravity_text: str | None = None,
 ) -> None:
     """Joint values that put the tool of CONFIG at a target pose (Newton-Raphson, paper section 4).
+
+    With --payload every solution has its joint torques, and one over an effort limit does not count
+    (every module after the first joint needs a mass).
 
     Exit status: 0 converged, 3 not converged (best attempt printed), 2 invalid input.
     """
     from rmms_cli.kinematics.jacobian import task_rows
 
     _check_target_sources(target, target_matrix, targets_path, output, on_error, resume, chunk_size, trace)
+    if targets_path is not None and payload is not None:
+        raise UserError("--payload checks one target (--target or --target-matrix), not --targets")
     options, numeric_given = _ik_options(method, eps, max_iter, mu, lambda0, damping, task, restarts, seed, trace)
     rows = task_rows(options.task)
     arm = load_arm(config, urdf_base, urdf_tip)
     q0 = start_option(arm, q0_text, rad)
+    from rmms_cli.cli import ik_effort
+
+    check = ik_effort.payload_check(arm, payload, payload_com, gravity_text)
 
     from rmms_cli.cli import ik_analytic
 
@@ -223,10 +255,10 @@ def ik(
                                    want_all)
     elif analytic is not None:
         code = ik_analytic.run_one(arm, analytic, _target_from_options(target, target_matrix, rad), q0, as_json,
-                                   want_all)
+                                   want_all, check, payload)
     else:
         code = _solve_one_target(arm, _target_from_options(target, target_matrix, rad), target is not None, q0,
-                                 options, rows, as_json, trace)
+                                 options, rows, as_json, trace, check, payload)
     if code:
         click.get_current_context().exit(code)
 
@@ -252,7 +284,7 @@ def _check_target_sources(target: str | None, target_matrix: str | None, targets
 
 def _ik_options(method: str, eps: float | None, max_iter: int | None, mu: float | None, lambda0: float | None,
                 damping: float | None, task: str, restarts: int | None, seed: int | None, trace: bool,
-                ) -> tuple[object, list[str]]:
+                ) -> tuple[IKOptions, list[str]]:
     """The checked IKOptions of the flags (those of sr for the analytic methods) and the numeric flags given."""
     from rmms_cli.ik import IKOptions, check_options
 
@@ -263,7 +295,7 @@ def _ik_options(method: str, eps: float | None, max_iter: int | None, mu: float 
         if v is not None
     ]
     method = method if method in ("sr", "pinv") else "sr"  # the numeric options are checked as for sr
-    kwargs = {"method": method, "eps": eps, "task": task, "seed": seed, "trace": trace, "lambda0": lambda0, "damping": damping}
+    kwargs: dict[str, Any] = {"method": method, "eps": eps, "task": task, "seed": seed, "trace": trace, "lambda0": lambda0, "damping": damping}
     if max_iter is not None:
         kwargs["max_iter"] = max_iter
     if mu is not None:
@@ -293,6 +325,7 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
             note_numpy_backend()
         return batch_chunk(arm, analytic, q0, want_all, options, rows)  # type: ignore[arg-type]
 
+    extra: dict[str, Any] = {"all_solutions": True} if want_all else {}
     return run_ik_targets(
         arm,
         targets_path,
@@ -303,13 +336,20 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
         resume=resume,
         chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
         progress=progress_bar,
-        **({"all_solutions": True} if want_all else {}),
+        **extra,
     )
 
 
-def _solve_one_target(arm: object, world_T_target: np.ndarray, from_target: bool, q0: np.ndarray | None,
-                      options: object, rows: np.ndarray, as_json: bool, trace: bool) -> int:
-    """One target, numeric: the result printed (a table, or --json); its exit status."""
+def _solve_one_target(arm: Any, world_T_target: np.ndarray, from_target: bool, q0: np.ndarray | None,
+                      options: Any, rows: np.ndarray, as_json: bool, trace: bool, check: EffortCheck | None = None,
+                      payload: float | None = None) -> int:
+    """One target, numeric: the result printed (a table, or --json); its exit status.
+
+    With a payload check a converged attempt over an effort limit does not count: the next restarts are tried
+    (:func:`rmms_cli.arm.solve.with_effort`).
+    """
+    from rmms_cli.arm.solve import with_effort
+    from rmms_cli.cli import ik_effort
     from rmms_cli.ik import requested_backend, result_to_json, solve
 
     # One target: the plain build takes about a millisecond, less than loading numba's compiled code
@@ -317,16 +357,20 @@ def _solve_one_target(arm: object, world_T_target: np.ndarray, from_target: bool
     choice, strict = requested_backend()
     backend = ("numba" if strict else "auto") if choice == "numba" else "numpy"
     with flag_errors({**IK_FLAGS, "target": "--target" if from_target else "--target-matrix"}):
-        result = solve(arm.dh, world_T_target, q0, options, backend=backend)  # type: ignore[attr-defined]
+        result = solve(arm.dh, world_T_target, q0, options, backend=backend)
+        if check is not None:
+            result = with_effort(arm, world_T_target[None], q0, options, [result], check, backend)[0]
     if as_json:
         obj = result_to_json(result)
-        if not result.converged and len(rows) > arm.n:  # type: ignore[attr-defined]
+        if check is not None:
+            obj = ik_effort.json_keys(arm, obj)
+        if not result.converged and not ik_effort.over_effort(result) and len(rows) > arm.n:
             obj["message"] = f"{obj.get('message', '')}; {_cannot_meet_sentence(arm, len(rows))}".lstrip("; ")
         if trace:
             obj["trace"] = result.trace
         echo_json(obj)
     else:
-        _print_result(arm, result, options, rows)
+        _print_result(arm, result, options, rows, payload)
     if result.converged:
         return 0
     if as_json:
@@ -334,4 +378,4 @@ def _solve_one_target(arm: object, world_T_target: np.ndarray, from_target: bool
     return EXIT_NOT_CONVERGED
 
 
-ik.interrupt_report = _interrupt_report
+ik.interrupt_report = _interrupt_report  # type: ignore[attr-defined]  # read by cli/main's wrapper

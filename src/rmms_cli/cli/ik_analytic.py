@@ -17,7 +17,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rmms_cli.arm.solve import all_json, analytic_result, batch_chunk, choose_method  # noqa: F401 - batch_chunk, choose_method: cmd_ik takes them from here
+from rmms_cli.arm.solve import (  # noqa: F401 - batch_chunk, choose_method: cmd_ik takes them from here
+    all_json,
+    analytic_result,
+    analytic_with_effort,
+    batch_chunk,
+    choose_method,
+)
 from rmms_cli.cli.common import (
     Arm,
     console,
@@ -33,6 +39,8 @@ from rmms_cli.typing import FloatArray
 
 if TYPE_CHECKING:
     from rich.text import Text
+
+    from rmms_cli.arm.solve import EffortCheck
 
 
 def parse_fix(arm: Arm, text: str | None, rad: bool) -> tuple[int, float] | None:
@@ -77,18 +85,26 @@ def parse_fix(arm: Arm, text: str | None, rad: bool) -> tuple[int, float] | None
     return j, min(max(si, lo), hi)
 
 
-def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | None, as_json: bool, want_all: bool) -> int:
-    """Solve one target with the closed form, print, and return the exit status (0, or 3 not converged)."""
+def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | None, as_json: bool, want_all: bool,
+            check: EffortCheck | None = None, payload: float | None = None) -> int:
+    """Solve one target with the closed form, print, and return the exit status (0, or 3 not converged).
+
+    With a payload check (``--payload``, of mass ``payload`` kg) the answer is the solution nearest to q0 among
+    those within effort, and with ``want_all`` every solution has its torques (:mod:`rmms_cli.cli.ik_effort`).
+    """
     import click
 
+    from rmms_cli.cli import ik_effort
     from rmms_cli.errors import EXIT_NOT_CONVERGED
     from rmms_cli.ik import result_to_json
 
     sol = solver.solve_one(world_T_target, q0)
     scale = solver.col_scale
+    result = analytic_result(arm, solver, sol, 0, q0) if check is None else analytic_with_effort(arm, solver, sol, q0, check)[0]
     if want_all:
-        obj = all_json(sol, 0, q0, scale)
-        result = analytic_result(arm, solver, sol, 0, q0)
+        obj = all_json(sol, 0, q0, scale, check)
+        if check is not None:
+            obj["effort"] = [float(e) if math.isfinite(e) else None for e in arm.effort]
         if as_json:
             if not obj["converged"]:
                 obj["message"] = result.message
@@ -100,11 +116,14 @@ def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | 
                 click.echo(f"Not converged: {result.message}", err=True)
             return EXIT_NOT_CONVERGED
         return 0
-    result = analytic_result(arm, solver, sol, 0, q0)
     if as_json:
-        echo_json(result_to_json(result))
+        obj = result_to_json(result)
+        echo_json(obj if check is None else ik_effort.json_keys(arm, obj))
     else:
-        _print_one(arm, solver, result, int(sol.counts[0]), q0 is not None)
+        within = None
+        if check is not None and sol.counts[0]:
+            within = int(np.count_nonzero(check.torques(np.asarray(sol.q[sol.offsets[0]:sol.offsets[1]], dtype=float))[2]))
+        _print_one(arm, solver, result, int(sol.counts[0]), q0 is not None, within, payload)
     if not result.converged:
         if as_json:
             click.echo(f"Not converged: {result.message}", err=True)
@@ -123,20 +142,35 @@ def _joint_cell(arm: Arm, j: int, v: float) -> str:
     return f"{fmt_number(user, 6)} m" if arm.chain.prismatic[j] else f"{fmt_number(user, 4)}°"
 
 
-def _print_one(arm: Arm, solver: Any, result: Any, count: int, q0_given: bool) -> None:
+def _print_one(arm: Arm, solver: Any, result: Any, count: int, q0_given: bool, within: int | None = None,
+               payload: float | None = None) -> None:
+    from rmms_cli.cli import ik_effort
+
     out = console()
     out.print(_header(arm, solver, result.converged))
-    title = "joint solution" if result.converged else "best attempt (NOT a solution)"
-    table = new_table(title, [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")])
+    over = ik_effort.over_effort(result)
+    title = "joint solution" if result.converged else ("least loaded solution (NOT within effort)" if over else "best attempt (NOT a solution)")
+    columns = [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")]
+    table = new_table(title, columns + (ik_effort.COLUMNS if result.tau is not None else []))
     for j in range(arm.n):
-        table.add_row(str(j + 1), arm.chain.joint_names[j], "P" if arm.chain.prismatic[j] else "R", _joint_cell(arm, j, float(result.q[j])))
+        table.add_row(str(j + 1), arm.chain.joint_names[j], "P" if arm.chain.prismatic[j] else "R", _joint_cell(arm, j, float(result.q[j])),
+                      *(ik_effort.cells(arm, result.tau, result.load, j) if result.tau is not None else []))
     print_table(out, table)
-    closest = f"; this one is the closest to {'--q0' if q0_given else 'home'}" if count > 1 else ""
-    out.print(f"solutions:         {count} inside the joint limits{closest} (--all lists them)")
+    ref = "--q0" if q0_given else "home"
+    if within is None:
+        closest = f"; this one is the closest to {ref}" if count > 1 else ""
+        out.print(f"solutions:         {count} inside the joint limits{closest} (--all lists them)")
+    else:
+        closest = f"; this one is the closest to {ref}" if result.converged and within > 1 else ""
+        out.print(f"solutions:         {count} inside the joint limits, {within} within effort{closest} (--all lists them)")
     out.print(f"position error:    {result.position_error:.3e} m")
     out.print(f"orientation error: {result.orientation_error:.3e} rad ({math.degrees(result.orientation_error):.3e}°)")
     out.print(f"manipulability ω:  {result.manipulability:.4e} (scaled arm)")
-    if not result.converged:
+    if result.tau is not None and payload is not None:
+        ik_effort.print_summary(out, arm, result, payload)
+    if over:
+        out.print(styled(("No solution:", "bold red"), f" {result.message}. The values above reach the target."))
+    elif not result.converged:
         out.print(styled(("No solution:", "bold red"), f" {result.message}. The values above are the best attempt."))
 
 
@@ -148,10 +182,17 @@ def _print_all(arm: Arm, solver: Any, obj: dict, result: Any, q0_given: bool) ->
     ref = "--q0" if q0_given else "home"
     columns = [("#", "right")] + [(f"q{j + 1} ({'m' if arm.chain.prismatic[j] else 'deg'})", "right") for j in range(arm.n)]
     columns += [("position error (m)", "right"), ("orientation error (rad)", "right"), ("in limits", "center")]
+    checked = bool(sols) and "load" in sols[0]
+    if checked:
+        columns += [("largest load %", "right"), ("within effort", "center")]
     table = new_table(f"every solution: {inside} inside the joint limits, {len(sols) - inside} outside (closest to {ref} first)", columns)
     for k, s in enumerate(sols):
         cells = [_joint_cell(arm, j, s["q"][j]).rstrip("°").removesuffix(" m") for j in range(arm.n)]
-        table.add_row(str(k + 1), *cells, f"{s['position_error']:.1e}", f"{s['orientation_error']:.1e}", "yes" if s["in_limits"] else "no")
+        if checked:
+            known = [v for v in s["load"] if v is not None]
+            cells += [f"{100.0 * max(known):.1f}" if known else "-", "yes" if s["within_effort"] else "no"]
+        table.add_row(str(k + 1), *cells[:arm.n], f"{s['position_error']:.1e}", f"{s['orientation_error']:.1e}",
+                      "yes" if s["in_limits"] else "no", *cells[arm.n:])
     print_table(out, table)
     if not obj["converged"]:
         out.print(styled(("No solution:", "bold red"), f" {result.message}."))
