@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import rmms_cli
 from rmms_cli.arm.solve import EffortCheck, analytic_with_effort, batch_chunk
@@ -254,3 +256,46 @@ def test_every_solution_json_of_all_marks_the_ones_within_effort(six):
         np.testing.assert_allclose(s["tau"], tau, rtol=1e-9, atol=1e-9 * np.max(np.abs(tau)))
         assert s["within_effort"] == bool(np.all(np.abs(tau) <= six.effort))
     assert not all_json(sol, 0, None, solver.col_scale, EffortCheck(six, TOO_HEAVY))["converged"]
+
+
+# ------------------------------------------------------------------ properties over targets and payloads
+
+
+@settings(max_examples=30, deadline=None)
+@given(q=st.lists(st.floats(-1.4, 1.4), min_size=6, max_size=6), payload=st.floats(0.0, 12.0))
+def test_the_closed_form_answer_is_the_nearest_solution_within_effort(six, q, payload):
+    """Converged exactly when a solution inside the limits is within effort (Pinocchio), and then the nearest such."""
+    target = modular_fk(six.chain, np.array(q))
+    every = six.ik_all(target)
+    r = six.ik(target, payload=payload)
+    if not every:
+        assert not r.converged
+        return
+    fine = [s.q for s in every if np.all(np.abs(pinocchio_gravity(six, s.q, payload)[0]) <= six.effort)]
+    assert r.converged == bool(fine)
+    assert_on_target(six, r.q, target, position_only=False)
+    if fine:
+        np.testing.assert_allclose(r.q, fine[0], atol=1e-12)
+        assert r.within_effort
+    else:
+        assert r.within_effort is False and r.message.startswith("the target is reached only over an effort limit")
+
+
+@settings(max_examples=30, deadline=None)
+@given(x=st.floats(0.2, 0.85), z=st.floats(-0.6, 0.6), payload=st.floats(0.0, 4.0))
+def test_a_numeric_answer_is_converged_only_within_effort(planar, x, z, payload):
+    """By hand statics: a converged answer holds the payload; one not converged over the limits reaches the target."""
+    target = np.eye(4)
+    target[0, 3], target[2, 3] = x, z
+    if math.hypot(x, z) > A + B - 1e-3 or math.hypot(x, z) < A - B + 1e-3:
+        return
+    r = planar.ik(target, method="sr", task="xz", restarts=8, payload=payload)
+    tau = hand_torque(r.q, payload)
+    np.testing.assert_allclose(r.tau, tau, rtol=1e-9, atol=1e-9)
+    within = bool(np.all(np.abs(tau) <= [EFFORT1, EFFORT2]))
+    if r.converged:
+        assert within and r.within_effort
+        assert_on_target(planar, r.q, target, position_only=True)
+    elif r.message.startswith("the target is reached only over an effort limit"):
+        assert not within
+        assert_on_target(planar, r.q, target, position_only=True)
