@@ -13,7 +13,6 @@ from hypothesis import strategies as st
 import rmms_cli
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.modular.assembly import modular_fk
-
 from tests.support import random_q
 
 REPO = Path(__file__).resolve().parents[2]

@@ -177,6 +177,10 @@ def test_payload_with_targets_is_exit_2(tmp_path):
     assert r.exit_code == 2 and "--payload" in r.stderr and "--targets" in r.stderr
 
 
-def test_a_module_without_a_mass_is_exit_2_naming_it():
-    r = run_cli("ik", CONFIGS / "hebi_x5_4dof.yaml", "--target", "0.3 0 0.2 0 0 0", "--task", "position", "--payload", "1")
-    assert r.exit_code == 2 and "X5Parallel" in r.stderr and "no mass" in r.stderr
+def test_a_module_without_a_mass_is_exit_2_naming_it(tmp_path):
+    path = tmp_path / "bare.yaml"
+    path.write_text(PLANAR.replace("sequence: [pitch1, bar1, pitch2, bar2]", "sequence: [pitch1, bar1, pitch2, bare]"))
+    args = ("ik", path, "--target-matrix", matrix_text(TARGET), "--task", "xz")
+    assert run_cli(*args).exit_code == 0  # kinematics needs no masses
+    r = run_cli(*args, "--payload", "1")
+    assert r.exit_code == 2 and "'bare'" in r.stderr and "no mass" in r.stderr and "Traceback" not in r.stderr
