@@ -38,9 +38,15 @@ TOL = 1e-12
 SWEEP_ARMS = {
     "rmms_7dof.yaml": "full",
     "rmms_6dof.yaml": "full",
+    "experiment_7dof.yaml": "full",
     "hebi_x5_4dof.yaml": "position",
     "cylindrical_rppr.yaml": "position",
     "planar_3dof.yaml": "planar",
+    "fig3_3dof.yaml": "planar",
+    "hebi/x_series_6dof.hrdf": "full",
+    "hebi/t_series_7dof.hrdf": "full",
+    "hebi/r_series_4dof.hrdf": "position",
+    "hebi/scara_4dof.hrdf": "position",
 }
 
 
@@ -292,7 +298,7 @@ def test_the_same_rows_up_to_a_stop_past_reach():
 # --------------------------------------------------------------------------- random paths on the shipped arms
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     name=st.sampled_from(sorted(SWEEP_ARMS)),
     objective=st.sampled_from(OBJECTIVES),
