@@ -28,12 +28,6 @@ PACKAGES = ["rmms_cli"] + sorted(
 )
 #: Names ``dir()`` may show beyond ``__all__``.
 EXTRA_DIR = {"rmms_cli": {"__version__"}}
-#: rmms_cli/ik/__init__.py is being reworked by its owner (issue 21): it gets __all__ and __dir__ there.
-_IK_PENDING = pytest.mark.xfail(reason="rmms_cli.ik: __all__ without its submodules and no __dir__ yet", strict=False)
-
-
-def _params(names: list[str]) -> list:
-    return [pytest.param(n, marks=_IK_PENDING) if n == "rmms_cli.ik" else n for n in names]
 
 
 def _has_doc_comment(package: str, attr: str) -> bool:
@@ -45,8 +39,7 @@ def _has_doc_comment(package: str, attr: str) -> bool:
 
 def _package(name: str) -> types.ModuleType:
     module = importlib.import_module(name)
-    if "__all__" not in vars(module):
-        pytest.skip(f"{name} has no __all__ yet")  # rmms_cli.ik: its __init__ is being reworked by its owner
+    assert "__all__" in vars(module), f"{name} has no __all__"
     return module
 
 
@@ -54,7 +47,7 @@ def test_the_scan_sees_the_packages():
     assert {"rmms_cli", "rmms_cli.dh", "rmms_cli.formats", "rmms_cli.process", "rmms_cli.design"} <= set(PACKAGES)
 
 
-@pytest.mark.parametrize("name", _params(PACKAGES))
+@pytest.mark.parametrize("name", PACKAGES)
 def test_every_name_of_all_exists_and_has_a_docstring(name):
     module = _package(name)
     assert len(module.__all__) == len(set(module.__all__)), f"{name}.__all__ names something twice"
@@ -68,7 +61,7 @@ def test_every_name_of_all_exists_and_has_a_docstring(name):
             assert obj.__name__ == f"{name}.{attr}", f"{name}.{attr} is the module {obj.__name__}, not a submodule"
 
 
-@pytest.mark.parametrize("name", _params(PACKAGES))
+@pytest.mark.parametrize("name", PACKAGES)
 def test_dir_shows_the_api_and_nothing_else(name):
     module = _package(name)
     for attr in module.__all__:  # after every submodule is imported (the attributes they set on the package)
@@ -79,7 +72,7 @@ def test_dir_shows_the_api_and_nothing_else(name):
     assert not leaked, f"dir({name}) shows modules it only uses: {leaked}"
 
 
-@pytest.mark.parametrize("name", _params([p for p in PACKAGES if p != "rmms_cli"]))
+@pytest.mark.parametrize("name", [p for p in PACKAGES if p != "rmms_cli"])
 def test_all_lists_every_public_submodule(name):
     module = _package(name)
     folder = PACKAGE / name.removeprefix("rmms_cli.")

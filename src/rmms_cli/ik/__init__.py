@@ -34,7 +34,7 @@ and comparable with the orientation error in radians. One iteration at q_k is
      gimbal lock (pitch ±90°, the x axis vertical) roll and yaw are undefined:
      a target there is refused for a task with roll or yaw but not all three
      (:func:`rmms_cli.ik.options.check_gimbal`), and ``cos² pitch`` is floored at
-     :data:`GIMBAL_FLOOR` in the Jacobian of an iterate that passes through it.
+     :data:`rmms_cli.kinematics.jacobian.GIMBAL_FLOOR` in the Jacobian of an iterate that passes through it.
      On a planar arm (all axes vertical) the yaw error is exactly the rotation
      about z, as before;
 2. stop if every element of ``dx_k`` is within ε (and q_k is inside the
@@ -195,7 +195,6 @@ from rmms_cli.ik.options import (
     DEFAULT_MU,
     DEFAULT_RESTARTS,
     DEFAULT_SEED,
-    GIMBAL_FLOOR,
     LIMIT_TOL,
     MAX_BACKTRACK,
     MAX_ITER_LIMIT,
@@ -234,9 +233,19 @@ from rmms_cli.ik.steps import (
 )
 from rmms_cli.kinematics.jacobian import task_rows, task_tuple
 
+#: The submodules, imported on first use where they are not already (PEP 562): ``compiled`` and
+#: ``compiled_track`` import numba, so they load only when asked for.
+_SUBMODULES = (
+    "analytic", "builds", "compiled", "compiled_track", "kernel", "kernel_linalg", "kernel_track", "lapack",
+    "options", "starts", "steps", "tracking", "vectorized",
+)
+
 __all__ = [
-    "solve", "solve_batch", "backend", "result_to_json", "default_start", "task_singularity", "IKOptions", "IKResult",
-    "check_options", "check_targets", "check_gimbal", "task_rows", "BACKENDS", "BACKEND_ENV", "NO_NUMBA_ENV",
+    "solve", "solve_batch", "backend", "requested_backend", "result_to_json", "default_start", "task_singularity",
+    "IKOptions", "IKResult", "check_options", "check_targets", "check_gimbal", "task_rows", "BACKENDS", "BACKEND_ENV",
+    "NO_NUMBA_ENV",
+    # the closed form
+    "family", "solve_all",
     # the raw steps over arrays
     "rotation_log", "pose_error", "task_error", "sr_lambda", "svd_step", "step", "clamp_step", "apply_limits",
     "blocked_joints", "singular_nudge", "halton", "random_starts",
@@ -244,8 +253,23 @@ __all__ = [
     "DEFAULT_EPS", "DEFAULT_MAX_ITER", "MAX_ITER_LIMIT", "DEFAULT_RESTARTS", "MAX_RESTARTS", "DEFAULT_MAX_STEP",
     "DEFAULT_MU", "DEFAULT_SEED", "MAX_SEED", "METHODS", "MAX_TARGET_DISTANCE", "RCOND", "OMEGA_FLOOR",
     "SINGULAR_RCOND", "NUDGE_SIZE", "CHOL_RCOND", "CHOL_SHIFT", "MAX_BACKTRACK", "STALL_WINDOW", "STALL_FACTOR",
-    "BACKTRACK_STEP", "LIMIT_TOL", "GIMBAL_FLOOR", "PARALLEL_MIN", "PARALLEL_MAX",
+    "BACKTRACK_STEP", "LIMIT_TOL", "PARALLEL_MIN", "PARALLEL_MAX",
+    *_SUBMODULES,
 ]
+
+
+def __getattr__(name: str) -> object:
+    """The submodule ``name`` of ``__all__`` (``compiled``, ``tracking``, ...), imported on first access."""
+    if name in _SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """``__all__``: ``dir()`` shows the API and nothing else."""
+    return sorted(__all__)
 
 
 # --------------------------------------------------------------------------- solver
@@ -555,4 +579,4 @@ def result_to_json(result: IKResult) -> dict:
 
 # --------------------------------------------------------------------------- closed form (issue 14)
 
-from rmms_cli.ik.analytic import family, solve_all  # noqa: E402,F401  (every solution of arms with a closed form)
+from rmms_cli.ik.analytic import family, solve_all  # noqa: E402  (every solution of arms with a closed form)

@@ -39,6 +39,7 @@ DEFAULT_MU = 1.0 / math.sqrt(10.0)
 DEFAULT_SEED = 0
 #: Largest seed (seeds are integers in [0, MAX_SEED]).
 MAX_SEED = 2**63 - 1
+#: The numeric methods: the singularity-robust inverse (equation (10)'s damping) and the pseudoinverse.
 METHODS = ("sr", "pinv")
 #: Targets farther than this from the origin (m) are rejected as input errors (no arm reaches them).
 MAX_TARGET_DISTANCE = 1e6
@@ -60,6 +61,7 @@ CHOL_SHIFT = 1e-12
 MAX_BACKTRACK = 4
 #: Stall test: an attempt ends when |e|² has not fallen below STALL_FACTOR times its value STALL_WINDOW steps before.
 STALL_WINDOW = 5
+#: The fraction of the stall test (see STALL_WINDOW).
 STALL_FACTOR = 0.9
 #: After a rejected step, the next trial moves no joint by more than this (rad / m).
 BACKTRACK_STEP = 1.0
