@@ -332,7 +332,7 @@ def read_targets(path: str, optional: Sequence[Column] = (), stream: bool = Fals
                 v = np.array(csv_row(path, lineno, text, header), dtype=float) * scale
                 if matrix:
                     M = v[:16].reshape(1, 4, 4)
-                    if se3.rigid_defects(M)[0]:
+                    if np.any(se3.rigid_defects(M)):  # the one matrix of M
                         raise RmmsInputError(f"columns m00..m33: not a rigid transform: {se3.rigid_defect(M[0])}", source=path, key_path=f"line {lineno}")
                     T = se3.project_rigid(M)[0]
                 else:
@@ -380,6 +380,8 @@ def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveC
         raise
     matrix = header.choice == 1
     kind = "ik:matrix" if matrix else "ik:pose"
+    if solve_chunk is None:  # (make_solve_chunk made one above)
+        raise TypeError("no chunk solver")
     solve = solve_chunk
 
     def finish(V: FloatArray, rows: list[int]):  # noqa: ANN202
@@ -564,7 +566,7 @@ def batch_fk(
         def finish(Q: FloatArray, rows: list[int]):  # noqa: ANN202
             return Q, row_digests(Q, "fk:q"), []
 
-        outside_rows = {"count": 0, "first": None}
+        outside_rows: dict[str, Any] = {"count": 0, "first": None}
 
         def compute(chunk: Chunk) -> dict[str, Any]:
             Q, rows = chunk.values, chunk.keys

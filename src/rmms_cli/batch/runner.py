@@ -34,6 +34,8 @@ import contextlib
 import sys
 from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from operator import itemgetter
+from types import TracebackType
 from typing import Any, Protocol
 
 import numpy as np
@@ -72,8 +74,8 @@ class _SignalGuard:
         self._block.__enter__()
         return self
 
-    def __exit__(self, *exc: object) -> bool | None:
-        return self._block.__exit__(*exc)
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> bool | None:
+        return self._block.__exit__(exc_type, exc, tb)
 
     @staticmethod
     def protect() -> contextlib.AbstractContextManager[None]:
@@ -112,10 +114,10 @@ class Chunk:
         the last line number when the input's size is unknown), for the progress bar.
     """
 
-    keys: list[Hashable]
-    digests: list[str | None]
+    keys: list[Any]  # hashable, of one ordered kind (list: invariant, so list[int] of a file and list[str] of a search both fit)
+    digests: Sequence[str | None]
     values: Any
-    bad: list[tuple[Hashable, RmmsInputError]] = field(default_factory=list)
+    bad: Sequence[tuple[Hashable, RmmsInputError]] = field(default_factory=list)
     position: int = 0
 
     def __len__(self) -> int:
@@ -349,7 +351,9 @@ class _ResumeCheck:
     def __init__(self, spec: BatchSpec, done: ExistingOutput):
         self.spec = spec
         self.done = done
-        self.lines: Iterator[tuple[int, DoneLine]] = done_lines(spec.output, spec.layout, done.keep_bytes) if done.rows else iter(())
+        output = spec.output
+        self.lines: Iterator[tuple[int, DoneLine]] = (done_lines(output, spec.layout, done.keep_bytes) if done.rows and output is not None
+                                                      else iter(()))
         self.expected = next(self.lines, None)  # ordered: the next kept line to meet in the input
         self.kept: dict[Hashable, tuple[int, str | None]] = {}
         if not spec.ordered:
@@ -426,7 +430,7 @@ def _events(chunk: Chunk) -> list[tuple[Hashable, int, RmmsInputError | None]]:
     events: list[tuple[Hashable, int, RmmsInputError | None]] = [(k, i, None) for i, k in enumerate(chunk.keys)]
     if chunk.bad:
         events += [(k, -1, e) for k, e in chunk.bad]
-        events.sort(key=lambda t: t[0])
+        events.sort(key=itemgetter(0))  # the keys of one input are of one ordered kind (line numbers, candidate codes)
     return events
 
 
@@ -453,7 +457,7 @@ def run_batch(spec: BatchSpec) -> int:
             try:
                 out = OutputFile.open(spec.output, spec.resume)
                 done = ExistingOutput()
-                if spec.resume:
+                if spec.resume and spec.output is not None:  # (run_batch refused a --resume without -o above)
                     done = scan_output(spec.output, layout, ordered=spec.ordered)
                 else:
                     out.begin(0)
@@ -466,9 +470,10 @@ def run_batch(spec: BatchSpec) -> int:
                 def start() -> None:
                     if not out.begun:
                         out.begin(done.keep_bytes)
-                    if layout.csv and not done.has_header:
+                    header = layout.header()
+                    if layout.csv and header is not None and not done.has_header:
                         done.has_header = True
-                        _write(out, layout.header(), stats, 0, None)
+                        _write(out, header, stats, 0, None)
 
                 if not spec.resume:
                     start()
