@@ -329,3 +329,35 @@ def test_random_paths_on_the_shipped_arms(name, objective, method, seed, waypoin
         assert (ta.stop is None) == (tb.stop is None)
         if ta.stop is not None:
             assert ta.stop.index == tb.stop.index
+
+
+# --------------------------------------------------------------------------- which loop runs
+
+
+def test_loop_auto_follows_rmms_ik_backend(monkeypatch):
+    """loop="auto" runs the compiled loop, unless RMMS_IK_BACKEND=numpy asks for numpy (as for ik.solve)."""
+    _compiled_track()
+    arm = load_arm(SEVEN)
+    poses = _path(arm, Q0[SEVEN], "line")
+    monkeypatch.delenv("RMMS_IK_BACKEND", raising=False)
+    monkeypatch.delenv("RMMS_NO_NUMBA", raising=False)
+    auto, _ = _rows(arm.dh, poses, Q0[SEVEN], TrackOptions(), "auto")
+    monkeypatch.setenv("RMMS_IK_BACKEND", "numpy")
+    off, _ = _rows(arm.dh, poses, Q0[SEVEN], TrackOptions(), "auto")
+    default, _ = _rows(arm.dh, poses, Q0[SEVEN], TrackOptions(), "numpy")
+    assert (auto.engine, off.engine, default.engine) == ("numba", "numpy", "numpy")
+
+
+def test_manipulability_of_a_task_with_one_rotation_row_stays_on_numpy():
+    """Its gradient is a finite difference the kernel does not have: the numpy loop runs it, whatever loop asks."""
+    _compiled_track()
+    arm = load_arm(str(CONFIGS / "planar_3dof.yaml"))
+    q0 = np.radians([20.0, 40.0, -30.0])
+    T0 = fk(arm.dh, q0)
+    T1 = T0.copy()
+    T1[:2, 3] += [0.02, -0.03]
+    tracker, rows = _rows(arm.dh, [T0, T1], q0, TrackOptions(ik=IKOptions(task="planar"), null_space="manipulability"),
+                          "numba")
+    assert tracker.engine == "numpy" and len(rows) > 2
+    limits, _ = _rows(arm.dh, [T0, T1], q0, TrackOptions(ik=IKOptions(task="planar"), null_space="limits"), "numba")
+    assert limits.engine == "numba"

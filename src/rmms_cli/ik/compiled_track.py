@@ -1,8 +1,8 @@
 """The compiled tracking loop (the ``fast`` extra): :mod:`rmms_cli.ik.kernel_track` and the IK kernel under ``numba.njit``.
 
 This module imports numba; :class:`rmms_cli.ik.tracking.Tracker` imports it
-when its loop is ``"auto"`` (``rmms track``) or ``"numba"`` and numba can be
-used. There is no algorithm here: the functions of
+when its loop is ``"auto"`` or ``"numba"`` and numba can be used (its default,
+``"numpy"``, and ``rmms track`` do not). There is no algorithm here: the functions of
 :data:`rmms_cli.ik.builds.TRACK_KERNEL` (the IK kernel and the tracking loop
 written in its subset) are copied with their code objects and compiled as the
 IK kernel is (:mod:`rmms_cli.ik.compiled`: every function inlined but the rare
