@@ -86,7 +86,7 @@ def test_each_parameter_value_is_an_option_with_the_issue_geometry(tmp_path):
         p = dict(o.file_params)
         L = _t(0, 0, 0.02) @ _t(p["extension"], 0, 0) @ _rx(math.radians(p["twist"])) @ _t(0, 0, 0.02)
         assert np.abs(o.module.L - L).max() < 1e-15
-        assert o.mass == pytest.approx(0.4 * (p["extension"] + 0.03) + 0.26)  # the catalog's mass formula
+        assert o.mass == pytest.approx(0.4 * p["extension"] + 0.199)  # the catalog's mass formula (HEBI's library)
     assert [o.name for o in problem.space.options].count("X5-9") == 1
     assert problem.space.first == problem.space.last == frozenset({0})  # X5-9 only; every X5_link option is neither
 
@@ -105,13 +105,15 @@ def test_search_ranks_the_link_length_that_reaches_the_targets(tmp_path):
     r = run_cli("search", search, "--workers", "1", "--json", "--top", "4", "--write-top", "1", tmp_path / "top")
     assert r.exit_code == 0, r
     ranking = [json.loads(line) for line in r.stdout.splitlines()]
-    assert len(ranking) == 4
+    # X5-9 X5_link(e) X5-9 for the three e; X5-9 X5-9 (an actuator on an actuator) does not mate: never proposed
+    assert len(ranking) == 3
+    assert all([s["module"] for s in rec["sequence"]] == ["X5-9", "X5_link", "X5-9"] for rec in ranking)
     for rec in ranking:
         link = [s for s in rec["sequence"] if s["module"] == "X5_link"]
         ext = link[0]["params"]["extension"] if link else None
         assert rec["reach"] == pytest.approx(_reach_by_geometry(ext)), rec
     assert ranking[0]["sequence"][1] == {"module": "X5_link", "sigma": 0.0, "params": {"extension": 0.6}}
-    assert ranking[0]["mass"] == pytest.approx(0.36 + (0.4 * 0.63 + 0.26) + 0.36)  # catalog masses of the three modules
+    assert ranking[0]["mass"] == pytest.approx(0.36 + (0.4 * 0.6 + 0.199) + 0.36)  # catalog masses of the three modules
     # the written assembly reads back with its params, and its FK is the hand-built one
     (written,) = sorted((tmp_path / "top").glob("*.yaml"))
     doc = yaml.safe_load(written.read_text())
@@ -151,7 +153,8 @@ def test_resume_reads_parametric_records_back(tmp_path):
     again = run_cli("search", search, "--workers", "1", "--json", "-o", out, "--resume")
     assert again.exit_code == 0, again
     assert again.stdout == first.stdout
-    assert "7 of them read back from the output file" in again.stderr, again.stderr  # every parametric record matched
+    # every parametric record matched: X5-9 X5_link(e, t) X5-9, 3 x 2 of them (X5-9 X5-9 does not mate)
+    assert "6 of them read back from the output file" in again.stderr, again.stderr
 
 
 ERRORS = {

@@ -204,7 +204,7 @@ HEBI_SEARCH = Path(__file__).resolve().parents[2] / "configs" / "search_hebi.yam
 
 
 def test_parametric_options_are_the_catalog_formula_at_each_listed_value():
-    """X5_link: L = Trans(0, 0, 0.02) Trans(e, 0, 0) Rot(x, twist) Trans(0, 0, 0.02), mass 0.4 (e + 0.03) + 0.26 (hebi.yaml)."""
+    """X5_link: L = Trans(0, 0, 0.02) Trans(e, 0, 0) Rot(x, twist) Trans(0, 0, 0.02), mass 0.4 e + 0.199 (hebi.yaml: HEBI's library, issue 22)."""
     from rmms_cli.spatial import se3
 
     problem = load_search(HEBI_SEARCH)
@@ -215,7 +215,7 @@ def test_parametric_options_are_the_catalog_formula_at_each_listed_value():
         e, t = dict(o.file_params)["extension"], dict(o.file_params)["twist"]
         L = se3.trans(0, 0, 0.02) @ se3.trans(e, 0, 0) @ se3.rot("x", math.radians(t)) @ se3.trans(0, 0, 0.02)
         np.testing.assert_allclose(o.module.L, L, atol=1e-12)
-        assert math.isclose(o.mass, 0.4 * (e + 0.03) + 0.26)
+        assert math.isclose(o.mass, 0.4 * e + 0.199)
 
 
 @settings(max_examples=40, deadline=None)

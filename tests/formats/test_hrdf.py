@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rmms_cli.dh.generation import generate_dh
+from rmms_cli.errors import RmmsInputError
 from rmms_cli.formats.hrdf import (
     BRACKET_TYPES,
     assembly_to_hrdf,
@@ -244,8 +245,12 @@ def test_custom_end_effector_module_writes_and_reads_as_the_hrdf_end_effector(tm
     assert np.abs(modular_fk(load_assembly(cfg).chain(), q) - expected).max() < 1e-12
     bad = tmp_path / "bad.yaml"
     bad.write_text(cfg.read_text() + "  - X5-9\n")
-    r = run_cli("hrdf", bad)
-    assert r.exit_code == 2 and "module 4 (Custom) is an end effector: it must be the last module" in r.stderr, r
+    r = run_cli("hrdf", bad)  # refused when read: the catalog's Custom has no output (issue 22)
+    assert r.exit_code == 2 and "module 5 (X5-9, input X-AH-A) cannot follow module 4 (Custom, no output)" in r.stderr, r
+    after = load_assembly(cfg)  # built in code, never read: the writer refuses it too
+    after = Assembly(name="after", stages=(*after.stages, Stage(module=hebi_catalog()["X5-9"])))  # type: ignore[arg-type]  # X5-9 is a plain module
+    with pytest.raises(RmmsInputError, match=r"module 4 \(Custom\) is an end effector: it must be the last module"):
+        assembly_to_hrdf(after)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -578,9 +583,16 @@ def test_generic_assemblies_export_as_joints_and_rigid_bodies(tmp_path):
 def test_export_refuses_elements_that_do_not_mate(tmp_path):
     cfg = tmp_path / "bad.yaml"
     cfg.write_text(f"catalog: {REPO / 'modules_db' / 'hebi.yaml'}\nsequence: [X5-9, X5-9]\n")
-    r = run_cli("hrdf", cfg)
+    r = run_cli("hrdf", cfg)  # refused when read, by the catalog's mates (issue 22)
     assert r.exit_code == 2, r
-    assert "module 2 (X5-9)" in r.stderr and "does not fit on module 1 (X5-9)" in r.stderr and "HEBI's tools would refuse" in r.stderr
+    assert "module 2 (X5-9, input X-AH-A) cannot follow module 1 (X5-9, output X-AO-A)" in r.stderr, r
+    x5 = hebi_catalog()["X5-9"]
+    built = Assembly(name="built", stages=(Stage(module=x5), Stage(module=x5)))  # type: ignore[arg-type]  # X5-9 is a plain module
+    with pytest.raises(RmmsInputError) as info:  # built in code, never read: the writer refuses it too
+        assembly_to_hrdf(built)
+    text = info.value.message
+    assert "module 2 (X5-9)" in text and "does not fit on module 1 (X5-9)" in text and "HEBI's tools would refuse" in text
+    assert "input X-AH-A does not mate with output X-AO-A" in text
 
 
 def test_parse_hrdf_reports_tags_of_a_kit():

@@ -206,4 +206,4 @@ def test_hebi_arm_mass_sums_the_catalog_masses(tmp_path):
     arm = tmp_path / "arm.yaml"
     arm.write_text(f"catalog: {CONFIGS.parent / 'modules_db' / 'hebi.yaml'}\n"
                    "sequence: [X8-9, X5HeavyRightOutside, X8-16, {module: X5_link, params: {extension: 0.5}}, X5-9]\n")
-    assert load_assembly(arm).mass() == pytest.approx(0.48 + 0.215 + 0.5 + (0.4 * 0.53 + 0.26) + 0.36)
+    assert load_assembly(arm).mass() == pytest.approx(0.48 + 0.215 + 0.5 + (0.4 * 0.5 + 0.199) + 0.36)

@@ -19,7 +19,8 @@ Read
 Refused (one line naming the file and the element)
     trees (more than one ``<output>`` carrying elements), unknown elements,
     types and attributes, features newer than the file's version, adjacent
-    elements whose interfaces do not mate (HEBI's rule), ``gear_ratio`` other
+    elements whose interfaces do not mate (HEBI's rule, as ``hebi.yaml`` declares it:
+    see :func:`element_interfaces`), ``gear_ratio`` other
     than 1, document types and entities, include cycles, includes that are
     absolute or leave the folder of the top file, and files or chains over the
     limits (:data:`MAX_HRDF_BYTES` per file, :data:`MAX_INCLUDE_FILES` files,
@@ -39,6 +40,7 @@ All lengths are metres and angles radians here. The formula syntax is in
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import os
@@ -49,11 +51,19 @@ from typing import Any
 
 import numpy as np
 
+from rmms_cli.dynamics.inertial import Inertial
 from rmms_cli.errors import RmmsInputError, suggest
 from rmms_cli.formats.formula import evaluate_formula, parse_rotation, parse_translation
+from rmms_cli.formats.hrdf_physics import (
+    decimal_text,
+    element_inertial,
+    module_body,
+    override_attributes,
+    rigid_body_attributes,
+)
 from rmms_cli.formats.xml_reader import parse_untrusted_xml
 from rmms_cli.formats.yaml_reader import MAX_FILE_BYTES
-from rmms_cli.formats.yaml_schema import MAX_JOINTS, MAX_MODULES, load_catalog
+from rmms_cli.formats.yaml_schema import MAX_JOINTS, MAX_MODULES, Catalog, read_catalog
 from rmms_cli.modular.assembly import (
     MAX_MASS,
     Assembly,
@@ -64,6 +74,7 @@ from rmms_cli.modular.assembly import (
     ParametricModule,
     Stage,
 )
+from rmms_cli.modular.interfaces import UNTYPED, Interfaces, MatingRules, Mismatch, interfaces_of, pair_mismatch
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -130,28 +141,6 @@ def _vkey(version: str) -> tuple[int, ...]:
     return tuple(int(p) for p in version.split("."))
 
 
-def _interfaces(tag: str, kind: str) -> tuple[str | None, str | None]:
-    """(input, output) interface of an element, HEBI's table; None = mates with anything; "" = no output."""
-    fam = "X" if kind[:1] == "X" else ("R25" if kind.startswith(("R25", "T25")) else "R8")
-    if tag == "actuator":
-        return f"{fam}-AH-A", f"{fam}-AO-A"
-    if tag == "bracket":
-        return f"{fam}-AO-B", f"{fam}-AH-B"
-    if tag == "link":
-        if kind == "R25-R8":
-            return "R25-AO-B", "R8-AH-B"
-        return f"{fam}-AO-B", f"{fam}-AH-B"
-    if tag == "end-effector":
-        return ({"X5Parallel": "X-AO-B", "R8Parallel": "R8-AO-B"}.get(kind), "")
-    return None, None
-
-
-def _mates(out: str | None, inp: str | None) -> bool:
-    if out is None or inp is None:
-        return True
-    return out.rsplit("-", 1)[0] == inp.rsplit("-", 1)[0] and out[-1] != inp[-1]
-
-
 def link_module_name(link_type: str, input_end: str = "RightAngle", output_end: str = "RightAngle") -> str:
     """The ``hebi.yaml`` module of a link element: ``X5_link``, ``X5_link_to_inline``, ``X5_link_from_inline``, ``X5_link_inline``."""
     suffix = {("RightAngle", "RightAngle"): "link", ("RightAngle", "Inline"): "link_to_inline",
@@ -170,13 +159,49 @@ def _link_of_module(name: str) -> tuple[str, str, str] | None:
 
 
 @functools.lru_cache(maxsize=4)
-def _catalog(path: str) -> dict[str, CatalogEntry]:
-    return load_catalog(path)
+def _catalog(path: str) -> Catalog:
+    return read_catalog(path)
 
 
 def hebi_catalog() -> dict[str, CatalogEntry]:
     """The modules of ``modules_db/hebi.yaml`` (read once per process)."""
-    return _catalog(str(HEBI_CATALOG))
+    return _catalog(str(HEBI_CATALOG)).modules
+
+
+def hebi_rules() -> MatingRules:
+    """HEBI's mating rule, the ``mates`` of ``modules_db/hebi.yaml`` (read once per process)."""
+    return _catalog(str(HEBI_CATALOG)).rules
+
+
+@dataclass(frozen=True)
+class _Face:
+    """An element of a kit as :func:`rmms_cli.modular.interfaces.pair_mismatch` sees it: a name for messages, its interfaces."""
+
+    name: str
+    interfaces: Interfaces
+
+
+def element_interfaces(tag: str, kind: str, input_end: str = "RightAngle", output_end: str = "RightAngle",
+                       catalog: dict[str, CatalogEntry] | None = None) -> Interfaces:
+    """The interfaces of an HRDF element: those ``hebi.yaml`` declares for its module (the one source of HEBI's table).
+
+    An actuator, bracket or end effector is the module of its type, a link the module of its
+    type and ends (:func:`link_module_name`); a ``<rigid-body>`` and a ``<joint>`` are untyped
+    (they mate with anything), and the ``Custom`` end effector has no output, as the catalog says.
+    """
+    catalog = hebi_catalog() if catalog is None else catalog
+    name = link_module_name(kind, input_end, output_end) if tag == "link" else kind
+    if tag not in ("actuator", "bracket", "link", "end-effector") or name not in catalog:
+        return UNTYPED
+    return interfaces_of(catalog[name])
+
+
+def _mismatch_text(bad: Mismatch) -> str:
+    """Why two elements do not mate, with both types (the elements are named by the caller)."""
+    lo, up = bad.lower_interfaces, bad.upper_interfaces
+    if lo.end:
+        return "an end effector has no output: nothing can be mounted after it"
+    return f"input {up.input} does not mate with output {lo.output}"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -391,20 +416,31 @@ class _Reader:
             raise self.error(source, where, "give either 'mass' or 'mass_offset', not both")
         if "com_trans" in attrs and "com_trans_offset" in attrs:
             raise self.error(source, where, "give either 'com_trans' or 'com_trans_offset', not both")
-        # dynamic properties are checked (syntax and bounds) and otherwise ignored, except a rigid body's mass
+        # dynamic properties (hrdf_physics): kept parsed in values["dynamics"], applied to the element's library body
+        dynamics: dict[str, Any] = {}
         for key in ("mass_offset", *_INERTIA):
             if key in attrs:
                 v = self.number(attrs, key, source, where)
                 if abs(v) > MAX_MASS:
                     raise self.error(source, where, f"{key}={attrs[key]!r}: expected a magnitude of at most {MAX_MASS:g}")
+                if key == "mass_offset":
+                    dynamics["mass_offset"] = v
+                else:
+                    dynamics.setdefault("inertia", {})[key] = v
         if "mass" in attrs:
             m = self.number(attrs, "mass", source, where)
             if not 0.0 <= m <= MAX_MASS:
                 raise self.error(source, where, f"mass={attrs['mass']!r}: expected a mass from 0 to {MAX_MASS:g} kg")
-            values["mass"] = m
-        self.transform(attrs, "com_rot", "com_trans", source, where)
+            values["mass"] = dynamics["mass"] = m
+        com = self.transform(attrs, "com_rot", "com_trans", source, where)
+        if "com_rot" in attrs:
+            dynamics["com_rot"] = com[:3, :3]
+        if "com_trans" in attrs:
+            dynamics["com_trans"] = com[:3, 3]
         if "com_trans_offset" in attrs:
-            self.transform(attrs, "", "com_trans_offset", source, where)
+            dynamics["com_trans_offset"] = self.transform(attrs, "", "com_trans_offset", source, where)[:3, 3]
+        if dynamics:
+            values["dynamics"] = dynamics
         if "mesh_rot" in attrs or "mesh_trans" in attrs:
             self.transform(attrs, "mesh_rot", "mesh_trans", source, where)
         if "tag" in attrs:
@@ -490,22 +526,23 @@ def parse_hrdf(path: str | os.PathLike) -> HrdfRobot:
     reader.attributes(root, "robot", source, "<robot>")
     base = reader.transform(attrs, "rot", "trans", source, "<robot>")
     elements = reader.chain(root, p.resolve(), source, (p.resolve(),))
-    # interfaces must mate (HEBI's rule), and nothing follows an end effector
-    previous: HrdfElement | None = None
-    for el in elements:
-        inp, _ = _interfaces(el.tag, el.kind)
-        if previous is not None:
-            _, out = _interfaces(previous.tag, previous.kind)
+    # interfaces must mate (HEBI's rule, declared by hebi.yaml), and nothing follows an end effector
+    rules = hebi_rules()
+    faces = [_Face(el.where, element_interfaces(el.tag, el.kind, el.values.get("input", "RightAngle"), el.values.get("output", "RightAngle")))
+             for el in elements]
+    for k in range(1, len(elements)):
+        bad = pair_mismatch(rules, faces[k - 1], faces[k], k - 1)
+        if bad is not None:
+            previous, el = elements[k - 1], elements[k]
             before = previous.where if previous.source == el.source else f"{previous.where} of {Path(previous.source).name}"
-            if out == "":
+            if bad.lower_interfaces.end:
                 raise RmmsInputError(f"nothing can follow the end effector {before}", source=el.source, key_path=el.where)
-            if not _mates(out, inp):
-                raise RmmsInputError(
-                    f"does not fit on {before}: its input interface {inp} does not mate with output {out} "
-                    "(HRDF connects an output only to an input of the same type and the other polarity)",
-                    source=el.source, key_path=el.where,
-                )
-        previous = el
+            raise RmmsInputError(
+                f"does not fit on {before}: its input interface {bad.upper_interfaces.input} does not mate with output "
+                f"{bad.lower_interfaces.output} "
+                "(HRDF connects an output only to an input of the same type and the other polarity)",
+                source=el.source, key_path=el.where,
+            )
     return HrdfRobot(
         name=p.stem,
         version=version,
@@ -522,6 +559,32 @@ def _axis_frame(axis: str) -> FloatArray:
     return {"x": se3.rot("y", math.pi / 2), "y": se3.rot("x", -math.pi / 2), "z": np.eye(4)}[axis]
 
 
+def _element_body(library: Inertial | None, el: HrdfElement) -> Inertial | None:
+    """The element's body from its library body and the file's dynamic attributes, errors naming the element."""
+    try:
+        return element_inertial(library, el.values.get("dynamics", {}))
+    except RmmsInputError as exc:
+        raise exc.with_context(el.source, el.where) from None
+
+
+def _with_dynamics(module: Module, el: HrdfElement) -> Module:
+    """The catalog's module of a built-in element, with the body the file's attributes make of the catalog's."""
+    if not el.values.get("dynamics"):
+        return module
+    body = _element_body(module_body(module), el)
+    return dataclasses.replace(module, inertial=body, mass=None if body is None else body.mass)
+
+
+def _custom_end_effector(catalog: dict[str, CatalogEntry], output: FloatArray, body: Inertial) -> Module:
+    """The catalog's ``Custom`` module for a Custom end effector's output frame (params x y z roll pitch yaw), with ``body``."""
+    entry = catalog["Custom"]
+    assert isinstance(entry, ParametricModule)
+    roll, pitch, yaw = se3.matrix_to_rpy(output[:3, :3]).tolist()
+    x, y, z = output[:3, 3].tolist()
+    module = entry.instantiate({"x": x, "y": y, "z": z, "roll": roll, "pitch": pitch, "yaw": yaw})
+    return dataclasses.replace(module, inertial=body, mass=body.mass)
+
+
 def hrdf_to_assembly(robot: HrdfRobot, catalog: dict[str, CatalogEntry] | None = None) -> Assembly:
     """The chain of a parsed kit as an :class:`Assembly` on the modules of ``hebi.yaml``.
 
@@ -533,8 +596,9 @@ def hrdf_to_assembly(robot: HrdfRobot, catalog: dict[str, CatalogEntry] | None =
     tool = np.eye(4)
     for k, el in enumerate(robot.elements, start=1):
         module: Module
+        dynamics = el.values.get("dynamics", {})
         if el.tag in ("actuator", "bracket"):
-            module = catalog[el.kind]  # type: ignore[assignment]  # HEBI's actuators, brackets and grippers are plain modules
+            module = _with_dynamics(catalog[el.kind], el)  # type: ignore[arg-type]  # HEBI's actuators, brackets and grippers are plain modules
         elif el.tag == "link":
             entry = catalog[link_module_name(el.kind, el.values["input"], el.values["output"])]
             assert isinstance(entry, ParametricModule)
@@ -542,19 +606,25 @@ def hrdf_to_assembly(robot: HrdfRobot, catalog: dict[str, CatalogEntry] | None =
                 module = entry.instantiate({"extension": el.values["extension"], "twist": el.values["twist"]})
             except RmmsInputError as exc:  # e.g. a mass over the limit: name the element
                 raise exc.with_context(el.source, el.where) from None
+            module = _with_dynamics(module, el)
         elif el.tag == "rigid-body":
-            module = LinkModule(name=f"rigid_body_{k}", L=el.values["output"], mass=el.values.get("mass"))
+            body = _element_body(Inertial(0.0), el)
+            module = LinkModule(name=f"rigid_body_{k}", L=el.values["output"], inertial=body)
         elif el.tag == "joint":
             A = _axis_frame(el.kind[1])
             module = JointModule(name=f"joint_{el.kind}_{k}", joint="revolute" if el.kind[0] == "r" else "prismatic",
-                                 Jo=A, Ju=se3.inv(A), limits=None)
+                                 Jo=A, Ju=se3.inv(A), limits=None, inertial=Inertial(0.0))  # HRDF: a massless degree of freedom
         else:  # end-effector: the tool point (typed grippers are modules)
             if el.kind == "Custom":
-                tool = el.values["output"]
-                continue
-            module = catalog[el.kind]  # type: ignore[assignment]  # HEBI's actuators, brackets and grippers are plain modules
-            if "output" in el.values:  # the output frame given in the file replaces the gripper's
-                tool = se3.inv(module.L) @ el.values["output"]  # type: ignore[union-attr]  # a gripper is a link module
+                body = _element_body(Inertial(0.0), el) if dynamics else None
+                if body is None or body.mass == 0.0:
+                    tool = el.values["output"]
+                    continue
+                module = _custom_end_effector(catalog, el.values["output"], body)  # a body: the catalog's Custom module carries it
+            else:
+                module = _with_dynamics(catalog[el.kind], el)  # type: ignore[arg-type]  # HEBI's actuators, brackets and grippers are plain modules
+                if "output" in el.values:  # the output frame given in the file replaces the gripper's
+                    tool = se3.inv(module.L) @ el.values["output"]  # type: ignore[union-attr]  # a gripper is a link module
         stages.append(Stage(module=module))
     if not any(isinstance(s.module, JointModule) for s in stages):
         raise RmmsInputError("the kit has no actuator or joint: an arm needs at least one joint", source=robot.source)
@@ -578,11 +648,7 @@ def load_hrdf_assembly(path: str | os.PathLike) -> Assembly:
 # Writing
 
 
-def _num(x: float) -> str:
-    """Exact decimal text of a float (Python's shortest round-trip repr), ``0`` for |x| < 1e-15."""
-    x = 0.0 if abs(x) < 1e-15 else float(x) + 0.0
-    text = repr(x)
-    return text[:-2] if text.endswith(".0") else text
+_num = decimal_text  # exact decimal text of a float (hrdf_physics)
 
 
 def _same(a: FloatArray, b: FloatArray, tol: float = 1e-12) -> bool:
@@ -638,6 +704,14 @@ def _hebi_element(module: Module, catalog: dict[str, CatalogEntry]) -> tuple[str
     return None
 
 
+def _catalog_body(module: Module, catalog: dict[str, CatalogEntry]) -> Inertial | None:
+    """The body of the catalog's module of that name (a parametric one at the module's params): the element's library body."""
+    entry = catalog[module.name]
+    if isinstance(entry, ParametricModule):
+        return module_body(entry.instantiate(module.params))
+    return module_body(entry)
+
+
 def assembly_elements(assembly: Assembly, catalog: dict[str, CatalogEntry] | None = None) -> list[tuple[str, dict[str, str], str]]:
     """The HRDF elements (tag, attributes, comment) that make the assembly, tool last.
 
@@ -664,31 +738,32 @@ def assembly_elements(assembly: Assembly, catalog: dict[str, CatalogEntry] | Non
                     raise RmmsInputError(f"{label} is {what}: it must be the last module", source=assembly.source)
                 if not _same(assembly.tool, np.eye(4), 0.0):  # the end-effector frame is the tool point
                     attrs = {"type": attrs["type"], **_frame_attrs(m.L @ assembly.tool)}  # type: ignore[union-attr]  # an end effector is a link module
-            out.append((tag, attrs, label))
+            out.append((tag, {**attrs, **override_attributes(module_body(m), _catalog_body(m, catalog))}, label))
         elif isinstance(m, LinkModule):
-            attrs = {"mass": _num(m.mass or 0.0), **_frame_attrs(m.L)}
+            attrs = {**rigid_body_attributes(module_body(m)), **_frame_attrs(m.L)}
             out.append(("rigid-body", attrs, label))
-        else:
-            if not _same(m.Jo, np.eye(4), 0.0):
-                out.append(("rigid-body", {"mass": "0", **_frame_attrs(m.Jo)}, f"{label}: to the joint"))
+        else:  # the joint module's body is its housing, on the input side of the joint (dynamics/links.py)
+            body = module_body(m)
+            if not _same(m.Jo, np.eye(4), 0.0) or (body is not None and body.mass > 0.0):
+                out.append(("rigid-body", {**rigid_body_attributes(body), **_frame_attrs(m.Jo)}, f"{label}: to the joint"))
             limits = "" if m.limits is None else f"; limits {m.limits[0]:.6g} to {m.limits[1]:.6g} {'m' if m.joint == 'prismatic' else 'rad'} are not in HRDF"
             out.append(("joint", {"axis": "tz" if m.joint == "prismatic" else "rz"}, f"{label}: the joint{limits}"))
-            if not _same(m.Ju, np.eye(4), 0.0) or m.mass:
-                out.append(("rigid-body", {"mass": _num(m.mass or 0.0), **_frame_attrs(m.Ju)}, f"{label}: from the joint"))
+            if not _same(m.Ju, np.eye(4), 0.0):
+                out.append(("rigid-body", {"mass": "0", **_frame_attrs(m.Ju)}, f"{label}: from the joint"))
     if not out or out[-1][0] != "end-effector":
         out.append(("end-effector", {"type": "Custom", **_frame_attrs(assembly.tool)}, "the tool point:"))
-    previous = None
-    for tag, attrs, label in out:
-        inp, _ = _interfaces(tag, attrs.get("type", ""))
-        if previous is not None:
-            _, pout = _interfaces(previous[0], previous[1].get("type", ""))
-            if not _mates(pout, inp):
-                raise RmmsInputError(
-                    f"{label} (<{tag} type={attrs.get('type')!r}>) does not fit on {previous[2]}: input {inp} does not mate "
-                    f"with output {pout}; HEBI's tools would refuse this kit (put a bracket or a link between them)",
-                    source=assembly.source,
-                )
-        previous = (tag, attrs, label)
+    rules = hebi_rules()
+    faces = [element_interfaces(tag, attrs.get("type", ""), attrs.get("input", "RightAngle"), attrs.get("output", "RightAngle"), catalog)
+             for tag, attrs, _ in out]
+    for k in range(1, len(out)):
+        bad = pair_mismatch(rules, _Face(out[k - 1][2], faces[k - 1]), _Face(out[k][2], faces[k]), k - 1)
+        if bad is not None:
+            tag, attrs, label = out[k]
+            raise RmmsInputError(
+                f"{label} (<{tag} type={attrs.get('type')!r}>) does not fit on {out[k - 1][2]}: {_mismatch_text(bad)}; "
+                "HEBI's tools would refuse this kit (put a bracket or a link between them)",
+                source=assembly.source,
+            )
     return out
 
 
@@ -719,10 +794,14 @@ def assembly_to_yaml_on_catalog(assembly: Assembly, catalog_path: str, catalog: 
     """An assembly YAML on ``hebi.yaml`` (``catalog: catalog_path``) for an assembly read from HRDF.
 
     Modules of the catalog are used by name, links with their ``extension`` (m)
-    and ``twist`` (deg) as params; rigid bodies and joints are written inline.
-    Loading the result reproduces the modular FK to about 1e-15.
+    and ``twist`` (deg) as params; rigid bodies and joints are written inline,
+    with their bodies (``mass``, ``com``, ``inertia``), and so is a catalog module
+    whose body the file changed (``mass``, ``mass_offset``, ``com_*``, ``i**``),
+    as ``<name>_<k>`` with k its position. Loading the result reproduces the
+    modular FK to about 1e-15 and the bodies to about 1e-15 relative.
     """
     from rmms_cli.formats.urdf import _yaml_str, _yaml_transform, fmt_float
+    from rmms_cli.formats.yaml_physics import physics_items
 
     catalog = hebi_catalog() if catalog is None else catalog
     head = f"# {assembly.name}: written by rmms"
@@ -731,21 +810,23 @@ def assembly_to_yaml_on_catalog(assembly: Assembly, catalog_path: str, catalog: 
     lines = [_comment(head), f"name: {_yaml_str(assembly.name)}", f"catalog: {_yaml_str(catalog_path)}", "units: {length: m, angle: deg}"]
     inline: list[str] = []
     seq: list[str] = []
-    for stage in assembly.stages:
+    for pos, stage in enumerate(assembly.stages, start=1):
         m = stage.module
         sigma = f", sigma: {fmt_float(math.degrees(stage.sigma))}" if stage.sigma else ""
         entry = catalog.get(m.name)
-        if entry is not None and _hebi_element(m, catalog) is not None:
+        same_body = entry is not None and not override_attributes(module_body(m), _catalog_body(m, catalog))
+        if entry is not None and _hebi_element(m, catalog) is not None and same_body:
             params = ""
             if isinstance(entry, ParametricModule) and m.params:
                 values = ", ".join(f"{k}: {fmt_float(v / entry.scale(k))}" for k, v in m.params.items())
                 params = f", params: {{{values}}}"
             seq.append(f"  - {{module: {_yaml_str(m.name)}{sigma}{params}}}")
             continue
-        name = _yaml_str(m.name)
-        mass = f", mass: {fmt_float(m.mass)}" if m.mass is not None else ""
+        # a module of its own: a rigid body, a joint, or a catalog module whose body the file changed (its own name)
+        name = _yaml_str(m.name if entry is None else f"{m.name}_{pos}")
+        physics = physics_items(m, length_scale=1.0, angle_scale=math.pi / 180.0)
         if isinstance(m, LinkModule):
-            inline.append(f"  {name}: {{kind: link, L: {_yaml_transform(m.L)}{mass}}}")
+            inline.append(f"  {name}: {{kind: link, L: {_yaml_transform(m.L)}{''.join(', ' + p for p in physics)}}}")
         else:
             if m.limits is not None:
                 conv = (lambda v: v) if m.joint == "prismatic" else math.degrees
@@ -755,7 +836,7 @@ def assembly_to_yaml_on_catalog(assembly: Assembly, catalog_path: str, catalog: 
             else:
                 limits = ""
             inline.append(f"  {name}:\n    kind: joint\n    joint: {m.joint}\n    Jo: {_yaml_transform(m.Jo)}\n    Ju: {_yaml_transform(m.Ju)}{limits}"
-                          + (f"\n    mass: {fmt_float(m.mass)}" if m.mass is not None else ""))
+                          + "".join(f"\n    {p}" for p in physics))
         seq.append(f"  - {{module: {name}{sigma}}}")
     if inline:
         lines += ["modules:", *inline]
@@ -777,7 +858,9 @@ __all__ = [
     "assembly_elements",
     "assembly_to_hrdf",
     "assembly_to_yaml_on_catalog",
+    "element_interfaces",
     "hebi_catalog",
+    "hebi_rules",
     "hrdf_to_assembly",
     "link_module_name",
     "load_hrdf_assembly",

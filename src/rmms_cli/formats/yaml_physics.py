@@ -115,6 +115,47 @@ def parse_effort(ctx: SchemaContext, spec: dict, path: str) -> float | None:
     return effort
 
 
+def physics_items(module: Any, length_scale: float = 1.0, angle_scale: float = 1.0) -> list[str]:
+    """The physics keys of a module as YAML ``key: value`` texts, in a file of those units (the inverse of the readers here).
+
+    Parameters
+    ----------
+    module
+        A :class:`~rmms_cli.modular.assembly.LinkModule` or :class:`~rmms_cli.modular.assembly.JointModule`.
+    length_scale, angle_scale
+        Metres and radians per unit of the file written: ``com`` is in its length unit and a
+        revolute joint's ``velocity`` in its angle unit per second (a prismatic one's in its length
+        unit per second); ``mass``, ``inertia`` and ``effort`` are SI in every file.
+
+    Returns
+    -------
+    list of str
+        ``mass``, ``com`` and ``inertia`` (about the CoM, input-frame axes) of the module's body, those
+        of its parts it has (``mass`` alone for a point mass at the input origin), then ``effort`` and
+        ``velocity`` of a joint that has them; numbers as the shortest text that reads back.
+    """
+    from rmms_cli.formats.urdf import fmt_float
+
+    out: list[str] = []
+    body = module.inertial
+    if body is not None:
+        out.append(f"mass: {fmt_float(body.mass)}")
+        if np.any(body.com != 0.0):
+            out.append(f"com: [{', '.join(fmt_float(c / length_scale) for c in body.com)}]")
+        I = body.inertia
+        six = (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
+        if any(v != 0.0 for v in six):
+            out.append(f"inertia: [{', '.join(fmt_float(v) for v in six)}]")
+    elif module.mass is not None:
+        out.append(f"mass: {fmt_float(module.mass)}")
+    if getattr(module, "effort", None) is not None:
+        out.append(f"effort: {fmt_float(module.effort)}")
+    if getattr(module, "velocity", None) is not None:
+        scale = length_scale if module.joint == "prismatic" else angle_scale
+        out.append(f"velocity: {fmt_float(module.velocity / scale)}")
+    return out
+
+
 def plain_inertial(ctx: SchemaContext, spec: dict, path: str) -> Inertial | None:
     """The rigid body of a module without parameters (see :func:`parse_inertial`)."""
     return parse_inertial(ctx, path, parse_mass(ctx, spec, path), parse_com(ctx, spec, path), parse_inertia(ctx, spec, path))
