@@ -229,7 +229,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
         if compare:
             other = "pinv" if method == "sr" else "sr"
             again = Tracker(arm.dh, _replay(line, path_file, rad), q0, _with_method(options, other), joint_names=arm.chain.joint_names)
-            runs[other] = list(again.rows())
+            runs[other] = PlotSeries.of(again.rows())
         _plot(runs, plot_path, arm)
     if output is not None:
         report_written(output, f"{stats.count} rows")
@@ -291,16 +291,16 @@ def _track_options(path_file: str | None, line: tuple[str, str] | None, output: 
 
 
 def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_rows: bool,
-            ) -> tuple[list, _Stats, bool]:
-    """Run the tracker, writing each row whole (to -o FILE or stdout); the rows kept for a plot, the statistics and
-    whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
+            ) -> tuple[PlotSeries, _Stats, bool]:
+    """Run the tracker, writing each row whole (to -o FILE or stdout); the plot's series (bounded, :class:`PlotSeries`),
+    the statistics and whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
     from rmms_cli.process.files import LockedOutput
 
     out = None
     if output is not None:
         out = LockedOutput.open(output)  # locked for the whole run: a second run on the same file is refused at once
         out.begin(0)
-    history: list = []
+    history = PlotSeries()
     stats = _Stats()
     interrupted = False
     signals: list[int] = []
@@ -311,7 +311,7 @@ def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_ro
             writer.write(row)
             stats.add(row)
             if keep_rows:
-                history.append(row)
+                history.add(row)
             if signals:
                 interrupted = True
                 break
@@ -381,16 +381,76 @@ def _summary(arm: Arm, tracker: Tracker, stats: _Stats, interrupted: bool) -> st
             f"largest joint step {step}")
 
 
-def _plot(runs: dict, path: str, arm: Arm) -> None:
+#: Most points of one ``--plot`` series (even); a longer track is drawn from buckets of consecutive sub-steps.
+MAX_PLOT_POINTS = 8192
+
+
+class PlotSeries:
+    """ω, λ and the largest joint step along a track, for ``--plot``, in bounded memory.
+
+    Each point stands for ``stride`` consecutive sub-steps, starting at sub-step
+    ``first[k]``: the smallest ω, the largest λ and the largest joint step
+    (rad | m) of those sub-steps, the extremes a plot must not lose. Sub-steps are
+    added one at a time; when ``limit`` points are full, neighbouring pairs merge and
+    ``stride`` doubles, so a track of any length keeps at most ``limit`` points
+    (four floats each; :data:`MAX_PLOT_POINTS` by default) instead of its rows.
+    """
+
+    def __init__(self, limit: int | None = None):
+        limit = MAX_PLOT_POINTS if limit is None else limit
+        if limit < 2 or limit % 2:
+            raise ValueError(f"limit must be an even number of at least 2, got {limit}")
+        self.limit = limit
+        self.stride = 1
+        self.count = 0  #: sub-steps added
+        self.first: list[int] = []
+        self.omega: list[float] = []
+        self.lam: list[float] = []
+        self.step: list[float] = []
+
+    @classmethod
+    def of(cls, rows: Iterable[TrackRow], limit: int | None = None) -> PlotSeries:
+        """The series of ``rows`` (each added as it comes)."""
+        series = cls(limit)
+        for row in rows:
+            series.add(row)
+        return series
+
+    def add(self, row: TrackRow) -> None:
+        """One sub-step: its ω (``manipulability``), λ (``lam``) and largest joint step (``max_joint_step``)."""
+        self.add_values(row.manipulability, row.lam, row.max_joint_step)
+
+    def add_values(self, omega: float, lam: float, step: float) -> None:
+        """One sub-step's ω, λ and largest joint step (rad | m)."""
+        if self.count % self.stride == 0:  # the last point is full: a new one
+            if len(self.first) == self.limit:
+                self._merge()
+            self.first.append(self.count)
+            self.omega.append(omega)
+            self.lam.append(lam)
+            self.step.append(step)
+        else:
+            self.omega[-1] = min(self.omega[-1], omega)
+            self.lam[-1] = max(self.lam[-1], lam)
+            self.step[-1] = max(self.step[-1], step)
+        self.count += 1
+
+    def _merge(self) -> None:
+        self.first = self.first[::2]
+        self.omega = [min(a, b) for a, b in zip(self.omega[::2], self.omega[1::2])]
+        self.lam = [max(a, b) for a, b in zip(self.lam[::2], self.lam[1::2])]
+        self.step = [max(a, b) for a, b in zip(self.step[::2], self.step[1::2])]
+        self.stride *= 2
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The series for :func:`rmms_cli.plotting.figures.render_track`: ``substep`` (first sub-step of each point), ``omega``, ``lambda``, ``step``."""
+        return {"substep": np.array(self.first, dtype=float), "omega": np.array(self.omega), "lambda": np.array(self.lam),
+                "step": np.array(self.step)}
+
+
+def _plot(runs: dict[str, PlotSeries], path: str, arm: Arm) -> None:
     from rmms_cli.plotting.figures import plain_text, render_track
 
-    series = {
-        m: {
-            "omega": np.array([r.manipulability for r in rows]),
-            "lambda": np.array([r.lam for r in rows]),
-            "step": np.array([r.max_joint_step for r in rows]),
-        }
-        for m, rows in runs.items()
-    }
+    series = {m: rows.arrays() for m, rows in runs.items()}
     write_picture(path, "--plot", lambda name: render_track(series, name, title=f"{plain_text(arm.assembly.name)}: tracking the path"))
     report_written(path, "ω, λ and the largest joint step along the path")

@@ -342,7 +342,8 @@ def render_track(
     """Three stacked plots over the sub-steps of ``rmms track``: ω, λ and the largest joint step, one line per run.
 
     ``runs`` maps a name (``"sr"``, ``"pinv"``) to ``{"omega", "lambda", "step"}``
-    series (ω dimensionless, λ dimensionless, joint step in rad | m, drawn in rad | m).
+    series (ω dimensionless, λ dimensionless, joint step in rad | m, drawn in rad | m),
+    and optionally ``"substep"``: the sub-step of each value (default 0, 1, 2, ...).
 
     Raises
     ------
@@ -356,7 +357,8 @@ def render_track(
     for ax, (key, (ylabel, log)) in zip(axes, labels.items()):
         for name, series in runs.items():
             v = np.asarray(series[key], dtype=float)
-            ax.plot(np.arange(len(v)), np.maximum(v, 1e-300) if log else v, lw=1.6, label=name)
+            x = np.asarray(series["substep"], dtype=float) if "substep" in series else np.arange(len(v))
+            ax.plot(x, np.maximum(v, 1e-300) if log else v, lw=1.6, label=name)
         if log:
             ax.set_yscale("log")
         ax.set_ylabel(ylabel)
