@@ -159,6 +159,22 @@ def test_a_mass_offset_is_carried_to_hebi(tmp_path):
     assert worst <= TOL
 
 
+def test_rigid_bodies_joints_and_a_heavy_custom_end_effector_are_carried_to_hebi(tmp_path):
+    """Bodies of their own (a rigid body with a CoM and inertia, a Custom end effector with a mass) through a massless joint."""
+    kit = tmp_path / "bodies.hrdf"
+    kit.write_text('<robot version="1.6.0" rot="Rx(0.3)" trans="0.1 0 0.2">\n<actuator type="R8-9"/>\n<bracket type="R8LightLeft" mass="0.3"/>\n'
+                   '<actuator type="T8-16" com_trans_offset="0 0.01 0"/>\n'
+                   '<rigid-body mass="0.4" com_trans="0.05 0.01 0.02" ixx="1e-3" iyy="2e-3" izz="2.5e-3" output_trans="0.1 0 0"/>\n'
+                   '<joint axis="ry"/>\n<link type="R8" input="Inline" extension="0.2" twist="0.4"/>\n<actuator type="T5-4"/>\n'
+                   '<end-effector type="Custom" mass="0.7" com_trans="0 0.02 0.06" output_trans="0 0 0.1"/>\n</robot>\n')
+    worst, scale = _max_difference(kit, hebi_rm.import_from_hrdf(str(kit)))
+    assert scale > 1.0 and worst <= TOL, f"{worst:.3g} N·m"
+    written = tmp_path / "written.hrdf"
+    written.write_text(assembly_to_hrdf(load_assembly(kit)))
+    worst, _ = _max_difference(kit, hebi_rm.import_from_hrdf(str(written)))
+    assert worst <= TOL, f"{worst:.3g} N·m"
+
+
 def test_a_catalog_without_physics_would_fail_this_oracle(tmp_path):
     """The oracle can fail: an X5-9 made 10 g heavier in rmms's HRDF moves HEBI's torques by more than the bound."""
     config = CONFIGS / "hebi_x5_4dof.yaml"
