@@ -223,3 +223,18 @@ def test_an_existing_output_file_is_replaced_whole(ws, command: str) -> None:
         assert path.stat().st_mode & 0o777 == 0o640  # the file keeps its permissions
     assert _listing(ws["root"] / "out") == sorted(p.name for p in outs.values())  # no temporary file left
     assert _hashes(cmd, ws) == before
+
+
+PICTURES = [(c.name, role) for c in COMMANDS for role, (name, _) in c.outputs.items() if name.endswith(".png")]
+
+
+@pytest.mark.parametrize("bad", ["no-suffix", "jpeg", "missing-directory"])
+@pytest.mark.parametrize(("command", "role"), PICTURES, ids=[f"{c}-{r}" for c, r in PICTURES])
+def test_a_bad_picture_name_is_refused_before_any_work(ws, command: str, role: str, bad: str) -> None:
+    """A picture's name is checked before the run (a missing suffix would have made matplotlib write NAME.png)."""
+    cmd = BY_NAME[command]
+    out = ws["root"] / "out"
+    name = {"no-suffix": out / "picture", "jpeg": out / "picture.jpeg", "missing-directory": out / "nowhere" / "picture.png"}[bad]
+    line = _refused(run_cli(*cmd.args(ws, _outputs(cmd, ws, **{role: name}))), names=str(name))
+    assert ("unknown picture format" in line) == (bad != "missing-directory"), line
+    assert _listing(out) == []  # no picture, and no other output of the run (track's rows) written first
