@@ -1,16 +1,26 @@
-"""Throughput of ``rmms search``: inline vs local processes vs a Dask ``LocalCluster``, same machine, same run.
+"""Throughput of ``rmms search``: local processes against a Dask ``LocalCluster`` at equal workers, and a projection.
 
-For each executor the same search is run ``--repeat`` times (default 3) and the median wall
-time is reported, with candidates (distinct arms) evaluated per second, sequences folded per
-second, the share of worker time spent generating DH tables (canonical forms and scoring)
-against solving IK, and the duplicates folded. The speed-ups are against ``--workers 1``
-(inline, in this process); the Dask ratio is against local processes with the same number
-of workers. Every executor must give the same ranking (checked: the script stops otherwise).
+For each search file:
 
-    python benchmarks/search.py                       # configs/search_shelf.yaml, exhaustive
-    python benchmarks/search.py --search FILE --repeat 5 --workers 1 2 4
+1. one inline run (``--workers 1``, in this process), timed chunk by chunk: the work of the chunks and
+   the coordinator's own time (deduplication, bounds, ranking: the part that does not spread);
+2. ``--rounds`` rounds that alternate local processes and Dask, both with ``--workers`` workers (the
+   Dask cluster is started once, before the first round: a cluster is already running when a user
+   passes ``--scheduler``; the process pool is started by each run, as ``--workers N`` does). Medians
+   are compared: "Dask behind" is ``1 - processes median / Dask median``;
+3. Dask's cost per task on the same cluster: ``--noop-tasks`` tasks that do nothing, through
+   :class:`~rmms_cli.design.executors.DaskExecutor` (client, scheduler and worker round trip, with
+   ``4 x workers`` tasks out at once);
+4. the projection for 1, 10, 100 and 1000 workers (see :func:`projection`).
 
-Needs the ``distributed`` extra for the Dask rows (skipped with a note when it is missing).
+Every executor must give the ranking of the inline run (checked: the script stops otherwise).
+Assemblies/s per core is the distinct arms evaluated per second of wall time, divided by the workers.
+
+    python benchmarks/search.py                                   # configs/search_shelf.yaml, 2 workers, 3 rounds
+    python benchmarks/search.py --search configs/search_hebi.yaml --budget 400 --torque
+
+``--torque`` runs a copy of the search file with ``task.torque: true`` (and ``--payload KG``).
+Needs the ``distributed`` extra.
 """
 
 from __future__ import annotations
@@ -20,21 +30,42 @@ import os
 import platform
 import statistics
 import sys
+import tempfile
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
-from rmms_cli.design.executors import InlineExecutor, ProcessExecutor
+from rmms_cli.design.executors import TASK_SECONDS, DaskExecutor, InlineExecutor, ProcessExecutor
 from rmms_cli.design.search import Search
 from rmms_cli.design.space import load_search
 
 REPO = Path(__file__).resolve().parent.parent
+PROJECTED = (1, 10, 100, 1000)
 
 
-def one_run(problem, make_executor, k: int):
-    executor = make_executor()
+class TimedInline(InlineExecutor):
+    """The inline executor, with the time of each chunk added up (the work a worker would do)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.work_seconds = 0.0
+        self.chunks = 0
+
+    def submit(self, fn: Callable, *args: Any) -> int:
+        t0 = time.perf_counter()
+        handle = super().submit(fn, *args)
+        self.work_seconds += time.perf_counter() - t0
+        self.chunks += 1
+        return handle
+
+
+def one_run(problem, executor, k: int, budget: int | None) -> tuple[float, Search]:
     t0 = time.perf_counter()
-    s = Search(problem, executor, k=k)
+    kw = {"budget": budget} if budget else {}
+    s = Search(problem, executor, k=k, **kw)
     try:
         s.run()
     finally:
@@ -42,69 +73,196 @@ def one_run(problem, make_executor, k: int):
     return time.perf_counter() - t0, s
 
 
+def noop(problem: Any, items: Any) -> None:
+    """A chunk that does nothing (Dask's own cost per task)."""
+    return None
+
+
+def task_cost(address: str, n_tasks: int, out: int) -> float:
+    """Seconds per task of no-op tasks through DaskExecutor (one chunk a task), ``out`` at once; the best of 3."""
+    best = float("inf")
+    for _ in range(3):
+        ex = DaskExecutor(address, task_seconds=0.0)
+        ex.start(None)
+        try:
+            t0 = time.perf_counter()
+            sent = done = 0
+            while done < n_tasks:
+                while sent < n_tasks and sent - done < out:
+                    ex.submit(noop, [sent])
+                    sent += 1
+                ex.next_done()
+                done += 1
+            best = min(best, (time.perf_counter() - t0) / n_tasks)
+        finally:
+            ex.close()
+    return best
+
+
+@dataclass
+class Measured:
+    name: str
+    workers: int
+    inline: tuple[float, Search] | None = None
+    inline_work: float = 0.0
+    proc: list[tuple[float, Search]] = field(default_factory=list)
+    dask: list[tuple[float, Search]] = field(default_factory=list)
+    dask_work: float = 0.0  # seconds of task work (as timed on the workers), over the Dask runs
+    dask_tasks: int = 0
+    dask_chunks: int = 0
+    task_cost: float = 0.0
+
+    def median(self, runs: list[tuple[float, Search]]) -> float:
+        return statistics.median(t for t, _ in runs)
+
+
+def projection(m: Measured) -> tuple[list[tuple[int, float, str]], dict[str, float]]:
+    """Candidates/s for 1, 10, 100 and 1000 Dask workers, from this machine's measurements.
+
+    * ``r``: candidates per second of task work on a Dask worker (candidates / task work, over the Dask runs);
+    * ``eta``: the share of that ideal reached here (Dask rate at ``workers`` / (workers x r)): the idle
+      time and the coordinator's cost in the measured run, kept for every N;
+    * ``e``: candidates per task (candidates / tasks); ``c``: Dask's seconds per task (no-op tasks).
+      The scheduler hands out at most 1 / c tasks a second: e / c candidates a second;
+    * ``k``: the coordinator's own seconds per candidate (inline wall minus its chunks' work): at most 1 / k.
+
+    rate(N) = min(N x r x eta, e / c, 1 / k); the limit named is the one that binds.
+    """
+    assert m.inline is not None
+    candidates = m.dask[0][1].stats.evaluated
+    runs = len(m.dask)
+    r = candidates * runs / m.dask_work
+    measured = candidates / m.median(m.dask)
+    eta = measured / (m.workers * r)
+    e = candidates * runs / m.dask_tasks
+    c = m.task_cost
+    k = max(1e-12, m.inline[0] - m.inline_work) / m.inline[1].stats.evaluated
+    rows = []
+    for n in PROJECTED:
+        bounds = {"workers": n * r * eta, "scheduler": e / c, "coordinator": 1 / k}
+        limit = min(bounds, key=lambda b: bounds[b])
+        rows.append((n, bounds[limit], limit))
+    info = {"r": r, "eta": eta, "e": e, "c": c, "k": k, "task_work": m.dask_work / m.dask_tasks,
+            "n_scheduler": (e / c) / (r * eta), "n_coordinator": (1 / k) / (r * eta)}
+    return rows, info
+
+
+def torque_copy(path: Path, payload: float | None, tmp: Path) -> Path:
+    """The search file with ``task.torque: true`` (and a payload), its relative paths made absolute."""
+    import yaml
+
+    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    base = path.resolve().parent
+    doc["catalog"] = str((base / doc["catalog"]).resolve())
+    task = doc.setdefault("task", {})
+    if isinstance(task.get("targets"), str):
+        task["targets"] = str((base / task["targets"]).resolve())
+    task["torque"] = True
+    if payload is not None:
+        task["payload"] = {"mass": payload, "com": [0, 0, 0]}
+    out = tmp / f"{path.stem}_torque.yaml"
+    out.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return out
+
+
+def measure(path: Path, args: argparse.Namespace, distributed: Any) -> Measured:
+    problem = load_search(path).with_seed(0)
+    label = f"{problem.name}" + (" (task.torque)" if getattr(problem, "torque", False) else "")
+    m = Measured(label, args.workers)
+    say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+    say(f"{label}: {problem.space.count():,} sequences, {problem.targets.shape[0]} targets")
+    inline = TimedInline()
+    m.inline = one_run(problem, inline, args.top, args.budget)
+    m.inline_work = inline.work_seconds
+    say(f"  inline: {m.inline[0]:.1f} s, of which chunks {inline.work_seconds:.1f} s ({inline.chunks} chunks)")
+    with distributed.LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=":0") as cluster:
+        for rnd in range(args.rounds):
+            t, s = one_run(problem, ProcessExecutor(args.workers), args.top, args.budget)
+            m.proc.append((t, s))
+            ex = DaskExecutor(cluster.scheduler_address)
+            t, s = one_run(problem, ex, args.top, args.budget)
+            m.dask.append((t, s))
+            m.dask_work += ex.work_seconds
+            m.dask_tasks += ex.tasks_sent
+            m.dask_chunks += ex.chunks_sent
+            say(f"  round {rnd + 1}: processes {m.proc[-1][0]:.1f} s, Dask {t:.1f} s ({ex.tasks_sent} tasks for {ex.chunks_sent} chunks)")
+        m.task_cost = task_cost(cluster.scheduler_address, args.noop_tasks, 4 * args.workers)
+        say(f"  Dask cost per no-op task: {m.task_cost * 1e3:.2f} ms")
+    ref = [a.code for a in m.inline[1].ranking()]
+    for kind, runs in (("processes", m.proc), ("Dask", m.dask)):
+        for _, s in runs:
+            if [a.code for a in s.ranking()] != ref:
+                raise SystemExit(f"{label}: a {kind} run ranks differently from the inline run")
+    return m
+
+
+def report(m: Measured) -> None:
+    assert m.inline is not None
+    cand = m.inline[1].stats.evaluated
+    tp, td = m.median(m.proc), m.median(m.dask)
+    ti = m.inline[0]
+    print(f"\n**{m.name}**: {m.inline[1].stats.strategy}, {cand:,} assemblies evaluated "
+          f"({m.inline[1].stats.sequences:,} sequences)\n")
+    print("| executor | workers | wall (s): median of runs | assemblies/s | assemblies/s per core |")
+    print("|---|---:|---|---:|---:|")
+    print(f"| inline | 1 | {ti:.1f} | {cand / ti:.1f} | {cand / ti:.1f} |")
+    for kind, runs in (("local processes", m.proc), ("Dask LocalCluster", m.dask)):
+        t = m.median(runs)
+        print(f"| {kind} | {m.workers} | {t:.1f}: {', '.join(f'{x:.1f}' for x, _ in runs)} | {cand / t:.1f} | {cand / t / m.workers:.1f} |")
+    print(f"\nDask behind local processes at {m.workers} workers: {1 - tp / td:+.0%} (processes median / Dask median = {tp / td:.2f}; "
+          f"target: at most 20 % behind). Dask tasks: {m.dask_tasks} for {m.dask_chunks} chunks over {len(m.dask)} runs, "
+          f"aimed at {TASK_SECONDS * 1e3:.0f} ms of work.")
+    rows, info = projection(m)
+    print(f"\nProjection (Dask): task work {info['task_work'] * 1e3:.0f} ms a task on average, {info['e']:.1f} assemblies a task, "
+          f"{info['r']:.1f} assemblies per worker-second, efficiency here {info['eta']:.0%}; "
+          f"Dask's cost {info['c'] * 1e3:.2f} ms a task (no-op tasks); the coordinator's own {info['k'] * 1e3:.2f} ms an assembly.\n")
+    print("| Dask workers | assemblies/s (projected) | limited by |")
+    print("|---:|---:|---|")
+    for n, rate, limit in rows:
+        print(f"| {n} | {rate:,.0f} | {limit} |")
+    print(f"\nThe scheduler becomes the limit beyond about {info['n_scheduler']:,.0f} workers, "
+          f"the coordinator beyond about {info['n_coordinator']:,.0f}.")
+
+
 def machine() -> str:
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    with open("/proc/loadavg", encoding="ascii") as f:
+        load = " ".join(f.read().split()[:3])
     cpu = platform.processor() or platform.machine()
-    return f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores ({cpu}), Python {platform.python_version()}, load average {load:.1f} at start"
+    return f"{platform.system()} {platform.machine()} ({cpu}), nproc {os.cpu_count()}, Python {platform.python_version()}, /proc/loadavg {load}"
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--search", default=str(REPO / "configs" / "search_shelf.yaml"), help="search file")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per executor (median reported)")
-    ap.add_argument("--workers", type=int, nargs="+", default=[1, os.cpu_count() or 1], help="worker counts for processes and Dask")
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--search", nargs="+", default=[str(REPO / "configs" / "search_shelf.yaml")], help="search files")
+    ap.add_argument("--rounds", "--repeat", type=int, default=3, help="alternating rounds of processes and Dask (medians compared)")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="workers of both (default: the cores)")
+    ap.add_argument("--budget", type=int, default=None, help="--budget of an evolutionary search")
+    ap.add_argument("--torque", action="store_true", help="run the search files with task.torque: true")
+    ap.add_argument("--payload", type=float, default=None, help="with --torque: task.payload.mass (kg)")
+    ap.add_argument("--noop-tasks", type=int, default=2000, help="no-op tasks for Dask's cost per task")
     ap.add_argument("--top", type=int, default=5)
-    ap.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster rows")
     args = ap.parse_args()
+    try:
+        import distributed
+    except ImportError:
+        raise SystemExit("needs the distributed extra: pip install '.[distributed]'") from None
+    try:  # numba compiles the IK kernel into its cache here, not in a timed run (a timed process then loads it)
+        from rmms_cli.ik import compiled
 
-    problem = load_search(args.search).with_seed(0)
-    rows: list[tuple[str, int, float, Search]] = []
-
-    def bench(label: str, workers: int, make) -> None:
-        times, last = [], None
-        for _ in range(args.repeat):
-            dt, last = one_run(problem, make, args.top)
-            times.append(dt)
-        rows.append((label, workers, statistics.median(times), last))
-        print(f"  {label:<24} median {statistics.median(times):7.2f} s of {[round(t, 2) for t in times]}", file=sys.stderr, flush=True)
-
-    print(f"{problem.name}: {problem.space.count():,} sequences, {problem.targets.shape[0]} targets", file=sys.stderr)
-    bench("inline (--workers 1)", 1, InlineExecutor)
-    for n in args.workers:
-        bench(f"processes ({n})", n, lambda n=n: ProcessExecutor(n))
-    dask_note = ""
-    if not args.no_dask:
-        try:
-            import distributed
-        except ImportError:
-            dask_note = "Dask rows skipped: distributed is not installed (pip install '.[distributed]')"
-        else:
-            from rmms_cli.design.executors import DaskExecutor
-
-            for n in args.workers:
-                with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0") as cluster:
-                    bench(f"Dask LocalCluster ({n})", n, lambda a=cluster.scheduler_address: DaskExecutor(a))
-
-    ref = rows[0][3]
-    for label, _, _, s in rows:
-        if [a.code for a in s.ranking()] != [a.code for a in ref.ranking()]:
-            raise SystemExit(f"{label}: the ranking differs from the inline run")
-
-    st = ref.stats
-    worker = st.dh_seconds + st.ik_seconds
-    print(f"\n{problem.name} ({Path(args.search).name}): {st.strategy}, {st.sequences:,} sequences, {st.distinct:,} distinct arms, "
-          f"{st.duplicates:,} duplicates folded; {st.scored:,} scored, {st.pruned:,} stopped early, {st.rejected:,} rejected before IK")
-    print(f"worker time (inline run): DH generation {st.dh_seconds:.1f} s ({st.dh_seconds / worker:.0%}), IK {st.ik_seconds:.1f} s ({st.ik_seconds / worker:.0%})")
-    print(f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, {machine()}; python benchmarks/search.py --repeat {args.repeat}\n")
-    base = rows[0][2]
-    by_proc = {w: t for label, w, t, _ in rows if label.startswith("processes")}
-    print("| executor | workers | median wall (s) | arms/s | sequences/s | speed-up vs --workers 1 | vs processes, same workers |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    for label, w, t, s in rows:
-        vs = f"{by_proc[w] / t:.2f}" if label.startswith("Dask") and w in by_proc else ""
-        print(f"| {label} | {w} | {t:.2f} | {s.stats.evaluated / t:.0f} | {s.stats.sequences / t:.0f} | {base / t:.2f} | {vs} |")
-    if dask_note:
-        print(f"\n{dask_note}")
+        print(f"numba IK kernel ready in {compiled.warm_up():.1f} s", file=sys.stderr, flush=True)
+    except Exception as exc:  # noqa: BLE001 - numba missing or failing: the numpy backend is measured
+        print(f"no compiled IK ({exc})", file=sys.stderr)
+    start = f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, {machine()} at start"
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = [Path(p) for p in args.search]
+        if args.torque:
+            paths = [torque_copy(p, args.payload, Path(tmp)) for p in paths]
+        results = [measure(p, args, distributed) for p in paths]
+    print(f"{start}; /proc/loadavg {machine().rsplit('loadavg ', 1)[1]} at the end")
+    print(f"python benchmarks/search.py {' '.join(sys.argv[1:])}")
+    for m in results:
+        report(m)
 
 
 if __name__ == "__main__":
