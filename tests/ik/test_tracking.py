@@ -229,12 +229,12 @@ def test_a_bad_row_raised_by_the_reader_stops_the_loop_there():
     assert rows[-1].waypoint == 1
 
 
-def test_velocity_limits_are_checked_between_rows():
+def test_velocity_limits_are_checked_between_rows_with_the_check_policy():
     arm = load_arm(SIX)
     T0, T1 = _line(arm, Q0[SIX], 0.05)
     velocity = np.full(6, np.inf)
     velocity[1] = math.radians(1.0)  # 1°/s on joint 2
-    tracker = Tracker(arm.dh, [Waypoint(T0, 0.0), Waypoint(T1, 1.0)], Q0[SIX], velocity=velocity)
+    tracker = Tracker(arm.dh, [Waypoint(T0, 0.0), Waypoint(T1, 1.0)], Q0[SIX], velocity=velocity, velocity_policy="check")
     rows = list(tracker.rows())
     Q = np.array([r.q for r in rows])
     dt = np.diff([r.t for r in rows])

@@ -43,8 +43,16 @@ loop:
    manipulability ω (:mod:`rmms_cli.kinematics.objectives`): the tool does not
    move (to first order), the joints climb H.
 
+5. With joint velocity limits and a timed path, a sub-step that would move a
+   joint faster than its limit is slowed down to the limit (its duration
+   ``max(path's, max_j |Δq_j| / v_j)``, the later rows' times moved by as much),
+   or, with ``velocity_policy="strict"``, stops the loop (see :class:`Tracker`).
+
 The first solve (:func:`rmms_cli.ik.solve`) may wrap a joint without limits;
 it is taken modulo 2π nearest to ``q0``.
+
+:class:`Tracker` follows a whole path; :class:`Follower` is the same loop one
+target pose at a time (``step(T)``), for a caller's own control loop.
 """
 
 from __future__ import annotations
@@ -61,7 +69,7 @@ from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik.kernel_track import N_ROW, STOP_JUMP, STOP_JUMP_LOST, STOP_LOST, STOP_NONE
 from rmms_cli.ik.options import DEFAULT_MAX_ITER, RCOND, IKOptions, IKResult, check_options
 from rmms_cli.ik.steps import pose_error, sr_lambda, svd_step
-from rmms_cli.kinematics.fk import dh_frames
+from rmms_cli.kinematics.fk import dh_frames, fk
 from rmms_cli.kinematics.jacobian import euler_task, jacobian_from_frames, task_rows
 from rmms_cli.kinematics.objectives import (
     OBJECTIVES,
@@ -90,6 +98,11 @@ NULL_SPACE_CHOICES = ("none", *OBJECTIVES)
 SINGULAR_ALIGNMENT = 1.0 / math.sqrt(2.0)
 #: A joint within this of a limit (rad / m) counts as held by it in the messages.
 AT_LIMIT_TOL = 1e-6
+#: A sub-step slowed to a velocity limit takes this much longer than the limit allows (a rounding margin of the
+#: times written; the run is slower than the limits require by this factor at most).
+VELOCITY_MARGIN = 1.0 + 1e-9
+#: What a velocity limit does (:class:`Tracker`): slow the sub-step down, stop the loop, or only record it.
+VELOCITY_POLICIES = ("scale", "strict", "check")
 #: Sub-steps per call of the compiled loop (a call costs ~10 µs; a piece is ~5 ms, so Ctrl-C is seen soon).
 COMPILED_PIECE = 256
 
@@ -275,8 +288,9 @@ class TrackStop:
     ----------
     kind
         ``"jump"`` (a configuration jump), ``"not_converged"`` (a sub-step was
-        not reached) or ``"bad_path"`` (a waypoint could not be read, or its
-        time does not increase).
+        not reached), ``"velocity"`` (a sub-step faster than a joint's velocity
+        limit, ``velocity_policy="strict"``) or ``"bad_path"`` (a waypoint could
+        not be read, or its time does not increase).
     index, waypoint
         The sub-step (its would-be row index) and the waypoint before it.
     message
@@ -284,7 +298,7 @@ class TrackStop:
     joints
         The joints concerned (0-based): those that jumped, or those held at a limit.
     cause
-        ``"singularity"``, ``"limit"``, ``"reach"`` or ``"input"``.
+        ``"singularity"``, ``"limit"``, ``"reach"``, ``"velocity"`` or ``"input"``.
     """
 
     kind: str
@@ -323,7 +337,14 @@ class Tracker:
     joint_names
         Names for messages (default ``joint 1``, ...).
     velocity
-        (N,) velocity limits (rad/s, m/s; inf: none), checked between rows when the waypoints have times.
+        (N,) joint velocity limits (rad/s, m/s; inf: none), positive. They apply when the waypoints have times
+        (from the path's times, a sub-step lasts its share of its segment's duration).
+    velocity_policy
+        What a sub-step that would move a joint faster than its limit does: ``"scale"`` (default) slows it down
+        to the limit, its duration ``max(path's, max_j |Δq_j| / v_j)``, and every later row's time moves by as much
+        (a row's ``t`` is the actual time; :attr:`time_added` is the sum); ``"strict"`` stops the loop there,
+        without that row (a ``velocity`` stop); ``"check"`` keeps the path's times and lists the sub-step's joints in
+        :attr:`violations`.
     backend
         Backend of the first solve (:func:`rmms_cli.ik.solve`): ``"numpy"`` (default; starts at once) or ``"auto"``.
     loop
@@ -336,8 +357,8 @@ class Tracker:
     Notes
     -----
     After :meth:`rows` is exhausted, :attr:`stop` says why it ended early (None:
-    the whole path was followed) and :attr:`violations` lists the velocity
-    violations.
+    the whole path was followed), :attr:`time_added` the time (s) the velocity limits added to the path's and
+    :attr:`violations` the velocity violations (``velocity_policy="check"`` only).
     """
 
     def __init__(
@@ -349,6 +370,7 @@ class Tracker:
         *,
         joint_names: tuple[str, ...] | None = None,
         velocity: FloatArray | None = None,
+        velocity_policy: str = "scale",
         backend: str = "numpy",
         loop: str = "numpy",
     ):
@@ -361,7 +383,13 @@ class Tracker:
         if self.q0.shape != (n,) or not np.all(np.isfinite(self.q0)):
             raise RmmsInputError(f"expected {n} finite joint values", source="q0")
         self.names = joint_names or tuple(f"joint {j + 1}" for j in range(n))
-        self.velocity = None if velocity is None else np.asarray(velocity, dtype=float)
+        self.velocity = None if velocity is None else np.asarray(velocity, dtype=float).copy()
+        if self.velocity is not None and (self.velocity.shape != (n,) or not np.all(self.velocity > 0.0)):
+            raise RmmsInputError(f"expected {n} positive joint velocity limits (inf: none)", source="velocity")
+        if velocity_policy not in VELOCITY_POLICIES:
+            raise RmmsInputError(f"expected one of {', '.join(VELOCITY_POLICIES)}, got {velocity_policy!r}", source="velocity_policy")
+        self.velocity_policy = velocity_policy
+        self.time_added = 0.0
         self.backend = backend
         self.loop = loop
         self.engine = "numpy"
@@ -479,29 +507,37 @@ class Tracker:
             except RmmsInputError as exc:
                 raise _BadPath(k, str(exc)) from None
             if prev is None:
-                yield np.asarray(wp.pose, dtype=float)[None], np.zeros(1, dtype=np.intp), [wp.t], wp.label, np.ones(1, dtype=bool)
+                yield first_block(wp)
             else:
-                if (wp.t is None) != (prev.t is None):
-                    raise _BadPath(k, f"{wp.label}: a waypoint {'without' if wp.t is None else 'with'} a time after one {'with' if wp.t is None else 'without'}")
-                if wp.t is not None and prev.t is not None and not wp.t > prev.t:
-                    raise _BadPath(k, f"{wp.label}: t = {wp.t:g} s does not come after t = {prev.t:g} s of the waypoint before (t must increase)")
-                try:
-                    total = substep_count(prev.pose, wp.pose, self.options.step, self.options.angle_step)
-                except ValueError as exc:  # too many sub-steps
-                    raise _BadPath(k, f"{wp.label}: {exc}; use a larger --step / --angle-step") from None
-                done = 0
-                for block in substeps(prev.pose, wp.pose, total):
-                    steps = np.arange(done + 1, done + block.shape[0] + 1)
-                    done += block.shape[0]
-                    at = steps == total
-                    times = None
-                    if wp.t is not None and prev.t is not None:
-                        times = (prev.t + (wp.t - prev.t) * steps / total).tolist()
-                        if at[-1]:
-                            times[-1] = wp.t
-                    yield block, np.where(at, k, k - 1), times, wp.label, at
+                yield from self._segment(prev, wp, k)
             prev = wp
             k += 1
+
+    def _segment(self, prev: Waypoint, wp: Waypoint, k: int,
+                 ) -> Iterator[tuple[FloatArray, NDArray[np.intp], list | None, str, NDArray[np.bool_]]]:
+        """The blocks of sub-steps from waypoint ``k - 1`` (``prev``) to waypoint ``k`` (``wp``), as :meth:`_sub_blocks`.
+
+        Raises _BadPath when the time of ``wp`` does not increase or the segment needs too many sub-steps.
+        """
+        if (wp.t is None) != (prev.t is None):
+            raise _BadPath(k, f"{wp.label}: a waypoint {'without' if wp.t is None else 'with'} a time after one {'with' if wp.t is None else 'without'}")
+        if wp.t is not None and prev.t is not None and not wp.t > prev.t:
+            raise _BadPath(k, f"{wp.label}: t = {wp.t:g} s does not come after t = {prev.t:g} s of the waypoint before (t must increase)")
+        try:
+            total = substep_count(prev.pose, wp.pose, self.options.step, self.options.angle_step)
+        except ValueError as exc:  # too many sub-steps
+            raise _BadPath(k, f"{wp.label}: {exc}; use a larger --step / --angle-step") from None
+        done = 0
+        for block in substeps(prev.pose, wp.pose, total):
+            steps = np.arange(done + 1, done + block.shape[0] + 1)
+            done += block.shape[0]
+            at = steps == total
+            times = None
+            if wp.t is not None and prev.t is not None:
+                times = (prev.t + (wp.t - prev.t) * steps / total).tolist()
+                if at[-1]:
+                    times[-1] = wp.t
+            yield block, np.where(at, k, k - 1), times, wp.label, at
 
     def _block_engine(self) -> Callable[..., tuple[FloatArray, int, int]]:
         """The block loop to run: the compiled one (:mod:`rmms_cli.ik.compiled_track`) when ``loop`` asks for it and
@@ -568,56 +604,119 @@ class Tracker:
         the numpy one a sub-step at a time (rows are handed out as they are computed), the compiled one in pieces of
         :data:`COMPILED_PIECE`.
         """
-        n = self.dh.n_joints
-        engine = self._block_engine()
-        piece = 1 if self.engine == "numpy" else COMPILED_PIECE
-        q_prev = self.q0.copy()
-        t_prev: float | None = None
-        omega_prev = math.nan  # the ω history of equation (10)
-        index = 0
+        self.start()
         blocks = self._sub_blocks()
         while True:
             try:
                 item = next(blocks, None)
             except _BadPath as exc:
-                self.stop = TrackStop("bad_path", index, max(exc.waypoint - 1, 0), f"the path stops at waypoint {exc.waypoint}: {exc.message}", cause="input")
+                self.stop = self._bad_path(exc)
                 return
             if item is None:
                 return
-            poses, waypoints, times, label, at_waypoint = item
-            if index == 0:  # the first waypoint: getting onto the path
-                step = self._first(poses[0])
-                q = step.q
-                dq = np.abs(q - q_prev)
-                row = TrackRow(0, 0, times[0] if times else None, q, step.converged, step.iterations, step.position_error,
-                               step.orientation_error, step.omega, step.lam, float(np.max(dq)) if dq.size else 0.0)
-                self._count(row, step.sigma_min)
+            yield from self.advance(item)
+            if self.stop is not None:
+                return
+
+    def start(self) -> None:
+        """Choose the engine (:attr:`engine`) and put the loop at its start: q0, no row yet (called by :meth:`rows`)."""
+        self._engine = self._block_engine()
+        self._piece = 1 if self.engine == "numpy" else COMPILED_PIECE
+        self._q_prev = self.q0.copy()
+        self._t_path_prev: float | None = None  # the path's time of the last row
+        self._t_prev: float | None = None  # the actual time of the last row (later than the path's when slowed)
+        self._omega_prev = math.nan  # the ω history of equation (10)
+        self._index = 0
+
+    def _bad_path(self, exc: _BadPath) -> TrackStop:
+        return TrackStop("bad_path", self._index, max(exc.waypoint - 1, 0), f"the path stops at waypoint {exc.waypoint}: {exc.message}", cause="input")
+
+    def advance(self, item: tuple[FloatArray, NDArray[np.intp], list | None, str, NDArray[np.bool_]]) -> Iterator[TrackRow]:
+        """The rows of one block of sub-steps (an item of :meth:`_sub_blocks`) from where the loop is (after :meth:`start`).
+
+        The first block of the loop (no row yet) is the first waypoint, solved by :meth:`_first`. A stop sets
+        :attr:`stop` and ends the block; the loop's state is then that of the last row handed out (a first waypoint
+        not reached leaves the loop at its start).
+        """
+        n = self.dh.n_joints
+        engine = self._engine
+        poses, waypoints, times, label, at_waypoint = item
+        if self._index == 0:  # the first waypoint: getting onto the path
+            step = self._first(poses[0])
+            q = step.q
+            dq = np.abs(q - self._q_prev)
+            row = TrackRow(0, int(waypoints[0]), times[0] if times else None, q, step.converged, step.iterations, step.position_error,
+                           step.orientation_error, step.omega, step.lam, float(np.max(dq)) if dq.size else 0.0)
+            self._count(row, step.sigma_min)
+            yield row
+            if not step.converged:  # its best attempt is the last row
+                where = f"the first waypoint ({label})".replace(" ()", "")
+                self.stop = self._not_reached(0, int(waypoints[0]), where, q, step, True)
+                return
+            self._q_prev, self._t_path_prev, self._t_prev, self._omega_prev, self._index = q, row.t, row.t, step.omega_prev, 1
+            return
+        piece = self._piece
+        for a in range(0, poses.shape[0], piece):
+            b = min(a + piece, poses.shape[0])
+            out, count, stop = engine(poses[a:b], at_waypoint[a:b], self._q_prev, self._omega_prev)
+            values = out[:, n:].tolist()
+            for r in range(count):
+                conv, its, pos, rot, omega, lam, history, big = values[r]
+                q = out[r, :n].copy()
+                t_path = times[a + r] if times is not None else None
+                t = t_path
+                if t_path is not None and self._t_path_prev is not None and self._t_prev is not None:
+                    dt = self._timed(self._index, np.abs(q - self._q_prev), t_path - self._t_path_prev)
+                    if dt is None:  # strict: a velocity limit stops the loop before this row
+                        self.stop = self._too_fast(self._index, int(waypoints[a + r]), label, np.abs(q - self._q_prev),
+                                                   t_path - self._t_path_prev)
+                        return
+                    t = self._t_prev + dt
+                row = TrackRow(self._index, int(waypoints[a + r]), t, q, conv != 0.0, int(its), pos, rot, omega, lam, big)
+                self._count(row)
                 yield row
-                if not step.converged:  # its best attempt is the last row
-                    where = f"the first waypoint ({label})".replace(" ()", "")
-                    self.stop = self._not_reached(0, 0, where, q, step, True)
-                    return
-                q_prev, t_prev, omega_prev, index = q, row.t, step.omega_prev, 1
-                continue
-            for a in range(0, poses.shape[0], piece):
-                b = min(a + piece, poses.shape[0])
-                out, count, stop = engine(poses[a:b], at_waypoint[a:b], q_prev, omega_prev)
-                values = out[:, n:].tolist()
-                for r in range(count):
-                    conv, its, pos, rot, omega, lam, history, big = values[r]
-                    q = out[r, :n].copy()
-                    t = times[a + r] if times is not None else None
-                    row = TrackRow(index, int(waypoints[a + r]), t, q, conv != 0.0, int(its), pos, rot, omega, lam, big)
-                    if t is not None and t_prev is not None and self.velocity is not None:
-                        self._check_velocity(index, np.abs(q - q_prev), t - t_prev)
-                    self._count(row)
-                    yield row
-                    q_prev, t_prev, omega_prev = q, t, history
-                    index += 1
-                if stop != STOP_NONE:
-                    self.stop = self._stopped(stop, out, count, index, int(waypoints[a + count - (stop == STOP_LOST)]), label,
-                                              bool(at_waypoint[a + count - (stop == STOP_LOST)]), q_prev)
-                    return
+                self._q_prev, self._t_path_prev, self._t_prev, self._omega_prev = q, t_path, t, history
+                self._index += 1
+            if stop != STOP_NONE:
+                self.stop = self._stopped(stop, out, count, self._index, int(waypoints[a + count - (stop == STOP_LOST)]), label,
+                                          bool(at_waypoint[a + count - (stop == STOP_LOST)]), self._q_prev)
+                return
+
+    def _timed(self, index: int, dq: FloatArray, dt_path: float) -> float | None:
+        """The duration (s) of the sub-step ``index`` moving the joints by ``dq`` (N,) where the path gives ``dt_path``.
+
+        Without velocity limits, ``dt_path``. With them (:attr:`velocity_policy`): ``"scale"``, the sub-step is slowed
+        to the limit, ``max(dt_path, max_j |Δq_j| / v_j)`` (the shortest duration within the limits; the difference
+        is added to :attr:`time_added`); ``"strict"``, None when the sub-step would be faster than a limit;
+        ``"check"``, ``dt_path``, and each joint over its limit is recorded in :attr:`violations`.
+        """
+        velocity = self.velocity
+        if velocity is None:
+            return dt_path
+        need = float(np.max(dq / velocity)) * VELOCITY_MARGIN if dq.size else 0.0
+        if need <= dt_path:
+            return dt_path
+        if self.velocity_policy == "strict":
+            return None
+        if self.velocity_policy == "check":
+            self._check_velocity(index, dq, dt_path)
+            return dt_path
+        self.time_added += need - dt_path
+        return need
+
+    def _too_fast(self, index: int, waypoint: int, label: str, dq: FloatArray, dt: float) -> TrackStop:
+        """The stop of ``velocity_policy="strict"``: the sub-step ``index`` would move a joint faster than its limit."""
+        assert self.velocity is not None  # called only with velocity limits
+        speed = dq / dt
+        over = [int(j) for j in np.flatnonzero(speed * VELOCITY_MARGIN > self.velocity)]
+        words = "; ".join(f"joint {j + 1} ({self.names[j]}) at {self._fmt_speed(j, speed[j])}, over its limit of "
+                          f"{self._fmt_speed(j, self.velocity[j])}" for j in over)
+        where = f"sub-step {index} (toward {label})".replace(" (toward )", "")
+        message = f"velocity limit at {where}: in the path's {dt:.4g} s the sub-step would move {words}"
+        return TrackStop("velocity", index, waypoint, message, tuple(over), "velocity")
+
+    def _fmt_speed(self, j: int, v: float) -> str:
+        return f"{v:.4g} m/s" if self.dh.prismatic[j] else f"{math.degrees(v):.4g}°/s"
 
     def _count(self, row: TrackRow, sigma: float = math.nan) -> None:
         """Add a row to the run's statistics (:attr:`count`, :attr:`smallest_omega`, ...)."""
@@ -733,6 +832,161 @@ class Tracker:
             errors += f"; more than one sub-step (--step {self.options.step:g} m, --angle-step {math.degrees(self.options.angle_step):g}°) behind the path"
         message = f"{what} was not reached{tries} ({errors}): {why}"
         return TrackStop("not_converged", index, waypoint, message, tuple(j for j, _ in held), cause)
+
+
+#: The statuses of :class:`FollowResult`: the pose reached; a pose not reached within ``max_iter`` but the loop went on
+#: (``follow_through``); then the stops of :class:`TrackStop` (``not_reached`` is its ``not_converged``).
+FOLLOW_STATUSES = ("ok", "not_converged", "not_reached", "jump", "velocity", "bad_target")
+
+
+@dataclass
+class FollowResult:
+    """The answer of :meth:`Follower.step` to one target pose (SI units).
+
+    Attributes
+    ----------
+    q
+        (N,) the joint values after the step (rad / m): those of the last row, or, when the step stopped before
+        its first row, where the loop was.
+    status
+        One of :data:`FOLLOW_STATUSES`: ``"ok"`` (the pose is reached within ε), ``"not_converged"`` (not reached, and
+        the loop goes on: ``follow_through``), ``"not_reached"``, ``"jump"``, ``"velocity"`` or ``"bad_target"``
+        (:attr:`stop` says where and why).
+    position_error, orientation_error
+        Of the last row (m, rad); NaN without a row.
+    manipulability
+        ω of the last row (scaled arm); NaN without a row.
+    t
+        The actual time of the last row (s; None without times).
+    rows
+        Every sub-step toward the pose, the last one the pose's (the rows :meth:`Tracker.rows` gives for it).
+    stop
+        Why the step stopped before the pose (None: it did not).
+    """
+
+    q: FloatArray
+    status: str
+    position_error: float
+    orientation_error: float
+    manipulability: float
+    t: float | None
+    rows: tuple[TrackRow, ...]
+    stop: TrackStop | None = None
+
+    @property
+    def converged(self) -> bool:
+        """Whether the pose was reached (``status == "ok"``)."""
+        return self.status == "ok"
+
+
+class Follower:
+    """The tracking loop of :class:`Tracker` one target pose at a time, for a caller's own control loop.
+
+    ``step(T)`` runs the loop's sub-steps from where the arm is toward the pose T: the first pose is solved with
+    the restarts (getting onto the path), every later one is the segment from the pose before, cut into
+    sub-steps and followed as :meth:`Tracker.rows` follows a segment of a path. A sequence of poses given one at
+    a time gives the rows :class:`Tracker` gives on the path of those poses (the tests check it, for the numpy and
+    the compiled loops).
+
+    Where the loop stops (a configuration jump, a pose not reached, a velocity limit with
+    ``velocity_policy="strict"``), the step says so (:attr:`FollowResult.status`, :attr:`FollowResult.stop`) and
+    the follower stays usable: the next pose is approached from where the tool is (the FK of the last row's q),
+    and before any pose is reached every pose is solved as a first one.
+
+    Parameters
+    ----------
+    dh, q0, options, joint_names, velocity, velocity_policy, backend, loop
+        As for :class:`Tracker`.
+    """
+
+    def __init__(
+        self,
+        dh: DHTable,
+        q0: FloatArray | None = None,
+        options: TrackOptions = TrackOptions(),
+        *,
+        joint_names: tuple[str, ...] | None = None,
+        velocity: FloatArray | None = None,
+        velocity_policy: str = "scale",
+        backend: str = "numpy",
+        loop: str = "numpy",
+    ):
+        self.tracker = Tracker(dh, (), q0, options, joint_names=joint_names, velocity=velocity,
+                               velocity_policy=velocity_policy, backend=backend, loop=loop)
+        self.tracker.start()
+        self._prev: Waypoint | None = None
+        self._k = 0
+
+    @property
+    def engine(self) -> str:
+        """The loop that runs the sub-steps: ``"numpy"`` or ``"numba"`` (:attr:`Tracker.engine`)."""
+        return self.tracker.engine
+
+    @property
+    def q(self) -> FloatArray:
+        """(N,) where the loop is (rad / m): the last row's q, or q0 before any."""
+        return self.tracker._q_prev.copy()
+
+    @property
+    def time_added(self) -> float:
+        """The time (s) the velocity limits added to the poses' times so far (:attr:`Tracker.time_added`)."""
+        return self.tracker.time_added
+
+    def step(self, target: FloatArray, t: float | None = None, label: str = "") -> FollowResult:
+        """Follow the loop from where it is to the pose ``target`` (4, 4) (world_T_tool, m), due at time ``t`` (s).
+
+        Parameters
+        ----------
+        target
+            (4, 4) the pose (a rigid transform).
+        t
+            The pose's time (s), increasing from one pose to the next; None for every pose, or for none. With
+            velocity limits, the sub-steps toward it are timed from it (see :class:`Tracker`).
+        label
+            Where the pose comes from, for the messages (default ``pose K``, K from 0).
+
+        Raises
+        ------
+        RmmsInputError
+            ``target`` is not a (4, 4) array of finite numbers, or ``t`` is not a finite number.
+        """
+        pose = np.asarray(target, dtype=float)
+        if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+            raise RmmsInputError("expected a (4, 4) pose of finite numbers", source="target")
+        if t is not None and (isinstance(t, bool) or not math.isfinite(t)):
+            raise RmmsInputError(f"expected a finite time in s, got {t!r}", source="t")
+        tr = self.tracker
+        k = self._k
+        wp = Waypoint(pose, None if t is None else float(t), label or f"pose {k}")
+        tr.stop = None
+        rows: list[TrackRow] = []
+        try:
+            blocks = iter([first_block(wp, k)]) if self._prev is None or tr._index == 0 else tr._segment(self._prev, wp, k)
+            for item in blocks:
+                rows.extend(tr.advance(item))
+                if tr.stop is not None:
+                    break
+        except _BadPath as exc:
+            return FollowResult(self.q, "bad_target", math.nan, math.nan, math.nan, tr._t_prev, (), tr._bad_path(exc))
+        self._k += 1
+        stop = tr.stop
+        last = rows[-1] if rows else None
+        if stop is None:
+            self._prev = wp
+            status = "ok" if last is not None and last.converged else "not_converged"
+        else:
+            status = "not_reached" if stop.kind == "not_converged" else stop.kind
+            # the next pose is approached from where the tool is, at the time of the last row
+            self._prev = Waypoint(fk(tr.dh, tr._q_prev), tr._t_path_prev if wp.t is not None else None, wp.label)
+        if last is None:
+            return FollowResult(self.q, status, math.nan, math.nan, math.nan, tr._t_prev, (), stop)
+        return FollowResult(last.q.copy(), status, last.position_error, last.orientation_error, last.manipulability,
+                            last.t, tuple(rows), stop)
+
+
+def first_block(wp: Waypoint, k: int = 0) -> tuple[FloatArray, NDArray[np.intp], list | None, str, NDArray[np.bool_]]:
+    """The block of the first waypoint (``wp``, waypoint ``k``) of a loop, as :meth:`Tracker._sub_blocks` gives it."""
+    return np.asarray(wp.pose, dtype=float)[None], np.full(1, k, dtype=np.intp), [wp.t], wp.label, np.ones(1, dtype=bool)
 
 
 class _BadPath(Exception):
