@@ -62,11 +62,17 @@ def test_table_and_exit_3_when_no_arm_reaches_every_target(tmp_path):
 
 
 def test_two_sequences_one_dh_table_one_result(tmp_path):
-    """roll_base + link_200 and link_200 + roll_base are one arm (the link slides along the roll axis)."""
+    """roll_base + link_200 and link_200 + roll_base are one arm (the link slides along the roll axis) when the
+    masses do not count (task.torque: false, no mass objective): with them, the link rides the joint in one and the base
+    in the other, and they are two arms."""
     T = np.eye(4)
     T[2, 3] = 0.06 + 0.06 + 0.2
     space = {"joints": [1, 1], "max_modules": 2, "modules": ["roll_base", "link_200"], "first": ["roll_base", "link_200"]}
-    path = write_search(tmp_path, T[None], space=space, objective=["reach", "modules"])
+    heavy = write_search(tmp_path, T[None], space=space, objective=["reach", "modules"])
+    r = run_cli("search", heavy, "--json", "--workers", "1")
+    assert r.exit_code == 0, r
+    assert "3 sequences (the whole space), 3 distinct arms, 0 duplicates folded" in r.stderr
+    path = write_search(tmp_path, T[None], space=space, objective=["reach", "modules"], torque=False)
     out = tmp_path / "out.jsonl"
     r = run_cli("search", path, "--json", "-o", out, "--workers", "1")
     assert r.exit_code == 0, r

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import yaml
@@ -39,6 +40,7 @@ def write_search(
     ik: dict | None = None,
     tool: str | None = None,
     name: str = "tiny",
+    torque: bool | None = None,
 ) -> Path:
     """A search file in ``directory`` over the RMMS catalog with these target poses."""
     write_targets(directory / "targets.csv", targets)
@@ -52,6 +54,8 @@ def write_search(
     }
     if tool is not None:
         doc["tool"] = tool
+    if torque is not None:
+        doc["task"]["torque"] = torque
     path = directory / "search.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     return path

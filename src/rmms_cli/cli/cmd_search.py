@@ -22,7 +22,7 @@ import click
 from rmms_cli.batch.outputs import DoneLine, done_lines, scan_output
 from rmms_cli.batch.runner import BatchInterrupted, BatchSpec, Chunk, _SignalGuard, run_batch
 from rmms_cli.cli.common import UserError, console, note, note_numpy_backend, print_table, styled, user_errors
-from rmms_cli.errors import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, RmmsInputError
+from rmms_cli.errors import EXIT_INTERRUPTED, EXIT_INVALID, EXIT_NOT_CONVERGED, RmmsInputError
 
 if TYPE_CHECKING:
     from rich.progress import Progress, TaskID
@@ -163,8 +163,9 @@ def _table(search: Any, ranking: list, title: str) -> Table:
 
     problem = search.problem
     keys = list(problem.objective)
-    if "reach" not in keys:
-        keys.append("reach")
+    # torque: the largest load ratio at a solution (known with task.torque); mass: when every module has one
+    shown = ["reach"] + (["torque"] if problem.torque else []) + (["mass"] if problem.physics else [])
+    keys += [k for k in shown if k not in keys]
     table = Table(title=styled(title))
     table.add_column("#", justify="right")
     table.add_column("sequence", justify="left")
@@ -203,6 +204,13 @@ def _summary(search: Any, interrupted: int | None) -> list[str]:
         f"evaluated {s.evaluated:,} arms{kept}: {s.scored:,} scored, {s.pruned:,} stopped early and {s.rejected:,} rejected before IK "
         f"(they could not enter the top {search.k}); {s.excluded_targets:,} targets excluded by the distance bound"
     )
+    if search.problem.torque:
+        mass, _ = search.problem.payload
+        lines.append(
+            f"torque (payload {mass:g} kg): {s.torque_rejected:,} arms rejected before IK (the torque bound: they cannot hold "
+            f"any target they reach within their effort limits), {s.torque_excluded:,} targets excluded by it, "
+            f"{s.over_effort:,} targets met by the IK only beyond an effort limit"
+        )
     lines.append(
         f"IK: {s.ik_solved:,} of {s.ik_targets:,} target solves verified by the modular FK; "
         f"{s.evaluated - s.analytic:,} arms numeric ({_backend()}), {s.analytic:,} analytic"
@@ -227,9 +235,31 @@ def _backend() -> str:
     return backend()
 
 
-def _write_top(search: Any, count: int, directory: str) -> list[str]:
+def _top_paths(problem: SearchProblem, count: int, directory: str) -> list[str]:
+    """The ``--write-top`` file of each rank: ``DIR/<name>_<rank>.yaml``, the name made a safe stem first (never a
+    path; a long name is cut before the rank is added, so no two ranks share a file)."""
     from rmms_cli.cli.common import file_stem
+
+    stem = file_stem(problem.name)
+    return [os.path.join(directory, f"{stem}_{rank}.yaml") for rank in range(1, count + 1)]
+
+
+def _check_outputs(problem: SearchProblem, output: str | None, write_top: tuple[int, str] | None) -> None:
+    """Every output name before any work (rmms_cli.process.files): -o and each --write-top file are not the search
+    file, its catalog or targets, nor each other, nor written through a symbolic link."""
+    from rmms_cli.cli.common import check_output
+
+    check_output(output)
+    if write_top is not None:
+        if os.path.lexists(write_top[1]) and not os.path.isdir(write_top[1]):
+            raise RmmsInputError("expected a directory (or a name for a new one)", source=write_top[1])
+        for path in _top_paths(problem, write_top[0], write_top[1]):
+            check_output(path, "--write-top", new_directory=True)
+
+
+def _write_top(search: Any, count: int, directory: str) -> list[str]:
     from rmms_cli.design.records import assembly_yaml
+    from rmms_cli.process.files import file_text, write_file
 
     try:
         os.makedirs(directory, exist_ok=True)
@@ -237,20 +267,18 @@ def _write_top(search: Any, count: int, directory: str) -> list[str]:
         raise RmmsInputError(f"cannot create the directory: {exc.strerror}", source=directory) from None
     problem = search.problem
     written = []
+    paths = _top_paths(problem, count, directory)  # checked before the search (_check_outputs)
     for rank, arm in enumerate(search.ranking(count), 1):
         name = f"{problem.name}_{rank}"
-        path = os.path.join(directory, f"{file_stem(name)}.yaml")  # the name comes from the file: never a path
+        path = paths[rank - 1]
         r = arm.result
         comment = (
             f"{name}: rank {rank} of rmms search {os.path.basename(problem.source)} (objective {', '.join(problem.objective)})\n"
             f"reach {r.reach:.4f}, manipulability {r.manipulability:.6g}, margin {r.margin:.4f}"
+            + (f", torque {r.torque:.4f} (largest load ratio)" if r.torque is not None else "")
         )
-        try:
-            with open(path, "w", encoding="utf-8", newline="\n") as fh:
-                fh.write(assembly_yaml(problem, arm.code, name, directory, comment))
-        except OSError as exc:
-            raise RmmsInputError(f"cannot write: {exc.strerror}", source=path) from None
-        written.append(path)
+        write_file(path, assembly_yaml(problem, arm.code, name, directory, file_text(comment, keep_newlines=True)))
+        written.append(path)  # the count printed is of files that exist
     return written
 
 
@@ -298,6 +326,7 @@ def search(
     _check_search_options(search_file, top, as_json, output, resume, write_top, workers, scheduler, connect_timeout,
                           max_candidates, budget, seed)
     problem = load_search(search_file).with_seed(seed)
+    _check_outputs(problem, output, write_top)
     k = max(top, write_top[0] if write_top else 0)
     layout = CandidateLayout(problem)
     to_stdout = output == "-"
@@ -381,8 +410,11 @@ def _run_search(run: Search, executor: InlineExecutor | ProcessExecutor | DaskEx
                 noun=("candidate", "candidates"),
                 key_label="candidates",
             )
-            if run_batch(spec) == EXIT_INTERRUPTED:
+            code = run_batch(spec)
+            if code == EXIT_INTERRUPTED:
                 interrupted = 0  # the runner's summary line names the signal
+            elif code == EXIT_INVALID:  # the output could not be written: the runner said so; no ranking of a partial search
+                click.get_current_context().exit(EXIT_INVALID)
         else:
             with _SignalGuard():
                 try:

@@ -27,6 +27,10 @@ Keys (see ``docs/search.md``):
     the joint origin) for a joint; shorter is better.
 ``mass``
     sum of the modules' ``mass`` (kg); lighter is better.
+``torque``
+    the largest load ratio ``|τ_j| / effort_j`` (gravity torque with the payload, over the joints
+    with an effort limit) over the solved targets, at the solution found; lower is better (no
+    solved target: worst).
 """
 
 from __future__ import annotations
@@ -43,10 +47,11 @@ DIRECTION: dict[str, int] = {
     "joints": -1,
     "length": -1,
     "mass": -1,
+    "torque": -1,
 }
 OBJECTIVES = tuple(DIRECTION)
 #: Keys that need inverse kinematics (the others are known from the sequence alone).
-IK_KEYS = ("reach", "manipulability", "margin")
+IK_KEYS = ("reach", "manipulability", "margin", "torque")
 #: Keys known from the sequence alone.
 STRUCTURE_KEYS = ("modules", "joints", "length", "mass")
 #: The objective when the search file gives none.
@@ -58,13 +63,14 @@ SortKey = tuple[float, ...]
 def sort_key(values: Mapping[str, float | None], objective: Sequence[str]) -> SortKey:
     """The lexicographic sort key (lower is better) of an arm's objective values.
 
-    A missing (None) value of a higher-is-better key counts as 0 (nothing solved).
+    A missing (None) value of a higher-is-better key counts as 0 (nothing solved), of a
+    lower-is-better one as infinity.
     """
     out = []
     for key in objective:
         v = values.get(key)
         if v is None:
-            v = 0.0
+            v = 0.0 if DIRECTION[key] > 0 else math.inf
         out.append(-float(v) if DIRECTION[key] > 0 else float(v))
     return tuple(out)
 
@@ -72,9 +78,9 @@ def sort_key(values: Mapping[str, float | None], objective: Sequence[str]) -> So
 def bound_key(upper: Mapping[str, float], objective: Sequence[str]) -> SortKey:
     """The smallest sort key an arm can still reach, from upper bounds of the IK keys.
 
-    ``upper`` holds, for the IK keys, the largest value the arm can still get
-    (``manipulability`` may be ``inf``), and the exact value of every structural
-    key. Every final sort key of the arm is ≥ this one (componentwise, hence
+    ``upper`` holds, for the IK keys, the best value the arm can still get (the largest
+    for ``reach``, ``manipulability`` (may be ``inf``) and ``margin``, the smallest for
+    ``torque``), and the exact value of every structural key. Every final sort key of the arm is ≥ this one (componentwise, hence
     lexicographically).
     """
     return tuple(-float(upper[k]) if DIRECTION[k] > 0 else float(upper[k]) for k in objective)
@@ -100,6 +106,8 @@ def format_value(key: str, value: float | None) -> str:
         return f"{value:.3f} m"
     if key == "mass":
         return f"{value:.3f} kg"
+    if key == "torque":
+        return f"{100.0 * value:.1f} %" if math.isfinite(value) else "-"
     if key == "manipulability":
         return f"{value:.4g}" if math.isfinite(value) else "-"
     return f"{value:.3f}"

@@ -3,8 +3,9 @@
 One object per candidate, in SI like every JSON of rmms (σ in radians)::
 
     {"sequence": [{"module": "roll_base", "sigma": 0.0}, ...], "joints": 6, "modules": 8,
-     "reach": 1.0, "manipulability": 0.21, "margin": 0.35, "length": 1.31, "mass": null,
-     "duplicates": 3, "status": "scored", "ik": "numeric", "bound": null}
+     "reach": 1.0, "manipulability": 0.21, "margin": 0.35, "torque": 0.62, "length": 1.31,
+     "mass": 9.3, "duplicates": 3, "status": "scored", "why": null, "over_effort": 0,
+     "ik": "numeric", "bound": null}
 
 ``--json`` puts ``"rank"`` first. ``status`` is ``scored`` (every target tried),
 ``pruned`` (stopped between batches of targets) or ``rejected`` (dropped by a
@@ -12,7 +13,11 @@ bound before any IK); a pruned or rejected candidate cannot enter the top K, its
 ``reach``, ``manipulability`` and ``margin`` are null and ``bound`` holds their upper
 bounds when it was dropped (``manipulability`` null for "no bound yet").
 ``duplicates`` is the number of other sequences folded into this arm (so far, in
-the evolutionary search). ``mass`` is null when a module has none.
+the evolutionary search). ``mass`` is null when a module has none. ``torque`` is the
+largest load ratio (|τ| / effort) over the solved targets (null when the search checks
+no torque); ``over_effort`` counts the targets lost to the effort limits and ``why`` says
+why an arm fell short: ``torque`` (it lost targets to the effort limits), ``top-k``
+(dropped by the bar) or null.
 """
 
 from __future__ import annotations
@@ -28,7 +33,10 @@ from rmms_cli.design.scoring import PRUNED, REJECTED, SCORED, ArmResult
 from rmms_cli.design.space import SearchProblem
 
 #: Keys of one candidate line, in output order (``rank`` comes first with ``--json``).
-RECORD_KEYS = ("sequence", "joints", "modules", "reach", "manipulability", "margin", "length", "mass", "duplicates", "status", "ik", "bound")
+RECORD_KEYS = ("sequence", "joints", "modules", "reach", "manipulability", "margin", "torque", "length", "mass", "duplicates",
+               "status", "why", "over_effort", "ik", "bound")
+#: The keys of ``bound``.
+BOUND_KEYS = ("reach", "manipulability", "margin", "torque")
 _STATUSES = (SCORED, PRUNED, REJECTED)
 
 
@@ -57,7 +65,7 @@ def to_record(problem: SearchProblem, code: Sequence[int], result: ArmResult, du
     assert joints is not None and modules is not None and length is not None  # known for every sequence
     bound = None
     if result.status != SCORED and result.bound is not None:
-        bound = {k: _num(result.bound[k]) for k in ("reach", "manipulability", "margin")}
+        bound = {k: _num(result.bound.get(k)) for k in BOUND_KEYS}
     return {
         "sequence": sequence_json(problem, code),
         "joints": int(joints),
@@ -65,10 +73,13 @@ def to_record(problem: SearchProblem, code: Sequence[int], result: ArmResult, du
         "reach": _num(result.reach),
         "manipulability": _num(result.manipulability),
         "margin": _num(result.margin),
+        "torque": _num(result.torque),
         "length": float(length),
         "mass": _num(s["mass"]),
         "duplicates": int(duplicates),
         "status": result.status,
+        "why": result.why,
+        "over_effort": int(result.over_effort),
         "ik": result.ik,
         "bound": bound,
     }
@@ -130,16 +141,20 @@ def from_record(problem: SearchProblem, record: Any, index: int = -1) -> tuple[t
     bound = None
     if not scored:
         b = record["bound"]
-        if not isinstance(b, dict) or set(b) != {"reach", "manipulability", "margin"}:
-            raise ValueError("'bound' is not {reach, manipulability, margin}")
+        if not isinstance(b, dict) or set(b) != set(BOUND_KEYS):
+            raise ValueError("'bound' is not {" + ", ".join(BOUND_KEYS) + "}")
         bound = {
             "reach": number("bound.reach", b["reach"], False),
             "manipulability": math.inf if b["manipulability"] is None else number("bound.manipulability", b["manipulability"], False),
             "margin": number("bound.margin", b["margin"], False),
+            "torque": math.inf if b["torque"] is None else number("bound.torque", b["torque"], False),
         }
     dup = record["duplicates"]
     if isinstance(dup, bool) or not isinstance(dup, int) or dup < 0:
         raise ValueError("'duplicates' is not a count")
+    over = record["over_effort"]
+    if isinstance(over, bool) or not isinstance(over, int) or over < 0:
+        raise ValueError("'over_effort' is not a count")
     result = ArmResult(
         index=index,
         code=code,
@@ -149,6 +164,9 @@ def from_record(problem: SearchProblem, record: Any, index: int = -1) -> tuple[t
         margin=number("margin", record["margin"], not scored),
         bound=bound,
         ik=str(record["ik"]),
+        torque=number("torque", record["torque"], True),
+        over_effort=over,
+        reason="torque" if status == REJECTED and record["why"] == "torque" and bound is not None and bound["reach"] == 0.0 else None,
     )
     return code, result, dup
 

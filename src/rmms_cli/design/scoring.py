@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -61,19 +62,50 @@ class CanonicalChunk:
 def _digest(problem: SearchProblem, code: Sequence[int]) -> tuple[bytes | None, str | None, bool]:
     from rmms_cli.dh.generation import generate_dh
 
-    chain = problem.space.assembly(code, problem.base, problem.tool).chain()
-    key = (problem.length_unit, line_key(chain, problem.length_unit))
+    assembly = problem.space.assembly(code, problem.base, problem.tool)
+    chain = assembly.chain()
+    physics = _physics_key(problem, assembly)
+    key = (problem.length_unit, line_key(chain, problem.length_unit) + physics)
     hit = _CACHE.get(key)
     if hit is not None:
         return hit[0], hit[1], False
+    out: tuple[bytes | None, str | None]
     try:
-        out = (canonical_form(generate_dh(chain), problem.length_unit).digest, None)
+        out = (canonical_form(generate_dh(chain), problem.length_unit).digest + physics, None)
     except RmmsInputError as exc:
         out = (None, exc.message)
     if len(_CACHE) >= CACHE_ENTRIES:
         _CACHE.clear()
     _CACHE[key] = out
     return out[0], out[1], True
+
+
+#: Length of the physics part of a digest (:func:`_physics_key`), bytes.
+_PHYSICS_BYTES = 16
+
+
+def _physics_key(problem: SearchProblem, assembly: Any) -> bytes:
+    """What folds two sequences with one DH table into one arm only when they also weigh the same.
+
+    When the ranking depends on the masses (``task.torque``, or the ``mass`` or ``torque`` objective), two
+    sequences are one arm only when each joint also moves the same mass with the same first moment, in
+    the frame of the joint (:class:`rmms_cli.design.torque.ArmPhysics`, rounded to 1e-9 of the catalog's
+    length times the mass), and has the same effort limit: an X5-1 and an X5-9 have one geometry but
+    not one arm. Empty otherwise (folding by the DH table alone, as the geometry ranks the same).
+    """
+    if not (problem.torque or "mass" in problem.objective or "torque" in problem.objective):
+        return b""
+    import hashlib
+
+    from rmms_cli.design.torque import arm_physics
+
+    physics = arm_physics(assembly, problem.payload)
+    unit = 1e-9 * max(float(np.sum(physics.mass)), 1e-3)  # kg
+    total = assembly.mass()  # the base's modules too (they move with no joint, but weigh)
+    parts: list[np.ndarray] = [np.round(physics.mass / unit), np.round(physics.moment / (unit * problem.length_unit)).ravel(),
+             np.where(np.isfinite(physics.effort), physics.effort, -1.0), np.array([-1.0 if total is None else round(total / unit)])]
+    values = np.concatenate(parts).astype(float) + 0.0  # -0.0 -> 0.0
+    return hashlib.blake2b(values.tobytes(), digest_size=_PHYSICS_BYTES).digest()
 
 
 def canonical_chunk(problem: SearchProblem, codes: Sequence[Sequence[int]]) -> CanonicalChunk:
@@ -119,6 +151,18 @@ class ArmResult:
         ``"numeric"`` (Newton-Raphson) or ``"analytic"``.
     dh_seconds, ik_seconds
         Time spent generating the DH table and solving.
+    torque
+        The largest load ratio over the solved targets (the ``torque`` objective; None when the
+        search checks no torque or nothing was solved).
+    over_effort
+        Targets lost to the effort limits: excluded by the torque bound before any IK, or met by
+        the IK only at solutions beyond an effort limit (``task.torque``).
+    torque_excluded
+        Of them, the ones the torque bound excluded.
+    torque_seconds
+        Time spent on the torque checks (the bound, the link inertials, the torques at solutions).
+    reason
+        ``"torque"`` for an arm rejected because the torque bound excludes every target it could reach.
     """
 
     index: int
@@ -135,11 +179,25 @@ class ArmResult:
     ik: str = "numeric"
     dh_seconds: float = 0.0
     ik_seconds: float = 0.0
+    torque: float | None = None
+    over_effort: int = 0
+    torque_excluded: int = 0
+    torque_seconds: float = 0.0
+    reason: str | None = None
     extra: dict = field(default_factory=dict)
+
+    @property
+    def why(self) -> str | None:
+        """Why the arm fell short: ``"torque"`` (targets lost to the effort limits), ``"top-k"`` (dropped by the
+        bar), or None."""
+        if self.over_effort:
+            return "torque"
+        return "top-k" if self.status in (PRUNED, REJECTED) else None
 
     def values(self, structure: dict) -> dict:
         """Objective values (the structural ones from ``structure``)."""
-        return {**structure, "reach": self.reach, "manipulability": self.manipulability, "margin": self.margin}
+        return {**structure, "reach": self.reach, "manipulability": self.manipulability, "margin": self.margin,
+                "torque": self.torque}
 
     def key(self, problem: SearchProblem, structure: dict) -> tuple:
         """The arm's sort key: exact when scored, the bound it was dropped with otherwise."""
@@ -212,14 +270,15 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
     """Evaluate one arm against the targets (see the module docstring).
 
     ``top`` holds the best sort keys known; None disables the bounds that depend
-    on other arms (the distance bound still keeps hopeless targets from the IK).
+    on other arms (the distance and torque bounds still keep hopeless targets from
+    the IK).
     """
-    from rmms_cli.arm.solve import closed_form_choice, nearest_solutions
+    from rmms_cli.arm.solve import closed_form_choice
     from rmms_cli.dh.generation import generate_dh
-    from rmms_cli.ik import solve_batch
 
     t0 = time.perf_counter()
-    chain = problem.space.assembly(code, problem.base, problem.tool).chain()
+    assembly = problem.space.assembly(code, problem.base, problem.tool)
+    chain = assembly.chain()
     dh = generate_dh(chain, problem.name)
     t1 = time.perf_counter()
     structure = problem.space.structure(code)
@@ -228,19 +287,35 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
     pos_tol = position_tolerance(problem, dh.length_scale())
     rot_tol = 2.0 * _eps(problem)
     mask = reachable_mask(chain, problem.targets, rows, slack=2.0 * pos_tol)
+    result = ArmResult(index=index, code=tuple(code), status=SCORED, excluded=int(n_targets - np.sum(mask)), dh_seconds=t1 - t0)
+    physics = None
+    if problem.torque:
+        held = _torque_mask(assembly, chain, problem, rows, 2.0 * pos_tol)
+        result.torque_excluded = result.over_effort = int(np.sum(mask & ~held))
+        if result.torque_excluded and not np.any(mask & held):  # it can hold no target it reaches: it could never pass
+            result.status, result.reason = REJECTED, "torque"
+            result.bound = {"reach": 0.0, "manipulability": 0.0, "margin": 0.0, "torque": math.inf}
+            result.torque_seconds = time.perf_counter() - t1
+            return result
+        mask &= held
+    if problem.torque or "torque" in problem.objective:
+        from rmms_cli.design.torque import arm_physics
+
+        physics = arm_physics(assembly, problem.payload)
+    result.torque_seconds = time.perf_counter() - t1
     candidates = np.flatnonzero(mask)
-    result = ArmResult(index=index, code=tuple(code), status=SCORED, excluded=int(n_targets - candidates.size), dh_seconds=t1 - t0)
     kth = top.kth() if top is not None else None
 
-    def upper(solved: int, remaining: int, omegas: list[float], margins: list[float]) -> dict:
+    def upper(solved: int, remaining: int, omegas: list[float], margins: list[float], ratios: list[float]) -> dict:
         return {
             "reach": (solved + remaining) / n_targets,
             "manipulability": min(omegas) if omegas else math.inf,
             "margin": min(margins) if margins else 1.0,
+            "torque": max(ratios) if ratios else 0.0,
         }
 
-    ub = upper(0, candidates.size, [], [])
-    if cannot_enter(bound_key({**structure, **ub}, problem.objective), kth):
+    ub = upper(0, candidates.size, [], [], [])
+    if cannot_enter(bound_key(_known(structure, ub), problem.objective), kth):
         result.status, result.bound = REJECTED, ub
         return result
 
@@ -249,42 +324,161 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
     _, analytic = closed_form_choice(dh, "auto" if problem.ik.get("analytic", True) else options.method, problem.task)
     if analytic is not None:
         result.ik = "analytic"
+    solver = _Solver(problem, dh, chain, analytic, options, rows, pos_tol, rot_tol, physics, code)
     omegas: list[float] = []
     margins: list[float] = []
+    ratios: list[float] = []
     solved = 0
     done = 0
     size = FIRST_BATCH
     while done < candidates.size:
         idx = candidates[done : done + size]
         done += idx.size
-        targets = problem.targets[idx]
-        if analytic is not None:  # the targets were screened when the file was read: not again
-            q, converged, omega = nearest_solutions(dh, analytic.solve(targets, screened=True))
-        else:
-            answers = solve_batch(dh, targets, options=options, screened=True)
-            q = np.array([a.q for a in answers], dtype=float).reshape(len(answers), dh.n_joints)
-            converged = np.array([a.converged for a in answers], dtype=bool)
-            omega = np.array([a.manipulability for a in answers], dtype=float)
-        ok = verify(chain, targets, q, rows, pos_tol, rot_tol) & converged
-        result.failed_check += int(np.sum(converged & ~ok))
+        q, ok, omega, ratio = solver.solve(problem.targets[idx], result)
         solved += int(np.sum(ok))
         if np.any(ok):
             omegas.extend(float(w) for w in omega[ok])
             margins.extend(joint_margin(chain, q[ok]).tolist())
+            if ratio is not None:
+                ratios.extend(float(r) for r in ratio[ok])
         result.tried = done
         size = min(2 * size, MAX_BATCH)
         if done < candidates.size:
-            ub = upper(solved, candidates.size - done, omegas, margins)
-            if cannot_enter(bound_key({**structure, **ub}, problem.objective), kth):
+            ub = upper(solved, candidates.size - done, omegas, margins, ratios)
+            if cannot_enter(bound_key(_known(structure, ub), problem.objective), kth):
                 result.status, result.bound = PRUNED, ub
                 break
     result.solved = solved
-    result.ik_seconds = time.perf_counter() - t1
+    result.ik_seconds = time.perf_counter() - t1 - result.torque_seconds
     if result.status == SCORED:
         result.reach = solved / n_targets
         result.manipulability = min(omegas) if omegas else 0.0
         result.margin = min(margins) if margins else 0.0
+        result.torque = max(ratios) if ratios else None
     return result
+
+
+def _known(structure: dict[str, float | None], upper: dict[str, float]) -> dict[str, float]:
+    """The values :func:`bound_key` reads: the structural ones (every key of the objective is known: the reader checks
+    that ``mass`` has every module's mass) and the bounds of the IK keys."""
+    return {**{k: v for k, v in structure.items() if v is not None}, **upper}
+
+
+def _torque_mask(assembly: Any, chain: ModularChain, problem: SearchProblem, rows: Sequence[int], slack: float) -> np.ndarray:
+    """Which targets the torque bound does not exclude (:func:`rmms_cli.design.torque.torque_bound`): (T,) bool."""
+    from rmms_cli.design.torque import LOAD_TOL, torque_bound
+
+    held = np.ones(problem.targets.shape[0], dtype=bool)
+    joints = assembly.joints
+    for j, tau in torque_bound(assembly, chain, problem.payload, problem.targets, rows, slack):
+        effort = joints[j].effort
+        if effort is not None:
+            held &= tau <= float(effort) * (1.0 + LOAD_TOL)
+    return held
+
+
+#: With ``task.torque``: further numeric solves (from random starts) of a target met only beyond an effort limit.
+TORQUE_RETRIES = 3
+
+
+class _Solver:
+    """The IK of one arm, batch by batch: solve, verify by the modular FK and the limits, and with
+    ``task.torque`` keep only solutions within the effort limits (another closed-form branch, or another
+    numeric solve from a random start, for a target met only beyond them)."""
+
+    def __init__(self, problem: SearchProblem, dh: Any, chain: ModularChain, analytic: Any, options: Any, rows: Sequence[int],
+                 pos_tol: float, rot_tol: float, physics: Any, code: Sequence[int]):
+        self.problem, self.dh, self.chain, self.analytic, self.options = problem, dh, chain, analytic, options
+        self.rows, self.pos_tol, self.rot_tol, self.physics, self.code = rows, pos_tol, rot_tol, physics, tuple(code)
+
+    def _ratio(self, q: np.ndarray, ok: np.ndarray) -> np.ndarray:
+        from rmms_cli.design.torque import load_ratio
+
+        ratio = np.full(q.shape[0], np.inf)
+        if np.any(ok):
+            ratio[ok] = load_ratio(self.chain, self.physics, q[ok])
+        return ratio
+
+    def solve(self, targets: np.ndarray, result: ArmResult) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """(q, ok, omega, ratio) of a batch of targets; ``ratio`` None when no torque is computed."""
+        from rmms_cli.arm.solve import nearest_solutions
+        from rmms_cli.design.torque import within
+        from rmms_cli.ik import solve_batch
+
+        dh = self.dh
+        if self.analytic is not None:  # the targets were screened when the file was read: not again
+            sol = self.analytic.solve(targets, screened=True)
+            q, converged, omega = nearest_solutions(dh, sol)
+        else:
+            answers = solve_batch(dh, targets, options=self.options, screened=True)
+            q, converged, omega = _numeric(answers, dh.n_joints)
+        ok = verify(self.chain, targets, q, self.rows, self.pos_tol, self.rot_tol) & converged
+        result.failed_check += int(np.sum(converged & ~ok))
+        if self.physics is None:
+            return q, ok, omega, None
+        ratio = self._ratio(q, ok)
+        if not self.problem.torque:
+            return q, ok, omega, ratio
+        over = ok & ~within(ratio)
+        if np.any(over):
+            if self.analytic is not None:
+                self._other_branches(sol, targets, over, q, omega, ratio)
+            else:
+                self._other_starts(targets, over, q, omega, ratio)
+        held = ok & within(ratio)
+        result.over_effort += int(np.sum(ok & ~held))
+        return q, held, omega, ratio
+
+    def _other_branches(self, sol: Any, targets: np.ndarray, over: np.ndarray, q: np.ndarray, omega: np.ndarray,
+                        ratio: np.ndarray) -> None:
+        """For each target over the limits, the closed-form solution inside the limits with the lowest load (in place)."""
+        from rmms_cli.kinematics.jacobian import manipulability
+
+        for b in np.flatnonzero(over):
+            lo, hi = int(sol.offsets[b]), int(sol.offsets[b + 1])
+            Q = np.asarray(sol.q[lo:hi], dtype=float)
+            good = verify(self.chain, np.broadcast_to(targets[b], (Q.shape[0], 4, 4)), Q, self.rows, self.pos_tol, self.rot_tol)
+            if not np.any(good):
+                continue
+            r = self._ratio(Q, good)
+            k = int(np.argmin(r))
+            if r[k] < ratio[b]:
+                q[b], ratio[b], omega[b] = Q[k], r[k], float(manipulability(self.dh, Q[k]))
+
+    def _other_starts(self, targets: np.ndarray, over: np.ndarray, q: np.ndarray, omega: np.ndarray, ratio: np.ndarray) -> None:
+        """Solve the targets over the limits again from random starts (seeded by the search's seed and the sequence),
+        keeping a verified solution within the limits (in place)."""
+        import dataclasses
+
+        from rmms_cli.design.torque import within
+        from rmms_cli.ik import solve_batch
+
+        rng = np.random.default_rng([self.problem.seed, *self.code])
+        lo, hi = self.chain.limits[:, 0], self.chain.limits[:, 1]
+        lo = np.where(np.isfinite(lo), lo, -math.pi)
+        hi = np.where(np.isfinite(hi), hi, math.pi)
+        todo = np.flatnonzero(over)
+        for attempt in range(TORQUE_RETRIES):
+            if todo.size == 0:
+                return
+            start = rng.uniform(lo, hi, size=(todo.size, lo.size))
+            options = dataclasses.replace(self.options, seed=self.options.seed + 7919 * (attempt + 1))
+            answers = solve_batch(self.dh, targets[todo], start, options=options, screened=True)
+            q2, conv2, omega2 = _numeric(answers, self.dh.n_joints)
+            ok2 = verify(self.chain, targets[todo], q2, self.rows, self.pos_tol, self.rot_tol) & conv2
+            r2 = self._ratio(q2, ok2)
+            better = ok2 & within(r2)
+            for t, b in enumerate(todo):
+                if better[t]:
+                    q[b], omega[b], ratio[b] = q2[t], omega2[t], r2[t]
+            todo = todo[~better]
+
+
+def _numeric(answers: Sequence[Any], n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    q = np.array([a.q for a in answers], dtype=float).reshape(len(answers), n)
+    converged = np.array([a.converged for a in answers], dtype=bool)
+    omega = np.array([a.manipulability for a in answers], dtype=float)
+    return q, converged, omega
 
 
 def _task_rows(task: str) -> list[int]:

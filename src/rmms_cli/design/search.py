@@ -96,6 +96,10 @@ class SearchStats:
     rejected: int = 0
     kept: int = 0
     excluded_targets: int = 0
+    torque_excluded: int = 0
+    torque_rejected: int = 0
+    over_effort: int = 0
+    torque_seconds: float = 0.0
     ik_targets: int = 0
     ik_solved: int = 0
     failed_check: int = 0
@@ -387,9 +391,14 @@ class Search:
             s.scored += 1
         elif res.status == PRUNED:
             s.pruned += 1
+        elif res.status == REJECTED and res.reason == "torque":
+            s.torque_rejected += 1
         elif res.status == REJECTED:
             s.rejected += 1
         s.excluded_targets += res.excluded
+        s.torque_excluded += res.torque_excluded
+        s.over_effort += res.over_effort - res.torque_excluded
+        s.torque_seconds += res.torque_seconds
         s.ik_targets += res.tried
         s.ik_solved += res.solved
         s.failed_check += res.failed_check

@@ -32,16 +32,18 @@ import numpy as np
 
 from rmms_cli.design.objectives import DEFAULT_OBJECTIVE, DIRECTION, OBJECTIVES
 from rmms_cli.errors import RmmsInputError, suggest
+from rmms_cli.formats.yaml_interfaces import check_interface_types
 from rmms_cli.formats.yaml_reader import load_yaml_document
 from rmms_cli.formats.yaml_schema import (
     SchemaContext,
     describe_value,
     kind_of,
-    load_catalog,
     parse_modules,
     parse_units,
+    read_catalog,
 )
 from rmms_cli.modular.assembly import Assembly, CatalogEntry, JointModule, Module, ParametricModule, Stage
+from rmms_cli.modular.interfaces import ANY_TO_ANY, mate_matrix
 from rmms_cli.typing import FloatArray
 
 if TYPE_CHECKING:
@@ -64,7 +66,10 @@ MAX_SPACE_OPTIONS = 1024
 DEFAULT_IK: dict[str, Any] = {"restarts": 50, "max_iter": 50, "eps": None, "method": "sr", "analytic": True}
 
 _SEARCH_KEYS = {"name", "description", "catalog", "modules", "units", "base", "tool", "task", "space", "objective", "ik"}
-_TASK_KEYS = {"targets", "task"}
+_TASK_KEYS = {"targets", "task", "payload", "torque"}
+_PAYLOAD_KEYS = {"mass", "com"}
+#: Largest distance of a payload's CoM from the tool point (m).
+MAX_PAYLOAD_COM = 100.0
 _SPACE_KEYS = {"joints", "max_modules", "modules", "first", "last", "sigmas", "params"}
 _IK_SECTION_KEYS = {"restarts", "max_iter", "eps", "method", "analytic"}
 
@@ -89,6 +94,8 @@ class ModuleOption:
         Module length (m): ``|L|`` for a link, ``|Jo| + |Ju|`` for a joint.
     mass
         The module's mass (kg), or None when the catalog gives none.
+    effort
+        A joint module's effort limit (N·m, or N for a prismatic joint), or None (a link, or no limit given).
     """
 
     name: str
@@ -97,6 +104,7 @@ class ModuleOption:
     file_params: tuple[tuple[str, float], ...] = ()
     length: float = 0.0
     mass: float | None = None
+    effort: float | None = None
 
     @property
     def is_joint(self) -> bool:
@@ -125,6 +133,10 @@ class SearchSpace:
         Most modules in a sequence.
     first, last
         Option indices allowed at the first / last position.
+    mates
+        (n_options, n_options) bool: ``mates[a, b]`` when option b may be mounted on the output of
+        option a (:func:`rmms_cli.modular.interfaces.mate_matrix` of the catalog's rule); None: any
+        module mates with any. Every sequence the space counts, enumerates or samples mates.
     """
 
     options: tuple[ModuleOption, ...]
@@ -133,6 +145,7 @@ class SearchSpace:
     max_modules: int
     first: frozenset[int]
     last: frozenset[int]
+    mates: np.ndarray | None = field(default=None, compare=False)
     _tables: dict = field(default_factory=dict, compare=False, repr=False)
 
     # ------------------------------------------------------------------ codes
@@ -169,7 +182,38 @@ class SearchSpace:
             return False
         if code[0] // S not in self.first or code[-1] // S not in self.last:
             return False
+        if self.mates is not None and not all(self.mates[a // S, b // S] for a, b in zip(code[:-1], code[1:])):
+            return False
         return self.joints[0] <= self.n_joints(code) <= self.joints[1]
+
+    def mates_after(self, option: int | None) -> list[int]:
+        """The options that may follow ``option`` (every option after None: the first position)."""
+        if option is None or self.mates is None:
+            return list(range(len(self.options)))
+        return [int(b) for b in np.flatnonzero(self.mates[option])]
+
+    def _classes(self) -> tuple[list[int], list[int], list[list[bool]]]:
+        """Options grouped by how they mate: (out-class of each option, in-class of each option, accepts[c][d]).
+
+        Two options with the same row of ``mates`` accept the same successors (one out-class), two
+        with the same column are accepted by the same predecessors (one in-class). Out-class
+        ``len(accepts) - 1`` is the start of a sequence, which accepts every option. Without a rule
+        there is one class of each: the counts are those of a space without interfaces.
+        """
+        if "classes" in self._tables:
+            return self._tables["classes"]
+        n = len(self.options)
+        M = np.ones((n, n), dtype=bool) if self.mates is None else np.asarray(self.mates, dtype=bool)
+        rows: dict[bytes, int] = {}
+        cols: dict[bytes, int] = {}
+        out_class = [rows.setdefault(M[a].tobytes(), len(rows)) for a in range(n)]
+        in_class = [cols.setdefault(M[:, b].tobytes(), len(cols)) for b in range(n)]
+        row_of = {c: a for a, c in reversed(list(enumerate(out_class)))}
+        col_of = {c: b for b, c in reversed(list(enumerate(in_class)))}
+        accepts = [[bool(M[row_of[c], col_of[d]]) for d in range(len(cols))] for c in range(len(rows))]
+        accepts.append([True] * len(cols))  # the start
+        self._tables["classes"] = out = (out_class, in_class, accepts)
+        return out
 
     # ------------------------------------------------------------------ counting
 
@@ -181,53 +225,65 @@ class SearchSpace:
             allowed &= self.last
         return sorted(allowed)
 
-    def _completions(self, length: int) -> tuple[tuple[int, ...], ...]:
-        """``table[p][j]``: the number of valid ways to fill positions p..length-1 after j joints."""
+    def _completions(self, length: int) -> tuple[tuple[tuple[int, ...], ...], ...]:
+        """``table[p][j][c]``: the number of valid ways to fill positions p..length-1 after j joints, the module at
+        p - 1 of out-class c (:meth:`_classes`; the start class at p = 0)."""
         if length in self._tables:
             return self._tables[length]
         jmin, jmax = self.joints
         S = len(self.sigmas)
-        table = [[0] * (jmax + 2) for _ in range(length + 1)]
+        out_class, in_class, accepts = self._classes()
+        C = len(accepts)
+        table = [[[0] * C for _ in range(jmax + 2)] for _ in range(length + 1)]
         for j in range(jmax + 1):
-            table[length][j] = 1 if jmin <= j <= jmax else 0
+            table[length][j] = [1 if jmin <= j <= jmax else 0] * C
         for p in range(length - 1, -1, -1):
-            allowed = self._allowed(length, p)
-            n_joint = sum(self.options[o].is_joint for o in allowed) * S
-            n_link = (len(allowed) * S) - n_joint
+            # the allowed options at p, grouped: (in-class, out-class, is joint) -> how many (times the twists)
+            groups: dict[tuple[int, int, bool], int] = {}
+            for o in self._allowed(length, p):
+                key = (in_class[o], out_class[o], self.options[o].is_joint)
+                groups[key] = groups.get(key, 0) + S
             for j in range(jmax + 1):
-                table[p][j] = n_link * table[p + 1][j] + n_joint * table[p + 1][j + 1]
-        self._tables[length] = out = tuple(tuple(row) for row in table)
+                nxt_link, nxt_joint = table[p + 1][j], table[p + 1][j + 1]
+                ways = {key: n * (nxt_joint if key[2] else nxt_link)[key[1]] for key, n in groups.items()}
+                table[p][j] = [sum(w for key, w in ways.items() if accepts[c][key[0]]) for c in range(C)]
+        self._tables[length] = out = tuple(tuple(tuple(row) for row in rows) for rows in table)
         return out
 
     def count(self, length: int | None = None) -> int:
         """The number of valid sequences (of one length, or of every length)."""
+        start = len(self._classes()[2]) - 1
         if length is not None:
-            return self._completions(length)[0][0]
-        return sum(self._completions(n)[0][0] for n in range(1, self.max_modules + 1))
+            return self._completions(length)[0][0][start]
+        return sum(self._completions(n)[0][0][start] for n in range(1, self.max_modules + 1))
 
     def enumerate(self) -> Iterator[tuple[int, ...]]:
         """Every valid sequence, shortest first, then in lexicographic order of the codes."""
+        start = len(self._classes()[2]) - 1
         for length in range(1, self.max_modules + 1):
             table = self._completions(length)
-            if table[0][0] == 0:
+            if table[0][0][start] == 0:
                 continue
             allowed = [self._allowed(length, p) for p in range(length)]
-            yield from self._fill(table, allowed, [], 0, 0)
+            yield from self._fill(table, allowed, [], 0, 0, start)
 
-    def _fill(self, table: tuple[tuple[int, ...], ...], allowed: list[list[int]], code: list[int], p: int,
-              j: int) -> Iterator[tuple[int, ...]]:
-        # The valid sequences that start with ``code`` (``p`` modules, ``j`` joints among them), in code order.
+    def _fill(self, table: tuple[tuple[tuple[int, ...], ...], ...], allowed: list[list[int]], code: list[int], p: int,
+              j: int, c: int) -> Iterator[tuple[int, ...]]:
+        # The valid sequences that start with ``code`` (``p`` modules, ``j`` joints among them, the last of out-class c).
         if p == len(allowed):
             yield tuple(code)
             return
         S = len(self.sigmas)
+        out_class, in_class, accepts = self._classes()
         for o in allowed[p]:
+            if not accepts[c][in_class[o]]:
+                continue
             jj = j + self.options[o].is_joint
-            if table[p + 1][jj] == 0:
+            if table[p + 1][jj][out_class[o]] == 0:
                 continue
             for s in range(S):
                 code.append(o * S + s)
-                yield from self._fill(table, allowed, code, p + 1, jj)
+                yield from self._fill(table, allowed, code, p + 1, jj, out_class[o])
                 code.pop()
 
     def feasible_lengths(self) -> list[int]:
@@ -238,15 +294,19 @@ class SearchSpace:
         if length is None:
             length = rnd.choice(self.feasible_lengths())
         table = self._completions(length)
+        out_class, in_class, accepts = self._classes()
         S = len(self.sigmas)
         code = []
         j = 0
+        c = len(accepts) - 1
         for p in range(length):
             choices = []
             weights = []
             for o in self._allowed(length, p):
+                if not accepts[c][in_class[o]]:
+                    continue
                 jj = j + self.options[o].is_joint
-                w = table[p + 1][jj]
+                w = table[p + 1][jj][out_class[o]]
                 if w:
                     choices.append(o)
                     weights.append(w)
@@ -259,6 +319,7 @@ class SearchSpace:
             o = choices[k]
             code.append(o * S + rnd.randrange(S))
             j += self.options[o].is_joint
+            c = out_class[o]
         return tuple(code)
 
     # ------------------------------------------------------------------ structure values
@@ -319,6 +380,14 @@ class SearchProblem:
         resolved), ``modules`` (inline mapping), ``base``, ``tool``, ``units``.
     seed
         Seed of the IK restarts (and of the evolutionary search).
+    payload
+        ``(mass, com)``: the payload's mass (kg) and its CoM (3,) in the tool frame (m); (0, (0, 0, 0))
+        when ``task.payload`` is not given.
+    torque
+        ``task.torque``: a target counts as reached only at a solution where every joint is within
+        its effort (with the payload), and the torque bound may exclude targets before any IK.
+    physics
+        Every module that may be used has a mass: the load ratio (``torque`` of the output) is known.
     """
 
     name: str
@@ -336,6 +405,9 @@ class SearchProblem:
     angle_unit: float
     raw: dict = field(default_factory=dict)
     seed: int = 0
+    payload: tuple[float, tuple[float, float, float]] = (0.0, (0.0, 0.0, 0.0))
+    torque: bool = False
+    physics: bool = False
 
     def with_seed(self, seed: int) -> SearchProblem:
         return replace(self, seed=int(seed))
@@ -476,12 +548,47 @@ def _read_objective(ctx: SchemaContext, value: Any, options: Sequence[ModuleOpti
             raise ctx.error(p, f"unknown objective {key!r}{suggest(key, OBJECTIVES)}; expected one of {', '.join(OBJECTIVES)}")
         if key in out:
             raise ctx.error(p, f"objective {key!r} is listed twice")
-        if key == "mass":
+        if key in ("mass", "torque"):
             missing = [o.name for o in options if o.mass is None]
             if missing:
-                raise ctx.error(p, f"'mass' needs the mass of every module that may be used; module {missing[0]!r} has none")
+                raise ctx.error(p, f"{key!r} needs the mass of every module that may be used; module {missing[0]!r} has none")
+        if key == "torque" and not any(o.effort is not None for o in options if o.is_joint):
+            raise ctx.error(p, "'torque' needs effort limits; no joint module that may be used has an 'effort'")
         out.append(key)
     return tuple(out)
+
+
+def _read_payload(ctx: SchemaContext, value: Any) -> tuple[float, tuple[float, float, float]]:
+    """``task.payload: {mass: KG, com: [x, y, z]}`` -> (kg, CoM in the tool frame in m); no payload: (0, origin)."""
+    if value is None:
+        return 0.0, (0.0, 0.0, 0.0)
+    from rmms_cli.modular.assembly import MAX_MASS
+
+    ctx.mapping(value, "task.payload", _PAYLOAD_KEYS, "the payload held at the tool: {mass: KG, com: [x, y, z]}")
+    mass = ctx.number(ctx.require(value, "mass", "task.payload", "the payload's mass in kg"), "task.payload.mass")
+    if not 0.0 <= mass <= MAX_MASS:
+        raise ctx.error("task.payload.mass", f"expected a mass from 0 to {MAX_MASS:g} kg, got {mass:g}")
+    com_raw = value.get("com", [0, 0, 0])
+    if not isinstance(com_raw, list) or len(com_raw) != 3:
+        raise ctx.error("task.payload.com", f"expected [x, y, z], the payload's centre of mass in the tool frame, got {describe_value(com_raw)}")
+    com = tuple(ctx.number(c, f"task.payload.com[{k}]") * ctx.length_scale + 0.0 for k, c in enumerate(com_raw))
+    if math.hypot(*com) > MAX_PAYLOAD_COM:
+        raise ctx.error("task.payload.com", f"the payload's centre of mass is more than {MAX_PAYLOAD_COM:g} m from the tool point")
+    return mass + 0.0, (com[0], com[1], com[2])
+
+
+def _read_torque(ctx: SchemaContext, value: Any, options: Sequence[ModuleOption]) -> bool:
+    """``task.torque``: given, or true when every module that may be used has a mass and every joint an effort."""
+    massless = [o.name for o in options if o.mass is None]
+    if value is None:
+        return not massless and all(o.effort is not None for o in options if o.is_joint)
+    if not isinstance(value, bool):
+        raise ctx.error("task.torque", f"expected true or false, got {describe_value(value)}")
+    if value and massless:
+        raise ctx.error("task.torque", f"the torque check needs the mass of every module that may be used; module {massless[0]!r} has none")
+    if value and not any(o.effort is not None for o in options if o.is_joint):
+        raise ctx.error("task.torque", "the torque check needs effort limits; no joint module that may be used has an 'effort'")
+    return value
 
 
 def _read_sigmas(ctx: SchemaContext, value: Any, angle_scale: float) -> tuple[float, ...]:
@@ -559,7 +666,8 @@ def _read_params(ctx: SchemaContext, value: Any, modules: dict[str, CatalogEntry
 def _options(ctx: SchemaContext, name: str, entry: CatalogEntry, swept: dict[str, list[float]] | None) -> list[ModuleOption]:
     """The options of one module of ``space.modules``: itself, or one per combination of its swept parameters."""
     if not isinstance(entry, ParametricModule):
-        return [ModuleOption(name=name, module=entry, length=_module_length(entry), mass=getattr(entry, "mass", None))]
+        return [ModuleOption(name=name, module=entry, length=_module_length(entry), mass=getattr(entry, "mass", None),
+                             effort=getattr(entry, "effort", None))]
     swept = swept or {}
     out = []
     for combo in itertools.product(*swept.values()):
@@ -570,7 +678,7 @@ def _options(ctx: SchemaContext, name: str, entry: CatalogEntry, swept: dict[str
         except RmmsInputError as exc:
             raise ctx.error(f"space.params.{name}" if swept else "space.modules", exc.message) from None
         out.append(ModuleOption(name=name, module=module, params=tuple(si.items()), file_params=tuple(file_values.items()),
-                                length=_module_length(module), mass=module.mass))
+                                length=_module_length(module), mass=module.mass, effort=getattr(module, "effort", None)))
     return out
 
 
@@ -597,15 +705,20 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
 
     modules: dict[str, CatalogEntry] = {}
     catalog_path = None
+    rules = ANY_TO_ANY
     if data.get("catalog") is not None:
         rel = ctx.string(data["catalog"], "catalog")
         cat = base_dir / rel
         if not cat.is_file():
             raise ctx.error("catalog", f"catalog file not found: {cat}")
-        modules.update(load_catalog(cat))
+        catalog = read_catalog(cat)
+        modules.update(catalog.modules)
+        rules = catalog.rules
         catalog_path = str(cat)
     if data.get("modules") is not None:
-        modules.update(parse_modules(ctx, data["modules"], "modules"))
+        inline = parse_modules(ctx, data["modules"], "modules")
+        check_interface_types(ctx, rules, inline)  # inline modules obey the catalog's rule, as in an assembly
+        modules.update(inline)
     if not modules:
         raise ctx.error("catalog", "no modules: give a 'catalog' file or an inline 'modules' mapping")
     names = list(modules)
@@ -656,6 +769,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         raise ctx.error("space", f"{len(options)} module options (modules and their parameter values) is more than the limit of {MAX_SPACE_OPTIONS}")
     if not any(o.is_joint for o in options):
         raise ctx.error("space.modules", "no joint module: an arm needs at least one joint")
+    mates = mate_matrix(rules, [o.module for o in options])
     space = SearchSpace(
         options=options,
         sigmas=sigmas,
@@ -663,11 +777,15 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         max_modules=max_modules,
         first=frozenset(k for k, o in enumerate(options) if o.name in first),
         last=frozenset(k for k, o in enumerate(options) if o.name in last),
+        mates=None if mates.all() else mates,
     )
     if space.count() == 0:
-        raise ctx.error("space", "no sequence obeys the rules (joints, max_modules, first, last): the space is empty")
+        why = "joints, max_modules, first, last" + (" and the catalog's interfaces (no sequence mates)" if space.mates is not None else "")
+        raise ctx.error("space", f"no sequence obeys the rules ({why}): the space is empty")
 
     objective = _read_objective(ctx, data.get("objective"), options)
+    payload = _read_payload(ctx, task_section.get("payload"))
+    torque = _read_torque(ctx, task_section.get("torque"), options)
     ik = _read_ik(ctx, data.get("ik"))
     base = ctx.transform(data.get("base"), "base")
     tool = ctx.transform(data.get("tool"), "tool")
@@ -691,6 +809,9 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         objective=objective,
         length_unit=length_unit,
         angle_unit=angle_scale,
+        payload=payload,
+        torque=torque,
+        physics=all(o.mass is not None for o in options),
         raw={
             "catalog": catalog_path,
             "modules": data.get("modules"),

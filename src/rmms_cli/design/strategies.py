@@ -7,9 +7,10 @@
   ``--seed``, that evaluates at most ``--budget`` distinct arms. Each generation:
   tournament selection (2) on the lexicographic key, one-point crossover of two
   parents (probability 0.6), then one or two mutations (change a module, change a
-  twist, insert, delete or swap neighbouring modules), with random newcomers
-  (10 %); children that break the rules of the space or were seen before are
-  drawn again. The next population is the best μ of parents and children.
+  twist, insert, delete or swap neighbouring modules; a new module is one that mates
+  with its neighbours), with random newcomers (10 %, drawn among the mating
+  sequences); children that break the rules of the space (the interfaces included)
+  or were seen before are drawn again, never evaluated nor counted. The next population is the best μ of parents and children.
   Everything random comes from one ``random.Random(seed)`` and the scores are
   deterministic, so a run is reproducible, locally or on a cluster.
 """
@@ -78,18 +79,41 @@ def _selection_key(search: Search, arm: Arm) -> tuple:
     return (0 if res is not None and res.status == SCORED else 1, search.key(arm), order_key(arm.code))
 
 
+def _fitting(space: SearchSpace, before: int | None, after: int | None) -> list[int]:
+    """The options that mate with the module before them and the one after (None: no module there)."""
+    fits = space.mates_after(before)
+    if after is not None and space.mates is not None:
+        fits = [o for o in fits if space.mates[o, after]]
+    return fits
+
+
 def mutate(space: SearchSpace, code: tuple[int, ...], rnd: random.Random) -> tuple[int, ...]:
-    """One random edit of a sequence (it may break the rules; the caller checks)."""
+    """One random edit of a sequence (it may break the rules; the caller checks).
+
+    A changed or inserted module is drawn among those that mate with its neighbours
+    (:meth:`SearchSpace.mates_after`), so that the edit does not waste a draw on a
+    sequence that cannot be bolted together; a deletion or a swap may still break the
+    mating, and the caller's :meth:`SearchSpace.is_valid` drops it.
+    """
     c = list(code)
-    n_opts, S = len(space.options), space.n_sigmas
+    S = space.n_sigmas
     op = rnd.randrange(5)
     p = rnd.randrange(len(c))
+
+    def option_at(k: int) -> int | None:
+        return c[k] // S if 0 <= k < len(c) else None
+
     if op == 0:
-        c[p] = space.element(rnd.randrange(n_opts), c[p] % S)
+        fits = _fitting(space, option_at(p - 1), option_at(p + 1))
+        if fits:
+            c[p] = space.element(rnd.choice(fits), c[p] % S)
     elif op == 1:
         c[p] = space.element(c[p] // S, rnd.randrange(S))
     elif op == 2 and len(c) < space.max_modules:
-        c.insert(rnd.randrange(len(c) + 1), space.element(rnd.randrange(n_opts), rnd.randrange(S)))
+        at = rnd.randrange(len(c) + 1)
+        fits = _fitting(space, option_at(at - 1), option_at(at))
+        if fits:
+            c.insert(at, space.element(rnd.choice(fits), rnd.randrange(S)))
     elif op == 3 and len(c) > 1:
         del c[p]
     elif len(c) > 1:

@@ -1,0 +1,114 @@
+"""A torque-limited search (issue 22, "Torque-limited search"): an arm that reaches every target on paper
+but cannot hold the payload there is not ranked above one that can, and the -o file says why.
+
+The space: two actuators (HEBI's X5-1, 2.5 N·m, and X5-9, 13 N·m: mass, CoM and effort from
+hebi_description, as in modules_db/hebi.yaml) on an X5 link of 0.3 or 0.5 m, the axes horizontal
+(``base: Rot(x, 90)``), a 1 kg payload at the tool 0.2 m past the second actuator. The targets are
+planted: FK poses of X5-9, link 0.5, X5-9, each between 0.32 and 0.48 m from the first axis, so the
+shorter X5-1, link 0.3, X5-1 reaches every one of them too (its annulus is 0.1 to 0.5 m), and each
+at least 0.3 m out horizontally, where the payload alone needs 1 kg · 9.81 m/s² · 0.3 m = 2.9 N·m at
+the first joint, over the X5-1's 2.5 N·m.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import yaml
+
+from rmms_cli.design.space import load_search
+from rmms_cli.modular.assembly import modular_fk
+from tests.conftest import run_cli
+from tests.design.tiny import write_targets
+
+X5 = {"kind": "joint", "joint": "revolute", "Jo": "Trans(0, 0, 0.03105)", "Ju": "I", "com": [-0.0142, -0.0031, 0.0165]}
+MODULES = {
+    "X5-1": {**X5, "mass": 0.315, "effort": 2.5},
+    "X5-9": {**X5, "mass": 0.36, "effort": 13},
+    "X5_link": {"kind": "link", "params": {"extension": 0.325, "twist": 0},
+                "L": "Trans(0, 0, 0.02) Trans({extension}, 0, 0) Rot(x, {twist}) Trans(0, 0, 0.02)",
+                "mass": "0.4 * {extension} + 0.199", "com": ["{extension} / 2", 0, 0.02]},
+}
+PAYLOAD = 1.0
+SHORT_X51 = ["X5-1", "X5_link", "X5-1"]
+PLANTED = ["X5-9", "X5_link", "X5-9"]
+
+
+def _search(tmp_path, torque: bool, targets=None):
+    doc = {
+        "name": "shelf_x5",
+        "modules": MODULES,
+        "base": "Rot(x, 90)",
+        "tool": "Trans(0.2, 0, 0)",
+        "task": {"targets": "targets.csv", "task": "xz", "payload": {"mass": PAYLOAD, "com": [0, 0, 0]}, "torque": torque},
+        "space": {"joints": [2, 2], "max_modules": 3, "modules": ["X5-1", "X5-9", "X5_link"], "first": ["X5-1", "X5-9"],
+                  "last": ["X5-1", "X5-9"], "params": {"X5_link.extension": [0.3, 0.5]}},
+        "objective": ["reach", "length", "mass"],
+        "ik": {"restarts": 20},
+    }
+    if targets is None:
+        targets = np.eye(4)[None]
+    write_targets(tmp_path / "targets.csv", targets)
+    path = tmp_path / "search.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def _planted_targets(tmp_path) -> np.ndarray:
+    problem = load_search(_search(tmp_path, True))
+    code = next(c for c in problem.space.enumerate()
+                if [problem.space.options[e // problem.space.n_sigmas].name for e in c] == PLANTED
+                and dict(problem.space.options[c[1] // problem.space.n_sigmas].params)["extension"] == 0.5)
+    chain = problem.space.assembly(code, problem.base, problem.tool).chain()
+    axis = chain.joint_frames_home()[0]
+    rng = np.random.default_rng(7)
+    out = []
+    while len(out) < 6:
+        T = modular_fk(chain, rng.uniform(-math.pi, math.pi, 2))
+        d = T[:3, 3] - axis[:3, 3]
+        radius = math.hypot(d[0], d[2])  # the axes are along world y: the arm moves in the xz plane
+        if 0.32 <= radius <= 0.48 and abs(d[0]) >= 0.3:
+            out.append(T)
+    return np.array(out)
+
+
+def _lines(path):
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+
+
+def _modules(record):
+    return [s["module"] for s in record["sequence"]], record["sequence"][1].get("params", {}).get("extension")
+
+
+def test_an_arm_over_its_effort_is_not_ranked_above_the_planted_arm_and_the_output_says_torque(tmp_path):
+    targets = _planted_targets(tmp_path)
+
+    # Without the torque check the short X5-1 arm reaches every target (the premise) and ranks first (shortest, lightest).
+    geometric = tmp_path / "geometric"
+    geometric.mkdir()
+    r = run_cli("search", _search(geometric, False, targets), "--json", "--workers", "1")
+    assert r.exit_code == 0, r
+    ranked = [json.loads(line) for line in r.stdout.splitlines()]
+    assert _modules(ranked[0]) == (SHORT_X51, 0.3) and ranked[0]["reach"] == 1.0
+
+    # With it, the X5-1 arm cannot hold the payload at any target: it is not ranked above the planted arm.
+    out = tmp_path / "all.jsonl"
+    r = run_cli("search", _search(tmp_path, True, targets), "--json", "--workers", "1", "-o", out)
+    assert r.exit_code == 0, r
+    ranked = [json.loads(line) for line in r.stdout.splitlines()]
+    order = [_modules(x) for x in ranked]
+    assert (PLANTED, 0.5) in order
+    planted = ranked[order.index((PLANTED, 0.5))]
+    assert planted["reach"] == 1.0 and 0.0 < planted["torque"] <= 1.0 and planted["why"] is None
+    if (SHORT_X51, 0.3) in order:
+        assert order.index((SHORT_X51, 0.3)) > order.index((PLANTED, 0.5))
+    assert ranked[0]["torque"] <= 1.0 and ranked[0]["reach"] == 1.0
+    assert all(x["mass"] is not None and x["torque"] is None or x["torque"] <= 1.0 for x in ranked)
+
+    # The -o file says why: the X5-1 arm lost its targets to the effort limits.
+    (short,) = [x for x in _lines(out) if _modules(x) == (SHORT_X51, 0.3)]
+    assert short["why"] == "torque" and short["over_effort"] == len(targets)
+    assert short["status"] in ("rejected", "scored") and not short["reach"]
+    assert "torque (payload 1 kg)" in r.stderr
