@@ -148,17 +148,22 @@ def test_bad_header_and_bad_options_are_exit_2_one_line(tmp_path):
         assert len(res.stderr.strip().splitlines()) == 1 and res.stderr.startswith("Error:"), res
 
 
-def test_velocity_limits_from_the_catalog_are_reported(tmp_path):
+def test_velocity_limits_from_the_catalog_are_enforced(tmp_path):
     text = (REPO / "modules_db" / "rmms.yaml").read_text()
     (tmp_path / "cat.yaml").write_text(text.replace("    limits: [-150, 150]\n    effort: 35\n    velocity: 90\n", "    limits: [-150, 150]\n    effort: 35\n    velocity: 2\n"))
     cfg = SEVEN.read_text().replace("../modules_db/rmms.yaml", "cat.yaml")
     (tmp_path / "arm.yaml").write_text(cfg)
     assert load_arm(str(tmp_path / "arm.yaml")).chain.velocity is not None
     res = run_cli("track", tmp_path / "arm.yaml", "--path", PATH, "--q0", "0 30 0 60 0 45 0", "-o", tmp_path / "o.csv")
-    assert res.exit_code == 0, res
-    lines = [line for line in res.stderr.splitlines() if "over its velocity limit of 2 °/s" in line]
-    assert lines and all("(pivot_c)" in line for line in lines)
-    assert "Warning: row " in lines[0]
+    assert res.exit_code == 0 and "s added by the velocity limits" in res.stderr, res  # slowed down (issue 24)
+    with open(tmp_path / "o.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    Q = np.array([[float(r[k]) for k in r if k.startswith("q")] for r in rows])
+    dt = np.diff([float(r["t"]) for r in rows])
+    limit = load_arm(str(tmp_path / "arm.yaml")).chain.velocity
+    assert np.all(np.abs(np.diff(Q, axis=0)) <= limit * dt[:, None] * (1 + 1e-8))
+    res = run_cli("track", tmp_path / "arm.yaml", "--path", PATH, "--q0", "0 30 0 60 0 45 0", "--strict-limits", "-o", tmp_path / "s.csv")
+    assert res.exit_code == 3 and "(pivot_c)" in res.stderr and "over its limit of 2°/s" in res.stderr, res
 
 
 def test_bad_velocity_key_is_an_input_error(tmp_path):

@@ -158,6 +158,10 @@ def test_a_pose_out_of_reach_is_not_reached_and_the_next_one_is():
     lost = follower.step(far)
     assert lost.status == "not_reached" and lost.stop is not None and "behind the path" in lost.stop.message
     assert not lost.rows[-1].converged
+    # its errors: how far the tool (the module chain's FK) is from the pose asked for
+    Tq = modular_fk(arm.chain, lost.q)
+    assert lost.position_error == pytest.approx(float(np.linalg.norm(Tq[:3, 3] - far[:3, 3])), rel=1e-9)
+    assert lost.position_error > 1.0
     back = T0.copy()
     back[:3, 3] += [0.0, 0.0, 0.02]
     answer = follower.step(back)

@@ -7,6 +7,11 @@ stderr and sets the exit status: 0 the whole path was followed, 3 the run
 stopped (a configuration jump, a waypoint not reached, a bad path row: every
 row before it is written), 2 invalid input, 130 interrupted (every row written
 so far is kept).
+
+With ``--follow -`` it reads target poses from standard input instead, one a
+line (the formats of ``--path``), and answers each with one flushed JSON line
+(joint values and status) before it reads the next
+(:class:`rmms_cli.ik.tracking.Follower`).
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import math
 import signal
 import sys
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 from typing import TYPE_CHECKING, Any
 
 import click
@@ -31,6 +36,7 @@ from rmms_cli.cli.common import (
     check_output,
     check_picture_output,
     config_options,
+    joint_values_from_user,
     load_arm,
     note,
     parse_numbers,
@@ -39,7 +45,6 @@ from rmms_cli.cli.common import (
     stdout_dash,
     stdout_is_broken,
     user_errors,
-    warn,
     write_picture,
 )
 from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
@@ -48,9 +53,12 @@ from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
 ROW_KEYS = ("index", "waypoint", "t", "q", "converged", "iterations", "position_error", "orientation_error", "manipulability",
             "lambda", "max_joint_step")
 _TIME_COLUMN = "t"
+#: Bounds of --dt (s) and of --max-velocity (rad/s | m/s).
+DT_RANGE = (1e-6, 1e6)
+MAX_VELOCITY_RANGE = (1e-9, 1e6)
 
 if TYPE_CHECKING:
-    from rmms_cli.ik.tracking import Tracker, TrackOptions, TrackRow, Waypoint
+    from rmms_cli.ik.tracking import FollowResult, Tracker, TrackOptions, TrackRow, Waypoint
     from rmms_cli.process.files import LockedOutput
 
 
@@ -188,42 +196,67 @@ class _Writer:
 @click.option("--seed", type=int, default=None, help="Seed of the first waypoint's restarts.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Draw ω, λ and the largest joint step along the path into this PNG (needs matplotlib).")
 @click.option("--compare", is_flag=True, help="With --plot: run the path with pinv and with sr and draw both.")
+@click.option("--dt", type=float, default=None, help="The waypoints are this far apart in time (s): t = 0, DT, 2·DT, ... (a path without a t column).")
+@click.option("--max-velocity", "max_velocity_text", metavar='"V" | "v1 v2 ..."', help="Joint velocity limits (deg/s, rad/s with --rad | m/s), one for every joint or one each; with the catalog's or URDF's, the smaller counts.")
+@click.option("--strict-limits", is_flag=True, help="A timed sub-step faster than a velocity limit stops the run (exit 3) instead of being slowed down.")
+@click.option("--follow", "follow", type=click.Path(dir_okay=False, allow_dash=True), help="Read target poses one a line from this stream (- for stdin; a header line first, the --path columns) and answer each with one JSON line before reading the next.")
 @config_options
 @user_errors
 def track(config: str, path_file: str | None, line: tuple[str, str] | None, output: str | None, as_json: bool, q0_text: str | None,
           rad: bool, step: float, angle_step: float, max_joint_step: float, null_space: str | None, null_gain: float, method: str,
           eps: float | None, max_iter: int | None, mu: float | None, lambda0: float | None, damping: float | None, task: str, restarts: int | None,
-          seed: int | None, plot_path: str | None, compare: bool, urdf_base: str | None, urdf_tip: str | None) -> None:
+          seed: int | None, plot_path: str | None, compare: bool, dt: float | None, max_velocity_text: str | None,
+          strict_limits: bool, follow: str | None, urdf_base: str | None, urdf_tip: str | None) -> None:
     """Follow a path with the tool of CONFIG: one closed-loop IK solve per sub-step, warm-started from the last.
 
     Exit status: 0 the path was followed, 3 the run stopped (configuration jump,
     waypoint not reached, bad path row; every earlier row is written), 2 invalid
     input, 130 interrupted (every row written so far is kept).
+
+    A joint's velocity limit (catalog ``velocity``, URDF ``<limit velocity>``,
+    --max-velocity) applies to a timed path (a t column, or --dt): a sub-step
+    that would be faster is slowed down to the limit, every later row's t is
+    the actual time and the summary says how much time was added;
+    --strict-limits stops there instead (exit 3).
+
+    --follow - reads the poses from stdin, one a line, and answers each with one
+    JSON line on stdout: q (SI), status, errors, ω; exit 0 when every pose was
+    reached, else 3.
     """
     from rmms_cli.ik.tracking import Tracker, Waypoint
 
+    if follow is not None and (path_file is not None or line is not None or output is not None or plot_path is not None):
+        raise UserError("--follow reads the poses from a stream and answers on stdout: it does not go with --path, --line, -o or --plot")
+    if follow is not None:
+        line = ("", "")  # _track_options: a path is given
     options = _track_options(path_file, line, output, as_json, compare, plot_path, step, angle_step, max_joint_step,
                              null_space, null_gain, method, eps, max_iter, mu, lambda0, damping, task, restarts, seed)
+    if dt is not None and not (math.isfinite(dt) and DT_RANGE[0] <= dt <= DT_RANGE[1]):
+        raise UserError(f"--dt: expected a time in s from {DT_RANGE[0]:g} to {DT_RANGE[1]:g}, got {dt!r}")
     arm = load_arm(config, urdf_base, urdf_tip)
     q0 = start_option(arm, q0_text, rad)
+    velocity = _velocity_limits(arm, max_velocity_text, rad)
+    policy = "strict" if strict_limits else "scale"
+    if follow is not None:
+        _follow_stream(arm, follow, q0, options, velocity, policy, dt)
+        return
     waypoints: Iterable[Waypoint]
     if line is not None:
-        timed = False
-        waypoints = [Waypoint(_pose_from_text(line[0], "--line START", rad), None, "--line START"),
-                     Waypoint(_pose_from_text(line[1], "--line END", rad), None, "--line END")]
+        timed = dt is not None
+        waypoints = [Waypoint(_pose_from_text(line[0], "--line START", rad), 0.0 if timed else None, "--line START"),
+                     Waypoint(_pose_from_text(line[1], "--line END", rad), dt, "--line END")]
     else:
         assert path_file is not None  # _track_options: exactly one of --path and --line
         timed, waypoints = read_path(path_file)
+        if dt is not None:
+            if timed:
+                raise UserError(f"--dt: {path_file} has a t column already")
+            timed, waypoints = True, _every(waypoints, dt)
     check_output(output)  # every output name, before any work: not the config, its catalog or the path file
     check_picture_output(plot_path, "--plot")
-    tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=arm.chain.velocity)
+    tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
+                      velocity_policy=policy)
     history, stats, interrupted = _follow(tracker, arm, output, timed, keep_rows=plot_path is not None)
-    for v in tracker.violations[:20]:
-        unit = "m/s" if arm.chain.prismatic[v.joint] else "°/s"
-        conv = 1.0 if arm.chain.prismatic[v.joint] else 180.0 / math.pi
-        warn(f"row {v.index}: joint {v.joint + 1} ({arm.chain.joint_names[v.joint]}) moves at {v.speed * conv:.4g} {unit}, over its velocity limit of {v.limit * conv:.4g} {unit}")
-    if len(tracker.violations) > 20:
-        warn(f"{len(tracker.violations) - 20} more velocity violations")
     if plot_path is not None and not interrupted:
         runs = {method: history}
         if compare:
@@ -240,6 +273,107 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
         click.get_current_context().exit(EXIT_INTERRUPTED)
     if tracker.stop is not None:
         click.get_current_context().exit(EXIT_NOT_CONVERGED)
+
+
+def _velocity_limits(arm: Arm, text: str | None, rad: bool) -> np.ndarray | None:
+    """(N,) the joint velocity limits (rad/s | m/s; inf: none): the arm's and --max-velocity's, the smaller; None: none."""
+    limits = arm.chain.velocity
+    if text is None:
+        return limits
+    values = parse_numbers(text, "--max-velocity", None, "velocities")
+    if values.shape[0] not in (1, arm.n):
+        raise UserError(f"--max-velocity: expected 1 or {arm.n} velocities (deg/s | m/s), got {values.shape[0]}")
+    given = joint_values_from_user(arm, np.broadcast_to(values, (arm.n,)).copy(), rad)
+    lo, hi = MAX_VELOCITY_RANGE
+    if not np.all((given >= lo) & (given <= hi)):
+        raise UserError(f"--max-velocity: expected velocities from {lo:g} to {hi:g} rad/s | m/s, got {text!r}")
+    return given if limits is None else np.minimum(limits, given)
+
+
+def _every(waypoints: Iterable[Waypoint], dt: float) -> Iterator[Waypoint]:
+    """The waypoints with the times 0, dt, 2 dt, ... (--dt)."""
+    from dataclasses import replace
+
+    for k, wp in enumerate(waypoints):
+        yield replace(wp, t=k * dt)
+
+
+def _follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOptions, velocity: np.ndarray | None,
+                   policy: str, dt: float | None) -> None:
+    """--follow: each pose of the stream answered with one flushed JSON line (:func:`follow_answer`) before the next is
+    read; a bad row is answered (status ``bad_target``) and ends the run (exit 3); exit 3 when a pose was not reached."""
+    from rmms_cli.batch.inputs import Column
+    from rmms_cli.batch.jobs import read_targets
+    from rmms_cli.ik.tracking import Follower
+
+    present, rows = read_targets(path, optional=(Column(_TIME_COLUMN, "number", "s"),), stream=True)
+    if present and dt is not None:
+        raise UserError(f"--dt: {path} has a t column already")
+    follower = Follower(arm.dh, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
+                        velocity_policy=policy, loop="auto")
+    count = reached = 0
+    stopped = False
+    signals: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
+    try:
+        while not signals:
+            try:
+                item = next(rows, None)
+            except RmmsInputError as exc:
+                _answer({"line": None, "status": "bad_target", "message": str(exc)})
+                note(f"Stopped: {exc}")
+                stopped = True
+                break
+            if item is None:
+                break
+            lineno, T, extra = item
+            t = extra[0] if present else (count * dt if dt is not None else None)
+            result = follower.step(T, t, f"{'stdin' if path == '-' else path} line {lineno}")
+            _answer(follow_answer(result, lineno, t is not None))
+            count += 1
+            reached += result.converged
+    except KeyboardInterrupt:
+        signals.append(signal.SIGINT)
+    except BrokenPipeError:
+        stdout_is_broken()
+        raise SystemExit(141) from None
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+        if isinstance(rows, Generator):
+            rows.close()  # the stream's file
+    added = f"; {follower.time_added:.4g} s added by the velocity limits" if follower.time_added > 0.0 else ""
+    head = "Interrupted by SIGINT" if signals else ("Before the stop" if stopped else "Done")
+    note(f"{head}: {count} poses, {reached} reached ({follower.engine} loop){added}")
+    if signals:
+        click.get_current_context().exit(EXIT_INTERRUPTED)
+    if stopped or reached < count:
+        click.get_current_context().exit(EXIT_NOT_CONVERGED)
+
+
+def follow_answer(result: FollowResult, lineno: int, timed: bool) -> dict:
+    """The answer line of --follow to one pose (SI units): its line, q, status, errors, ω, sub-steps, t, message."""
+    out: dict[str, Any] = {
+        "line": lineno,
+        "q": [float(v) for v in result.q],
+        "status": result.status,
+        "position_error": result.position_error,
+        "orientation_error": result.orientation_error,
+        "manipulability": result.manipulability,
+        "substeps": len(result.rows),
+    }
+    if timed:
+        out["t"] = result.t
+    if result.stop is not None:
+        out["message"] = result.stop.message
+    return out
+
+
+def _answer(d: dict) -> None:
+    """One answer line on stdout, flushed (NaN as null)."""
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+    sys.stdout.write(json.dumps(clean, allow_nan=False) + "\n")
+    sys.stdout.flush()
 
 
 def _track_options(path_file: str | None, line: tuple[str, str] | None, output: str | None, as_json: bool,
@@ -377,8 +511,9 @@ def _summary(arm: Arm, tracker: Tracker, stats: _Stats, interrupted: bool) -> st
         return f"{head}: 0 sub-steps"
     revolute = ~arm.chain.prismatic
     step = f"{math.degrees(stats.largest_step):.3g}°" if revolute.all() else f"{stats.largest_step:.3g} (rad | m)"
+    added = f"; {tracker.time_added:.4g} s added by the velocity limits" if tracker.time_added > 0.0 else ""
     return (f"{head}: {stats.count} sub-steps, {stats.converged} converged; smallest ω {stats.smallest_omega:.3g}; "
-            f"largest joint step {step}")
+            f"largest joint step {step}{added}")
 
 
 #: Most points of one ``--plot`` series (even); a longer track is drawn from buckets of consecutive sub-steps.

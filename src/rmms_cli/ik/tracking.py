@@ -78,6 +78,7 @@ from rmms_cli.kinematics.objectives import (
     null_space_from_svd,
 )
 from rmms_cli.spatial.interpolation import substep_count, substeps
+from rmms_cli.spatial.se3 import rotation_angle
 from rmms_cli.typing import FloatArray
 
 #: Defaults of ``rmms track``: sub-step length (m), sub-step angle (rad), largest joint motion per sub-step (rad; m).
@@ -853,9 +854,10 @@ class FollowResult:
         the loop goes on: ``follow_through``), ``"not_reached"``, ``"jump"``, ``"velocity"`` or ``"bad_target"``
         (:attr:`stop` says where and why).
     position_error, orientation_error
-        Of the last row (m, rad); NaN without a row.
+        How far the tool at ``q`` is from the target pose (m, rad): those of the pose's row when it is reached
+        (``ok``, ``not_converged``), else the distance of the tool (FK of ``q``) from the target.
     manipulability
-        ω of the last row (scaled arm); NaN without a row.
+        ω at ``q`` (scaled arm): that of the last row; NaN without a row.
     t
         The actual time of the last row (s; None without times).
     rows
@@ -978,10 +980,15 @@ class Follower:
             status = "not_reached" if stop.kind == "not_converged" else stop.kind
             # the next pose is approached from where the tool is, at the time of the last row
             self._prev = Waypoint(fk(tr.dh, tr._q_prev), tr._t_path_prev if wp.t is not None else None, wp.label)
-        if last is None:
-            return FollowResult(self.q, status, math.nan, math.nan, math.nan, tr._t_prev, (), stop)
-        return FollowResult(last.q.copy(), status, last.position_error, last.orientation_error, last.manipulability,
-                            last.t, tuple(rows), stop)
+        q = last.q.copy() if last is not None else self.q
+        if stop is None and last is not None:
+            pos, rot = last.position_error, last.orientation_error
+        else:  # the tool is elsewhere on the way: how far it is from the target
+            T = fk(tr.dh, q)
+            pos = float(np.linalg.norm(T[:3, 3] - pose[:3, 3]))
+            rot = rotation_angle(pose[:3, :3].T @ T[:3, :3])
+        omega = last.manipulability if last is not None else math.nan
+        return FollowResult(q, status, pos, rot, omega, last.t if last is not None else tr._t_prev, tuple(rows), stop)
 
 
 def first_block(wp: Waypoint, k: int = 0) -> tuple[FloatArray, NDArray[np.intp], list | None, str, NDArray[np.bool_]]:
