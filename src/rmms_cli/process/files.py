@@ -352,6 +352,12 @@ def _is_stream(path: str) -> bool:
     return stat.S_ISFIFO(st.st_mode) or stat.S_ISCHR(st.st_mode)
 
 
+def _check_writable(path: str) -> None:
+    """An existing file that this process may not write is not replaced either (``os.replace`` would not ask)."""
+    if os.path.lexists(path) and not os.access(path, os.W_OK, follow_symlinks=False):
+        raise OutputError(path, os.strerror(errno.EACCES))
+
+
 def _new_mode(path: str) -> int:
     try:
         return stat.S_IMODE(os.stat(path).st_mode)
@@ -366,7 +372,8 @@ def atomic_output(path: str) -> Iterator[IO[bytes]]:
     """A binary file to write ``path`` whole: a temporary file in its directory, put in place when the block ends.
 
     When the block raises (a write error, an interrupt), the temporary file is
-    removed and ``path`` is left as it was. An existing FIFO or character
+    removed and ``path`` is left as it was. An existing file this process may not
+    write is refused (as opening it for writing would be), not replaced. An existing FIFO or character
     device (``/dev/null``) is written directly. A symbolic link at ``path`` is
     replaced, never followed (:meth:`RunFiles.output` refuses one first).
 
@@ -383,6 +390,7 @@ def atomic_output(path: str) -> Iterator[IO[bytes]]:
         except OSError as exc:
             raise OutputError(path, io_reason(exc)) from None
         return
+    _check_writable(path)
     directory, name = os.path.split(path)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=".tmp", dir=directory or ".")
@@ -426,6 +434,7 @@ def atomic_path(path: str) -> Iterator[str]:
         except OSError as exc:
             raise OutputError(path, io_reason(exc)) from None
         return
+    _check_writable(path)
     directory, name = os.path.split(path)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=f".tmp{os.path.splitext(name)[1][:16]}", dir=directory or ".")
