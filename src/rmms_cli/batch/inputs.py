@@ -168,7 +168,7 @@ def read_csv_header(
     text: str,
     choices: Sequence[Sequence[Column]],
     what: str,
-    ignore: Callable[[str], bool] = lambda name: False,
+    ignore: Callable[[str], object] = lambda name: False,
     prefer: Sequence[int] | None = None,
 ) -> CsvHeader:
     """Match a CSV header against the allowed column sets (any order, units in the names, known extras ignored).
