@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ from rmms_cli.arm.model import Arm, load_arm
 from rmms_cli.dh.generation import generate_dh
 from rmms_cli.formats.hrdf import assembly_to_hrdf, hebi_catalog, link_module_name
 from rmms_cli.formats.load import load_assembly
-from rmms_cli.modular.assembly import Assembly, Stage
+from rmms_cli.modular.assembly import Assembly, ParametricModule, Stage
 from rmms_cli.spatial import se3
 from tests.conftest import CONFIGS
 from tests.dynamics.arms import inertials
@@ -76,6 +77,31 @@ def _max_difference(arm: Arm | Path, model, n_q: int = 50, seed: int = 0) -> tup
         worst = max(worst, float(np.abs(ours - theirs).max()))
         scale = max(scale, float(np.abs(theirs).max()))
     return worst, scale
+
+
+_CATALOG = hebi_catalog()
+
+
+@pytest.mark.parametrize("name", sorted(_CATALOG), ids=str)
+def test_every_catalog_body_and_limit_is_hebis(tmp_path, name):
+    """Each element of hebi.yaml, alone in a kit: HEBI's library gives its mass, CoM, effort and velocity limits.
+
+    A link is checked at three random extensions and twists (its mass and CoM are formulas of them).
+    Within 1e-7: HEBI's library keeps these constants in single precision.
+    """
+    entry = _CATALOG[name]
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    params = [{"extension": e, "twist": t} for e, t in zip(rng.uniform(0, 1.5, 3), rng.uniform(-PI, PI, 3))] if name.endswith(("_link", "inline")) else [{}]
+    for p in params:
+        module = entry.instantiate(p) if isinstance(entry, ParametricModule) else entry
+        model = hebi_rm.import_from_hrdf_string(assembly_to_hrdf(Assembly(name=name, stages=(Stage(module=module),))))
+        body = module.inertial
+        assert body is not None, f"{name} has no body"
+        assert abs(model.masses[0] - body.mass) <= 1e-7
+        com = np.asarray(model.get_forward_kinematics("com", np.zeros(model.dof_count))[0])
+        assert np.abs(com[:3, 3] - body.com).max() <= 1e-7 and np.abs(com[:3, :3] - np.eye(3)).max() == 0.0  # CoM frame ∥ input
+        if getattr(module, "joint", None) is not None:
+            assert model.max_efforts[0] == module.effort and abs(model.max_speeds[0] - module.velocity) <= 1e-12
 
 
 @pytest.mark.parametrize("config", SHIPPED, ids=lambda p: p.name)
