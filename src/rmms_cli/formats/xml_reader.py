@@ -78,6 +78,8 @@ def decode_xml(raw: bytes, source: str) -> str:
     except UnicodeDecodeError as exc:
         line = raw[: exc.start].count(b"\n") + 1
         raise RmmsInputError(f"line {line}: the bytes are not valid {encoding.upper()} (byte {exc.start}); save the file as UTF-8", source=source) from None
+    except (UnicodeError, ValueError):  # a codec that fails without a position (punycode, idna): the same words, no line
+        raise RmmsInputError(f"the bytes are not valid {encoding.upper()}, the encoding the XML declaration names; save the file as UTF-8", source=source) from None
 
 
 #: ``check_element(tag, attrs, prefixes)``: see :func:`parse_untrusted_xml`.
