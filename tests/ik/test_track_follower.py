@@ -7,14 +7,17 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rmms_cli.arm import load_arm
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik import IKOptions
-from rmms_cli.ik.tracking import Follower, Tracker, TrackOptions, Waypoint
+from rmms_cli.ik.tracking import Follower, Tracker, TrackOptions, Waypoint, one_substep
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
+from rmms_cli.spatial.interpolation import substep_count, substeps
 from tests.conftest import CONFIGS
 
 SIX = str(CONFIGS / "rmms_6dof.yaml")
@@ -80,7 +83,7 @@ def _check_by_modular_fk(arm, result, T, ik=IKOptions()):
 @pytest.mark.parametrize("loop", _loops())
 @pytest.mark.parametrize("config", [SEVEN, SIX])
 @pytest.mark.parametrize("kind", ["line", "circle", "round_trip"])
-@pytest.mark.parametrize("objective", ["none", "limits"])
+@pytest.mark.parametrize("objective", ["none", "limits", "manipulability"])
 def test_poses_one_at_a_time_give_the_rows_of_the_tracker(loop, config, kind, objective):
     arm = load_arm(config)
     poses = _path(arm, Q0[config], kind)
@@ -183,3 +186,34 @@ def test_bad_targets_and_times():
     assert late.status == "bad_target" and late.rows == () and "must increase" in late.stop.message
     np.testing.assert_array_equal(late.q, follower.q)
     assert follower.step(T0, 2.0).status == "ok"
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    axis=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)).filter(lambda a: np.linalg.norm(a) > 1e-3),
+    angle_frac=st.floats(0.0, 1.5),
+    move=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)),
+    move_frac=st.floats(0.0, 1.5),
+    start=st.tuples(st.floats(-math.pi, math.pi), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi)),
+)
+def test_the_one_substep_shortcut_agrees_with_substep_count(axis, angle_frac, move, move_frac, start):
+    """Where the loop skips the interpolation (a segment surely shorter than one sub-step), substep_count says 1 and
+    the one sub-step's target is the pose itself; near the bounds it does not skip."""
+    step, angle_step = 0.005, math.radians(1.0)
+    T0 = np.eye(4)
+    T0[:3, :3] = se3.rpy_to_matrix(*start)
+    T0[:3, 3] = [0.3, -0.2, 0.5]
+    a = np.array(axis) / np.linalg.norm(axis)
+    theta = angle_frac * angle_step
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    T1 = T0.copy()
+    T1[:3, :3] = T0[:3, :3] @ (np.eye(3) + math.sin(theta) * K + (1 - math.cos(theta)) * K @ K)
+    m = np.array(move)
+    T1[:3, 3] += move_frac * step * m / max(np.linalg.norm(m), 1e-300) if np.linalg.norm(m) > 0 else 0.0
+    distance = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
+    if one_substep(T0, T1, step, angle_step):
+        assert substep_count(T0, T1, step, angle_step) == 1
+        np.testing.assert_array_equal(next(substeps(T0, T1, 1))[-1], T1)
+        assert distance < step and theta < angle_step
+    if distance < 0.99 * step and theta < 0.99 * angle_step:
+        assert one_substep(T0, T1, step, angle_step)  # the shortcut is taken where it should be

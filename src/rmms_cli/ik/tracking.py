@@ -524,6 +524,10 @@ class Tracker:
             raise _BadPath(k, f"{wp.label}: a waypoint {'without' if wp.t is None else 'with'} a time after one {'with' if wp.t is None else 'without'}")
         if wp.t is not None and prev.t is not None and not wp.t > prev.t:
             raise _BadPath(k, f"{wp.label}: t = {wp.t:g} s does not come after t = {prev.t:g} s of the waypoint before (t must increase)")
+        if one_substep(prev.pose, wp.pose, self.options.step, self.options.angle_step):  # a control tick's target
+            yield (np.asarray(wp.pose, dtype=float)[None], np.full(1, k, dtype=np.intp), None if wp.t is None else [wp.t],
+                   wp.label, np.ones(1, dtype=bool))
+            return
         try:
             total = substep_count(prev.pose, wp.pose, self.options.step, self.options.angle_step)
         except ValueError as exc:  # too many sub-steps
@@ -989,6 +993,20 @@ class Follower:
             rot = rotation_angle(pose[:3, :3].T @ T[:3, :3])
         omega = last.manipulability if last is not None else math.nan
         return FollowResult(q, status, pos, rot, omega, last.t if last is not None else tr._t_prev, tuple(rows), stop)
+
+
+def one_substep(T0: FloatArray, T1: FloatArray, step: float, angle_step: float) -> bool:
+    """Whether the segment from T0 to T1 (4, 4) is surely one sub-step: it moves less than 0.999 ``step`` (m) and turns
+    less than 0.999 ``angle_step`` (rad). Then :func:`rmms_cli.spatial.interpolation.substep_count` is 1 and the sub-step's
+    target is T1 itself, found without its quaternions (the cost of a pose of :class:`Follower` at a control tick).
+
+    The angle is from the trace of ``R0ᵀ R1`` (within about 1e-8 rad near 0, where the bound leaves far more room).
+    """
+    d = T1[:3, 3] - T0[:3, 3]
+    if float(d @ d) > (0.999 * step) ** 2:
+        return False
+    trace = float(np.einsum("ij,ij->", T0[:3, :3], T1[:3, :3]))  # tr(R0ᵀ R1) = 1 + 2 cos θ
+    return math.acos(min(1.0, max(-1.0, 0.5 * (trace - 1.0)))) < 0.999 * angle_step - 1e-7
 
 
 def first_block(wp: Waypoint, k: int = 0) -> tuple[FloatArray, NDArray[np.intp], list | None, str, NDArray[np.bool_]]:
