@@ -494,6 +494,7 @@ MEMORY_SCRIPT = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a FIFO")
 def test_memory_stays_flat_for_a_million_rows(tmp_path: Path) -> None:
     proc = subprocess.run(

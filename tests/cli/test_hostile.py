@@ -432,6 +432,7 @@ def _urdf_steps_seconds(n_links: int, monkeypatch) -> float:
     return best
 
 
+@pytest.mark.slow
 def test_urdf_checks_are_linear_in_the_number_of_links(monkeypatch) -> None:
     """10.11: the duplicate-link check was O(n^2) (80k links 46 s, 200k 293 s; an unknown --tip 43 s).
     200k links against 20k: a linear reader takes about 10 times as long; quadratic would be 100."""

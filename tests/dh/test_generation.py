@@ -168,9 +168,21 @@ def in_ill_conditioned_band(asm: Assembly) -> bool:
     return bool(np.any((s > 1e-11) & (s < 1e-5)))
 
 
-@settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+_RANDOM_CHAINS = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow, HealthCheck.filter_too_much]}
+
+
+@settings(max_examples=200, **_RANDOM_CHAINS)
 @given(asm=assemblies(), seed=st.integers(0, 2**32 - 1))
 def test_dh_fk_equals_modular_fk_for_random_chains(asm: Assembly, seed: int) -> None:
+    assume(not in_ill_conditioned_band(asm))
+    assert_dh_matches_modular(asm, np.random.default_rng(seed), n_q=8)
+
+
+@pytest.mark.slow
+@settings(max_examples=2000, **_RANDOM_CHAINS)
+@given(asm=assemblies(), seed=st.integers(0, 2**32 - 1))
+def test_dh_fk_equals_modular_fk_for_random_chains_sweep(asm: Assembly, seed: int) -> None:
+    """The same property over ten times as many chains (``pytest -m slow``, the second step of .ci/run)."""
     assume(not in_ill_conditioned_band(asm))
     assert_dh_matches_modular(asm, np.random.default_rng(seed), n_q=8)
 

@@ -157,6 +157,18 @@ TOL = 1e-12
 N_CONFIGS = 64
 
 _IDS = [f"{Path(f).stem}:{base}->{tip}" for f, base, tip, _ in ARMS]
+#: The arms the README's `pytest` checks against the readers (one per family of the issue, Baxter's π/2
+#: rounding, PR2's continuous joints); the other arms are the slow sweep (`pytest -m slow`, in .ci/run).
+QUICK = {
+    (f"{_UR}ur5_robot.urdf", "tool0"),
+    ("panda_description/urdf/panda.urdf", "panda_hand_tcp"),
+    ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+    ("baxter_description/urdf/baxter.urdf", "left_gripper"),
+    ("pr2_description/urdf/pr2.urdf", "r_gripper_tool_frame"),
+}
+_ARM_PARAMS = [
+    pytest.param(*arm, id=name, marks=() if (arm[0], arm[2]) in QUICK else pytest.mark.slow) for arm, name in zip(ARMS, _IDS)
+]
 
 
 @functools.cache
@@ -190,6 +202,7 @@ def _path_joints(robot, base: str, tip: str) -> list[str]:
 
 
 def test_the_arms_and_the_skipped_files_cover_the_package():
+    assert QUICK <= {(f, tip) for f, _, tip, _ in ARMS}
     shipped = {p.relative_to(ROBOTS).as_posix() for p in ROBOTS.rglob("*.urdf")}
     listed = {f for f, *_ in ARMS} | set(SKIPPED)
     assert shipped == listed, f"not listed: {sorted(shipped - listed)}; not shipped: {sorted(listed - shipped)}"
@@ -213,7 +226,7 @@ def test_every_shipped_urdf_is_read_none_is_taken_for_xacro():
     assert with_namespace >= 30  # most of the package: the case of the issue is really exercised
 
 
-@pytest.mark.parametrize("file,base,tip,n", ARMS, ids=_IDS)
+@pytest.mark.parametrize("file,base,tip,n", _ARM_PARAMS)
 def test_arm_fk_equals_yourdfpy(file, base, tip, n):
     path = ROBOTS / file
     arm = _arm(file, base, tip)
@@ -229,7 +242,7 @@ def test_arm_fk_equals_yourdfpy(file, base, tip, n):
         np.testing.assert_allclose(T_dh[k], T_ref, rtol=0, atol=TOL)
 
 
-@pytest.mark.parametrize("file,base,tip,n", ARMS, ids=_IDS)
+@pytest.mark.parametrize("file,base,tip,n", _ARM_PARAMS)
 def test_arm_fk_equals_pinocchio(file, base, tip, n):
     pin = pytest.importorskip("pinocchio")
     path = ROBOTS / file
