@@ -11,7 +11,7 @@ so far is kept).
 With ``--follow -`` it reads target poses from standard input instead, one a
 line (the formats of ``--path``), and answers each with one flushed JSON line
 (joint values and status) before it reads the next
-(:class:`rmms_cli.ik.tracking.Follower`).
+(:mod:`rmms_cli.cli.track_stream`, :class:`rmms_cli.ik.tracking.Follower`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import math
 import signal
 import sys
 import threading
-from collections.abc import Generator, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from typing import TYPE_CHECKING, Any
 
 import click
@@ -36,7 +36,6 @@ from rmms_cli.cli.common import (
     check_output,
     check_picture_output,
     config_options,
-    joint_values_from_user,
     load_arm,
     note,
     parse_numbers,
@@ -53,12 +52,11 @@ from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
 ROW_KEYS = ("index", "waypoint", "t", "q", "converged", "iterations", "position_error", "orientation_error", "manipulability",
             "lambda", "max_joint_step")
 _TIME_COLUMN = "t"
-#: Bounds of --dt (s) and of --max-velocity (rad/s | m/s).
+#: Bounds of --dt (s).
 DT_RANGE = (1e-6, 1e6)
-MAX_VELOCITY_RANGE = (1e-9, 1e6)
 
 if TYPE_CHECKING:
-    from rmms_cli.ik.tracking import FollowResult, Tracker, TrackOptions, TrackRow, Waypoint
+    from rmms_cli.ik.tracking import Tracker, TrackOptions, TrackRow, Waypoint
     from rmms_cli.process.files import LockedOutput
 
 
@@ -223,6 +221,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     JSON line on stdout: q (SI), status, errors, ω; exit 0 when every pose was
     reached, else 3.
     """
+    from rmms_cli.cli.track_stream import every, follow_stream, velocity_limits
     from rmms_cli.ik.tracking import Tracker, Waypoint
 
     if follow is not None and (path_file is not None or line is not None or output is not None or plot_path is not None):
@@ -235,10 +234,10 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
         raise UserError(f"--dt: expected a time in s from {DT_RANGE[0]:g} to {DT_RANGE[1]:g}, got {dt!r}")
     arm = load_arm(config, urdf_base, urdf_tip)
     q0 = start_option(arm, q0_text, rad)
-    velocity = _velocity_limits(arm, max_velocity_text, rad)
+    velocity = velocity_limits(arm, max_velocity_text, rad)
     policy = "strict" if strict_limits else "scale"
     if follow is not None:
-        _follow_stream(arm, follow, q0, options, velocity, policy, dt)
+        follow_stream(arm, follow, q0, options, velocity, policy, dt)
         return
     waypoints: Iterable[Waypoint]
     if line is not None:
@@ -251,7 +250,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
         if dt is not None:
             if timed:
                 raise UserError(f"--dt: {path_file} has a t column already")
-            timed, waypoints = True, _every(waypoints, dt)
+            timed, waypoints = True, every(waypoints, dt)
     check_output(output)  # every output name, before any work: not the config, its catalog or the path file
     check_picture_output(plot_path, "--plot")
     tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
@@ -273,107 +272,6 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
         click.get_current_context().exit(EXIT_INTERRUPTED)
     if tracker.stop is not None:
         click.get_current_context().exit(EXIT_NOT_CONVERGED)
-
-
-def _velocity_limits(arm: Arm, text: str | None, rad: bool) -> np.ndarray | None:
-    """(N,) the joint velocity limits (rad/s | m/s; inf: none): the arm's and --max-velocity's, the smaller; None: none."""
-    limits = arm.chain.velocity
-    if text is None:
-        return limits
-    values = parse_numbers(text, "--max-velocity", None, "velocities")
-    if values.shape[0] not in (1, arm.n):
-        raise UserError(f"--max-velocity: expected 1 or {arm.n} velocities (deg/s | m/s), got {values.shape[0]}")
-    given = joint_values_from_user(arm, np.broadcast_to(values, (arm.n,)).copy(), rad)
-    lo, hi = MAX_VELOCITY_RANGE
-    if not np.all((given >= lo) & (given <= hi)):
-        raise UserError(f"--max-velocity: expected velocities from {lo:g} to {hi:g} rad/s | m/s, got {text!r}")
-    return given if limits is None else np.minimum(limits, given)
-
-
-def _every(waypoints: Iterable[Waypoint], dt: float) -> Iterator[Waypoint]:
-    """The waypoints with the times 0, dt, 2 dt, ... (--dt)."""
-    from dataclasses import replace
-
-    for k, wp in enumerate(waypoints):
-        yield replace(wp, t=k * dt)
-
-
-def _follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOptions, velocity: np.ndarray | None,
-                   policy: str, dt: float | None) -> None:
-    """--follow: each pose of the stream answered with one flushed JSON line (:func:`follow_answer`) before the next is
-    read; a bad row is answered (status ``bad_target``) and ends the run (exit 3); exit 3 when a pose was not reached."""
-    from rmms_cli.batch.inputs import Column
-    from rmms_cli.batch.jobs import read_targets
-    from rmms_cli.ik.tracking import Follower
-
-    present, rows = read_targets(path, optional=(Column(_TIME_COLUMN, "number", "s"),), stream=True)
-    if present and dt is not None:
-        raise UserError(f"--dt: {path} has a t column already")
-    follower = Follower(arm.dh, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
-                        velocity_policy=policy, loop="auto")
-    count = reached = 0
-    stopped = False
-    signals: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
-    try:
-        while not signals:
-            try:
-                item = next(rows, None)
-            except RmmsInputError as exc:
-                _answer({"line": None, "status": "bad_target", "message": str(exc)})
-                note(f"Stopped: {exc}")
-                stopped = True
-                break
-            if item is None:
-                break
-            lineno, T, extra = item
-            t = extra[0] if present else (count * dt if dt is not None else None)
-            result = follower.step(T, t, f"{'stdin' if path == '-' else path} line {lineno}")
-            _answer(follow_answer(result, lineno, t is not None))
-            count += 1
-            reached += result.converged
-    except KeyboardInterrupt:
-        signals.append(signal.SIGINT)
-    except BrokenPipeError:
-        stdout_is_broken()
-        raise SystemExit(141) from None
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
-        if isinstance(rows, Generator):
-            rows.close()  # the stream's file
-    added = f"; {follower.time_added:.4g} s added by the velocity limits" if follower.time_added > 0.0 else ""
-    head = "Interrupted by SIGINT" if signals else ("Before the stop" if stopped else "Done")
-    note(f"{head}: {count} poses, {reached} reached ({follower.engine} loop){added}")
-    if signals:
-        click.get_current_context().exit(EXIT_INTERRUPTED)
-    if stopped or reached < count:
-        click.get_current_context().exit(EXIT_NOT_CONVERGED)
-
-
-def follow_answer(result: FollowResult, lineno: int, timed: bool) -> dict:
-    """The answer line of --follow to one pose (SI units): its line, q, status, errors, ω, sub-steps, t, message."""
-    out: dict[str, Any] = {
-        "line": lineno,
-        "q": [float(v) for v in result.q],
-        "status": result.status,
-        "position_error": result.position_error,
-        "orientation_error": result.orientation_error,
-        "manipulability": result.manipulability,
-        "substeps": len(result.rows),
-    }
-    if timed:
-        out["t"] = result.t
-    if result.stop is not None:
-        out["message"] = result.stop.message
-    return out
-
-
-def _answer(d: dict) -> None:
-    """One answer line on stdout, flushed (NaN as null)."""
-    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
-    sys.stdout.write(json.dumps(clean, allow_nan=False) + "\n")
-    sys.stdout.flush()
 
 
 def _track_options(path_file: str | None, line: tuple[str, str] | None, output: str | None, as_json: bool,

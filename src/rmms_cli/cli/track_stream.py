@@ -1,0 +1,144 @@
+"""``rmms track --follow`` and the velocity options of ``rmms track``: a stream of poses answered one at a time.
+
+The loop is :class:`rmms_cli.ik.tracking.Follower`; this module reads the
+poses (:func:`rmms_cli.batch.jobs.read_targets`, streamed: a pose is read only
+after the answer to the one before is written), writes one flushed JSON line
+per pose on stdout (:func:`follow_answer`), and sets the exit status (0 every
+pose reached, 3 one was not or a line could not be read, 130 interrupted).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import sys
+import threading
+from collections.abc import Generator, Iterable, Iterator
+from typing import TYPE_CHECKING, Any
+
+import click
+import numpy as np
+
+from rmms_cli.cli.common import (
+    EXIT_NOT_CONVERGED,
+    Arm,
+    UserError,
+    joint_values_from_user,
+    note,
+    parse_numbers,
+    stdout_is_broken,
+)
+from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
+
+if TYPE_CHECKING:
+    from rmms_cli.ik.tracking import FollowResult, TrackOptions, Waypoint
+
+#: Bounds of --max-velocity (rad/s | m/s).
+MAX_VELOCITY_RANGE = (1e-9, 1e6)
+_TIME_COLUMN = "t"
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def velocity_limits(arm: Arm, text: str | None, rad: bool) -> np.ndarray | None:
+    """(N,) the joint velocity limits (rad/s | m/s; inf: none): the arm's and --max-velocity's, the smaller; None: none."""
+    limits = arm.chain.velocity
+    if text is None:
+        return limits
+    values = parse_numbers(text, "--max-velocity", None, "velocities")
+    if values.shape[0] not in (1, arm.n):
+        raise UserError(f"--max-velocity: expected 1 or {arm.n} velocities (deg/s | m/s), got {values.shape[0]}")
+    given = joint_values_from_user(arm, np.broadcast_to(values, (arm.n,)).copy(), rad)
+    lo, hi = MAX_VELOCITY_RANGE
+    if not np.all((given >= lo) & (given <= hi)):
+        raise UserError(f"--max-velocity: expected velocities from {lo:g} to {hi:g} rad/s | m/s, got {text!r}")
+    return given if limits is None else np.minimum(limits, given)
+
+
+def every(waypoints: Iterable[Waypoint], dt: float) -> Iterator[Waypoint]:
+    """The waypoints with the times 0, dt, 2 dt, ... (--dt)."""
+    from dataclasses import replace
+
+    for k, wp in enumerate(waypoints):
+        yield replace(wp, t=k * dt)
+
+
+def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOptions, velocity: np.ndarray | None,
+                   policy: str, dt: float | None) -> None:
+    """``rmms track --follow``: each pose of the stream answered with one flushed JSON line (:func:`follow_answer`) before the next is
+    read; a bad row is answered (status ``bad_target``) and ends the run (exit 3); exit 3 when a pose was not reached."""
+    from rmms_cli.batch.inputs import Column
+    from rmms_cli.batch.jobs import read_targets
+    from rmms_cli.ik.tracking import Follower
+
+    present, rows = read_targets(path, optional=(Column(_TIME_COLUMN, "number", "s"),), stream=True)
+    if present and dt is not None:
+        raise UserError(f"--dt: {path} has a t column already")
+    follower = Follower(arm.dh, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
+                        velocity_policy=policy, loop="auto")
+    count = reached = 0
+    stopped = False
+    signals: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
+    try:
+        while not signals:
+            try:
+                item = next(rows, None)
+            except RmmsInputError as exc:
+                _answer({"line": None, "status": "bad_target", "message": str(exc)})
+                note(f"Stopped: {exc}")
+                stopped = True
+                break
+            if item is None:
+                break
+            lineno, T, extra = item
+            t = extra[0] if present else (count * dt if dt is not None else None)
+            result = follower.step(T, t, f"{'stdin' if path == '-' else path} line {lineno}")
+            _answer(follow_answer(result, lineno, t is not None))
+            count += 1
+            reached += result.converged
+    except KeyboardInterrupt:
+        signals.append(signal.SIGINT)
+    except BrokenPipeError:
+        stdout_is_broken()
+        raise SystemExit(141) from None
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+        if isinstance(rows, Generator):
+            rows.close()  # the stream's file
+    added = f"; {follower.time_added:.4g} s added by the velocity limits" if follower.time_added > 0.0 else ""
+    head = "Interrupted by SIGINT" if signals else ("Before the stop" if stopped else "Done")
+    note(f"{head}: {count} poses, {reached} reached ({follower.engine} loop){added}")
+    if signals:
+        click.get_current_context().exit(EXIT_INTERRUPTED)
+    if stopped or reached < count:
+        click.get_current_context().exit(EXIT_NOT_CONVERGED)
+
+
+def follow_answer(result: FollowResult, lineno: int, timed: bool) -> dict:
+    """The answer line of --follow to one pose (SI units): its line, q, status, errors, ω, sub-steps, t, message."""
+    out: dict[str, Any] = {
+        "line": lineno,
+        "q": [float(v) for v in result.q],
+        "status": result.status,
+        "position_error": result.position_error,
+        "orientation_error": result.orientation_error,
+        "manipulability": result.manipulability,
+        "substeps": len(result.rows),
+    }
+    if timed:
+        out["t"] = result.t
+    if result.stop is not None:
+        out["message"] = result.stop.message
+    return out
+
+
+def _answer(d: dict) -> None:
+    """One answer line on stdout, flushed (NaN as null)."""
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+    sys.stdout.write(json.dumps(clean, allow_nan=False) + "\n")
+    sys.stdout.flush()
