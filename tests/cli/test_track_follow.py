@@ -182,3 +182,16 @@ def test_bad_velocity_options_are_exit_2():
         full = [*line, *args] if "--path" not in args else args
         res = run_cli("track", SEVEN, *full)
         assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1, (args, res)
+
+
+def test_follow_with_dt_and_strict_limits_answers_velocity_then_goes_on():
+    arm = load_arm(str(SEVEN))
+    targets = _targets(arm, 3)
+    text = "x,y,z,roll,pitch,yaw\n" + "".join(_pose_text(T) + "\n" for T in targets)
+    slow = run_cli("track", SEVEN, "--q0", Q0_DEG, "--follow", "-", "--dt", "1", "--max-velocity", "10", "--strict-limits", input=text)
+    fast = run_cli("track", SEVEN, "--q0", Q0_DEG, "--follow", "-", "--dt", "0.001", "--max-velocity", "10", "--strict-limits", input=text)
+    assert [json.loads(x)["status"] for x in slow.stdout.splitlines()] == ["ok", "ok", "ok"] and slow.exit_code == 0, slow
+    assert [json.loads(x)["t"] for x in slow.stdout.splitlines()] == [0.0, 1.0, 2.0]  # within the limit: the poses' times
+    answers = [json.loads(x) for x in fast.stdout.splitlines()]
+    assert answers[0]["status"] == "ok" and answers[1]["status"] == "velocity" and "over its limit of 10°/s" in answers[1]["message"]
+    assert fast.exit_code == 3, fast

@@ -217,3 +217,20 @@ def test_the_one_substep_shortcut_agrees_with_substep_count(axis, angle_frac, mo
         assert distance < step and theta < angle_step
     if distance < 0.99 * step and theta < 0.99 * angle_step:
         assert one_substep(T0, T1, step, angle_step)  # the shortcut is taken where it should be
+
+
+def test_strict_velocity_limits_answer_velocity_and_the_follower_goes_on_within_them():
+    arm = load_arm(SIX)
+    poses = _path(arm, Q0[SIX], "line")
+    velocity = np.full(6, math.radians(30.0))
+    follower = Follower(arm.dh, Q0[SIX], velocity=velocity, velocity_policy="strict")
+    assert follower.step(poses[0], 0.0).status == "ok"
+    fast = follower.step(poses[1], 0.1)  # 15 cm in 0.1 s: faster than 30°/s
+    assert fast.status == "velocity" and fast.stop is not None and "over its limit of 30°/s" in fast.stop.message
+    rows = [r for r in fast.rows]
+    if len(rows) > 1:
+        Q = np.array([r.q for r in rows])
+        assert np.all(np.abs(np.diff(Q, axis=0)) <= velocity * np.diff([r.t for r in rows])[:, None] * (1 + 1e-8))
+    slow = follower.step(poses[1], 100.0)  # the same pose, given time: reached from where the tool is
+    assert slow.status == "ok"
+    _check_by_modular_fk(arm, slow, poses[1])
