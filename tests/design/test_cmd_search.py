@@ -62,16 +62,16 @@ def test_table_and_exit_3_when_no_arm_reaches_every_target(tmp_path):
 
 
 def test_two_sequences_one_dh_table_one_result(tmp_path):
-    """roll_base + link_200 and link_200 + roll_base are one arm (the link slides along the roll axis) when the
-    masses do not count (task.torque: false, no mass objective): with them, the link rides the joint in one and the base
-    in the other, and they are two arms."""
+    """roll_base + link_200 and link_200 + roll_base are one arm (the link slides along the roll axis), with the
+    masses counted too (task.torque): the roll axis is vertical, so gravity loads the joint in neither, and the two
+    weigh the same (an arm of other masses is another arm: tests/design/test_torque.py)."""
     T = np.eye(4)
     T[2, 3] = 0.06 + 0.06 + 0.2
     space = {"joints": [1, 1], "max_modules": 2, "modules": ["roll_base", "link_200"], "first": ["roll_base", "link_200"]}
     heavy = write_search(tmp_path, T[None], space=space, objective=["reach", "modules"])
     r = run_cli("search", heavy, "--json", "--workers", "1")
     assert r.exit_code == 0, r
-    assert "3 sequences (the whole space), 3 distinct arms, 0 duplicates folded" in r.stderr
+    assert "torque (payload 0 kg)" in r.stderr and "3 sequences (the whole space), 2 distinct arms, 1 duplicates folded" in r.stderr
     path = write_search(tmp_path, T[None], space=space, objective=["reach", "modules"], torque=False)
     out = tmp_path / "out.jsonl"
     r = run_cli("search", path, "--json", "-o", out, "--workers", "1")

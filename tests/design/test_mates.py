@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import random
 
 import numpy as np
@@ -131,3 +132,26 @@ def test_every_sequence_the_search_emits_mates(tmp_path_factory, data, strategy)
         every = [c for length in range(1, 5) for c in itertools.product(range(len(opts) * S), repeat=length)
                  if 1 <= sum(opts[e // S].is_joint for e in c) <= 2 and find_mismatch(rules, [opts[e // S].module for e in c]) is None]
         assert sorted(proposed) == sorted(every)
+
+
+def test_every_write_top_file_of_a_hebi_search_is_accepted_by_rmms_hrdf(tmp_path):
+    """The shipped HEBI search (evolutionary, brackets and links between the actuators): every line of -o mates under
+    HEBI's rule, and every --write-top file is written as HRDF by rmms hrdf."""
+    from tests.conftest import REPO, run_cli
+
+    out = tmp_path / "all.jsonl"
+    r = run_cli("search", REPO / "configs" / "search_hebi.yaml", "--budget", "40", "--top", "3", "--workers", "1",
+                "-o", out, "--write-top", "3", tmp_path / "top")
+    assert r.exit_code in (0, 3), r
+    rules = read_catalog(REPO / "modules_db" / "hebi.yaml").rules
+    catalog = read_catalog(REPO / "modules_db" / "hebi.yaml").modules
+    lines = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+    assert len(lines) >= 40
+    for line in lines:
+        assert find_mismatch(rules, [catalog[s["module"]] for s in line["sequence"]]) is None, line["sequence"]
+    written = sorted((tmp_path / "top").glob("*.yaml"))
+    assert len(written) == 3
+    for path in written:
+        h = run_cli("hrdf", path, "-o", path.with_suffix(".hrdf"))
+        assert h.exit_code == 0, h
+        assert path.with_suffix(".hrdf").read_text(encoding="utf-8").lstrip().startswith("<")

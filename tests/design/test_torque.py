@@ -116,3 +116,72 @@ def test_torque_bound_is_tight_for_a_horizontal_first_axis_holding_a_payload():
     assert j == 0
     np.testing.assert_allclose(bound, 2.0 * 9.81 * lever, rtol=1e-12)
     np.testing.assert_allclose(np.abs(gravity_load(chain, arm_physics(asm, (2.0, (0, 0, 0))), q)[:, 0]), bound, rtol=1e-12)
+
+
+def test_sequences_fold_into_one_arm_only_when_they_weigh_the_same(tmp_path):
+    """With task.torque, sequences with one digest have one gravity torque at matching configurations (the library's
+    RNEA over the link inertials, at q_B = q_A + offsets_A - offsets_B, where their FK agree), and an arm of X5-1s
+    does not fold with the same arm of X5-9s."""
+    import dataclasses
+
+    from rmms_cli.design.canonical import canonical_form
+    from rmms_cli.design.executors import InlineExecutor
+    from rmms_cli.design.search import Search
+    from rmms_cli.design.space import load_search
+    from tests.design.tiny import write_search
+
+    problem = load_search(write_search(tmp_path, np.eye(4)[None], torque=True))
+    problem = dataclasses.replace(problem, payload=(0.7, (0.0, 0.02, 0.03)))
+    search = Search(problem, InlineExecutor())
+    search.executor.start(problem)
+    try:
+        search.canonicalize(list(problem.space.enumerate()))
+    finally:
+        search.executor.close()
+    groups: dict = {}
+    for code, digest in search.digest_of.items():
+        if digest is not None:
+            groups.setdefault(digest, []).append(code)
+    rng = np.random.default_rng(5)
+    pay = point_mass(0.7, (0.0, 0.02, 0.03))
+    folded = 0
+    for codes in groups.values():
+        ref = None
+        for code in codes[:3]:
+            asm = problem.space.assembly(code, problem.base, problem.tool)
+            chain = asm.chain()
+            dh = generate_dh(chain)
+            offsets = canonical_form(dh, problem.length_unit).offsets
+            if ref is None:
+                u = rng.uniform(-np.pi, np.pi, size=(4, chain.n_joints))
+                ref = (u, None)
+            q = ref[0] - offsets
+            fk = modular_fk(chain, q)
+            tau = gravity_torque(dh, link_inertials(asm, module_inertials(asm), dh, pay), q)
+            if ref[1] is None:
+                ref = (ref[0], (fk, tau))
+            else:
+                folded += 1
+                np.testing.assert_allclose(fk, ref[1][0], atol=1e-9)
+                np.testing.assert_allclose(tau, ref[1][1], atol=1e-7)
+    assert folded > 0  # the space has folds with the masses counted
+
+
+def test_an_arm_of_x5_1_is_not_folded_with_the_same_arm_of_x5_9(tmp_path):
+    import yaml as _yaml
+
+    from rmms_cli.design.scoring import _digest
+    from rmms_cli.design.space import load_search
+    from tests.design.tiny import write_targets
+
+    write_targets(tmp_path / "t.csv", np.eye(4)[None])
+    doc = {"catalog": str(HEBI), "task": {"targets": "t.csv", "task": "position"},
+           "space": {"joints": [2, 2], "max_modules": 3, "modules": ["X5-1", "X5-9", "X5LightRight"]}}
+    for torque, distinct in ((False, 1), (True, 2)):
+        doc["task"]["torque"] = torque
+        (tmp_path / "s.yaml").write_text(_yaml.safe_dump(doc), encoding="utf-8")
+        problem = load_search(tmp_path / "s.yaml")
+        names = [o.name for o in problem.space.options]
+        S = problem.space.n_sigmas
+        codes = [(names.index(a) * S, names.index("X5LightRight") * S, names.index(b) * S) for a, b in (("X5-1", "X5-1"), ("X5-9", "X5-9"))]
+        assert len({_digest(problem, c)[0] for c in codes}) == distinct

@@ -46,7 +46,9 @@ SCORED = "scored"  # every target was tried
 PRUNED = "pruned"  # stopped between batches of targets: it cannot enter the top K
 REJECTED = "rejected"  # dropped before any IK: it cannot enter the top K
 
-_CACHE: dict[tuple[float, bytes], tuple[bytes | None, str | None]] = {}
+_CACHE: dict[tuple[float, bytes], tuple[bytes | None, str | None, np.ndarray | None]] = {}
+#: The worker's cache of (line key, the masses each joint moves) -> the torque signature of :func:`_torque_signature`.
+_SIGNATURES: dict[bytes, bytes] = {}
 
 
 @dataclass
@@ -60,52 +62,77 @@ class CanonicalChunk:
 
 
 def _digest(problem: SearchProblem, code: Sequence[int]) -> tuple[bytes | None, str | None, bool]:
+    """The canonical digest of a sequence (None and the message when it has no DH table), and whether a DH table
+    was generated for it (False: the chain's line key was seen before)."""
     from rmms_cli.dh.generation import generate_dh
 
     assembly = problem.space.assembly(code, problem.base, problem.tool)
     chain = assembly.chain()
-    physics = _physics_key(problem, assembly)
-    key = (problem.length_unit, line_key(chain, problem.length_unit) + physics)
+    key = (problem.length_unit, line_key(chain, problem.length_unit))
     hit = _CACHE.get(key)
-    if hit is not None:
-        return hit[0], hit[1], False
-    out: tuple[bytes | None, str | None]
-    try:
-        out = (canonical_form(generate_dh(chain), problem.length_unit).digest + physics, None)
-    except RmmsInputError as exc:
-        out = (None, exc.message)
-    if len(_CACHE) >= CACHE_ENTRIES:
-        _CACHE.clear()
-    _CACHE[key] = out
-    return out[0], out[1], True
+    generated = hit is None
+    if hit is None:
+        try:
+            form = canonical_form(generate_dh(chain), problem.length_unit)
+            hit = (form.digest, None, form.offsets)
+        except RmmsInputError as exc:
+            hit = (None, exc.message, None)
+        if len(_CACHE) >= CACHE_ENTRIES:
+            _CACHE.clear()
+        _CACHE[key] = hit
+    digest, err, offsets = hit
+    if digest is None or offsets is None or not _physics_matter(problem):
+        return digest, err, generated
+    from rmms_cli.design.torque import arm_physics
+
+    physics = arm_physics(assembly, problem.payload)  # the same geometry may weigh otherwise
+    total = assembly.mass()
+    weighed = key[1] + b"".join(np.ascontiguousarray(a).tobytes() for a in (physics.mass, physics.moment, physics.effort))
+    weighed += repr(total).encode()
+    signature = _SIGNATURES.get(weighed)
+    if signature is None:
+        signature = _torque_signature(problem, chain, physics, total, offsets)
+        if len(_SIGNATURES) >= CACHE_ENTRIES:
+            _SIGNATURES.clear()
+        _SIGNATURES[weighed] = signature
+    return digest + signature, None, generated
 
 
-#: Length of the physics part of a digest (:func:`_physics_key`), bytes.
+def _physics_matter(problem: SearchProblem) -> bool:
+    """Whether the ranking depends on the masses: ``task.torque``, or the ``mass`` or ``torque`` objective."""
+    return problem.torque or "mass" in problem.objective or "torque" in problem.objective
+
+
+#: Configurations (in the canonical joint variables, rad or m) at which two arms' gravity torques are compared.
+_SIGNATURE_CONFIGURATIONS = 3
+#: Length of the physics part of a digest (:func:`_torque_signature`), bytes.
 _PHYSICS_BYTES = 16
 
 
-def _physics_key(problem: SearchProblem, assembly: Any) -> bytes:
-    """What folds two sequences with one DH table into one arm only when they also weigh the same.
+def _torque_signature(problem: SearchProblem, chain: ModularChain, physics: Any, total: float | None, offsets: np.ndarray) -> bytes:
+    """What folds two sequences with one canonical DH form into one arm only when they also weigh the same.
 
-    When the ranking depends on the masses (``task.torque``, or the ``mass`` or ``torque`` objective), two
-    sequences are one arm only when each joint also moves the same mass with the same first moment, in
-    the frame of the joint (:class:`rmms_cli.design.torque.ArmPhysics`, rounded to 1e-9 of the catalog's
-    length times the mass), and has the same effort limit: an X5-1 and an X5-9 have one geometry but
-    not one arm. Empty otherwise (folding by the DH table alone, as the geometry ranks the same).
+    When the ranking depends on the masses (:func:`_physics_matter`), two sequences are one arm only when
+    their gravity torques (the payload included) are one function of the canonical joint variables
+    ``u = q + offsets`` (:attr:`rmms_cli.design.canonical.CanonicalArm.offsets`), their effort limits are
+    equal joint by joint, and so are their total masses: an X5-1 and an X5-9 have one geometry but are two
+    arms, and a twist that turns a module's CoM about its axis makes another arm. The torques are
+    compared at :data:`_SIGNATURE_CONFIGURATIONS` fixed configurations u (a trigonometric polynomial in
+    u that agrees there agrees everywhere, but for a coincidence of measure zero), rounded to 1e-9 of
+    G × mass × the catalog's length.
     """
-    if not (problem.torque or "mass" in problem.objective or "torque" in problem.objective):
-        return b""
     import hashlib
 
-    from rmms_cli.design.torque import arm_physics
+    from rmms_cli.design.torque import G, gravity_load
 
-    physics = arm_physics(assembly, problem.payload)
-    unit = 1e-9 * max(float(np.sum(physics.mass)), 1e-3)  # kg
-    total = assembly.mass()  # the base's modules too (they move with no joint, but weigh)
-    parts: list[np.ndarray] = [np.round(physics.mass / unit), np.round(physics.moment / (unit * problem.length_unit)).ravel(),
-             np.where(np.isfinite(physics.effort), physics.effort, -1.0), np.array([-1.0 if total is None else round(total / unit)])]
-    values = np.concatenate(parts).astype(float) + 0.0  # -0.0 -> 0.0
-    return hashlib.blake2b(values.tobytes(), digest_size=_PHYSICS_BYTES).digest()
+    n = chain.n_joints
+    u = np.random.default_rng(20261222 + n).uniform(-math.pi, math.pi, size=(_SIGNATURE_CONFIGURATIONS, n))
+    u[:, chain.prismatic] *= problem.length_unit / math.pi
+    tau = gravity_load(chain, physics, u - offsets[None, :])
+    unit = 1e-9 * G * max(float(np.sum(physics.mass)), 1e-3) * problem.length_unit
+    values = np.concatenate([np.round(tau.ravel() / unit), np.where(np.isfinite(physics.effort), physics.effort, -1.0),
+                             np.array([-1.0 if total is None else round(total / 1e-9)])]) + 0.0  # -0.0 -> 0.0
+    return hashlib.blake2b(values.astype(float).tobytes(), digest_size=_PHYSICS_BYTES).digest()
 
 
 def canonical_chunk(problem: SearchProblem, codes: Sequence[Sequence[int]]) -> CanonicalChunk:

@@ -20,6 +20,7 @@ module), as for ``rmms torque``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -61,6 +62,16 @@ class ArmPhysics:
     effort: FloatArray
 
 
+@functools.lru_cache(maxsize=4096)
+def _twist(sigma: float) -> FloatArray:
+    """``Rot(z, sigma)``, shared between calls (read-only): a search weighs millions of stages with a few twists."""
+    from rmms_cli.spatial import se3
+
+    R = se3.rot("z", sigma)
+    R.flags.writeable = False
+    return R
+
+
 def arm_physics(assembly: Assembly, payload: tuple[float, tuple[float, float, float]] = (0.0, (0.0, 0.0, 0.0))) -> ArmPhysics:
     """The :class:`ArmPhysics` of a candidate with a payload (kg, (3,) CoM in the tool frame, m).
 
@@ -70,15 +81,13 @@ def arm_physics(assembly: Assembly, payload: tuple[float, tuple[float, float, fl
     applied), or at the origin of its input frame when it gives a mass only, as
     :func:`rmms_cli.dynamics.links.module_inertials` places it.
     """
-    from rmms_cli.spatial import se3
-
     n = len(assembly.joints)
     mass = np.zeros(n)
     moment = np.zeros((n, 3))
     link = -1  # the base: its modules move with no joint and load none
     T = np.eye(4)  # the input frame of the current module, in the moving frame of joint ``link``
     for stage in assembly.stages:
-        T = T @ se3.rot("z", stage.sigma)
+        T = T @ _twist(stage.sigma)
         m = stage.module
         if link >= 0:
             mk = 0.0 if m.mass is None else float(m.mass)
@@ -87,7 +96,7 @@ def arm_physics(assembly: Assembly, payload: tuple[float, tuple[float, float, fl
             moment[link] += mk * c
         if isinstance(m, JointModule):
             link += 1
-            T = np.array(m.Ju, dtype=float)
+            T = m.Ju  # read-only: every step below makes a new array
         else:
             T = T @ m.L
     m_p, com_p = payload
