@@ -149,6 +149,11 @@ def _named_places() -> list[tuple[str, str]]:
     return sorted(set(found))
 
 
+def _declared_field(cls: type, name: str) -> bool:
+    """Whether ``name`` is an instance attribute the class declares (annotation, dataclass field, slot)."""
+    return any(name in getattr(c, "__annotations__", {}) or name in getattr(c, "__slots__", ()) for c in cls.__mro__)
+
+
 def test_every_dotted_name_in_the_docs_and_docstrings_exists_where_it_says() -> None:
     """``rmms_cli.a.b.C`` in the README, docs/ or a docstring role names a real object, by its home or a package above it.
 
@@ -164,7 +169,10 @@ def test_every_dotted_name_in_the_docs_and_docstrings_exists_where_it_says() -> 
         try:
             obj, attrs = _module_prefix(dotted)
             module_name = getattr(obj, "__name__", "")
-            for attr in attrs:
+            for k, attr in enumerate(attrs):
+                if k == len(attrs) - 1 and inspect.isclass(obj) and _declared_field(obj, attr):
+                    obj = None  # a dataclass field or an annotated instance attribute: no class attribute
+                    break
                 obj = getattr(obj, attr)
         except (ImportError, AttributeError) as exc:
             wrong.append(f"{where}: {dotted} does not exist ({type(exc).__name__})")

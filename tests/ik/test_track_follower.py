@@ -1,4 +1,4 @@
-"""The step object of the tracking loop (rmms_cli.ik.tracking.Follower): a pose sequence fed one at a time gives the
+"""The step object of the tracking loop (rmms_cli.ik.follow.Follower): a pose sequence fed one at a time gives the
 rows Tracker gives on the same path (numpy and compiled loops), every answer checked by the independent modular FK."""
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from rmms_cli.arm import load_arm
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik import IKOptions
-from rmms_cli.ik.tracking import Follower, Tracker, TrackOptions, Waypoint, one_substep
+from rmms_cli.ik.follow import Follower
+from rmms_cli.ik.tracking import Tracker, TrackOptions, Waypoint, one_substep
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3

@@ -9,7 +9,6 @@ import pytest
 
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.process.files import (
-    LockedOutput,
     OutputError,
     RunFiles,
     atomic_output,
@@ -17,6 +16,7 @@ from rmms_cli.process.files import (
     read_input,
     write_file,
 )
+from rmms_cli.process.locked import LockedOutput
 
 
 @pytest.fixture

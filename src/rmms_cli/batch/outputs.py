@@ -12,7 +12,7 @@
 * :func:`scan_output` and :func:`done_lines`: what an existing output holds,
   checked line by line before anything is written.
 
-Opening, locking and writing the file are :class:`rmms_cli.process.files.LockedOutput`'s
+Opening, locking and writing the file are :class:`rmms_cli.process.locked.LockedOutput`'s
 (``fcntl.flock`` or ``msvcrt.locking``: the lock belongs to the open file and goes
 away with the process, however it ends, so there is no stale lock file to clean up).
 """
@@ -30,7 +30,8 @@ from typing import IO, Any, Protocol
 import numpy as np
 
 from rmms_cli.errors import RmmsInputError
-from rmms_cli.process.files import LockedOutput, io_reason
+from rmms_cli.process.files import io_reason
+from rmms_cli.process.locked import LockedOutput
 
 #: Longest line of an existing output file that ``--resume`` reads (a longer one is not a result line).
 MAX_OUTPUT_LINE_BYTES = 1 << 20
@@ -298,7 +299,7 @@ class OutputFile:
     Use :meth:`open`, then :meth:`begin` once (it truncates the file to what
     ``--resume`` keeps), then :meth:`write` whole chunks, then :meth:`close`.
     Nothing in the file changes before :meth:`begin`. The file itself is a
-    :class:`rmms_cli.process.files.LockedOutput`: a write that fails (a full
+    :class:`rmms_cli.process.locked.LockedOutput`: a write that fails (a full
     disk) leaves the file cut back to its last whole line.
     """
 

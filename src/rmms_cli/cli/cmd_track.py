@@ -11,7 +11,7 @@ so far is kept).
 With ``--follow -`` it reads target poses from standard input instead, one a
 line (the formats of ``--path``), and answers each with one flushed JSON line
 (joint values and status) before it reads the next
-(:mod:`rmms_cli.cli.track_stream`, :class:`rmms_cli.ik.tracking.Follower`).
+(:mod:`rmms_cli.cli.track_stream`, :class:`rmms_cli.ik.follow.Follower`).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ DT_RANGE = (1e-6, 1e6)
 
 if TYPE_CHECKING:
     from rmms_cli.ik.tracking import Tracker, TrackOptions, TrackRow, Waypoint
-    from rmms_cli.process.files import LockedOutput
+    from rmms_cli.process.locked import LockedOutput
 
 
 # ----------------------------------------------------------------------------------------------- the path
@@ -134,7 +134,7 @@ def csv_columns(arm: Arm, timed: bool) -> list[str]:
 class _Writer:
     """Writes rows one at a time (each row one write call, whole or not at all): an interrupted run keeps every row written.
 
-    ``out`` is the locked ``-o`` file (:class:`rmms_cli.process.files.LockedOutput`: a write that fails
+    ``out`` is the locked ``-o`` file (:class:`rmms_cli.process.locked.LockedOutput`: a write that fails
     leaves the file cut back to its last whole row), or None for stdout.
     """
 
@@ -326,7 +326,7 @@ def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_ro
             ) -> tuple[PlotSeries, _Stats, bool]:
     """Run the tracker, writing each row whole (to -o FILE or stdout); the plot's series (bounded, :class:`PlotSeries`),
     the statistics and whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
-    from rmms_cli.process.files import LockedOutput
+    from rmms_cli.process.locked import LockedOutput
 
     out = None
     if output is not None:

@@ -1,6 +1,6 @@
 """``rmms track --follow`` and the velocity options of ``rmms track``: a stream of poses answered one at a time.
 
-The loop is :class:`rmms_cli.ik.tracking.Follower`; this module reads the
+The loop is :class:`rmms_cli.ik.follow.Follower`; this module reads the
 poses (:func:`rmms_cli.batch.jobs.read_targets`, streamed: a pose is read only
 after the answer to the one before is written), writes one flushed JSON line
 per pose on stdout (:func:`follow_answer`), and sets the exit status (0 every
@@ -32,7 +32,8 @@ from rmms_cli.cli.common import (
 from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
 
 if TYPE_CHECKING:
-    from rmms_cli.ik.tracking import FollowResult, TrackOptions, Waypoint
+    from rmms_cli.ik.follow import FollowResult
+    from rmms_cli.ik.tracking import TrackOptions, Waypoint
 
 #: Bounds of --max-velocity (rad/s | m/s).
 MAX_VELOCITY_RANGE = (1e-9, 1e6)
@@ -72,7 +73,7 @@ def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOpti
     read; a bad row is answered (status ``bad_target``) and ends the run (exit 3); exit 3 when a pose was not reached."""
     from rmms_cli.batch.inputs import Column
     from rmms_cli.batch.jobs import read_targets
-    from rmms_cli.ik.tracking import Follower
+    from rmms_cli.ik.follow import Follower
 
     present, rows = read_targets(path, optional=(Column(_TIME_COLUMN, "number", "s"),), stream=True)
     if present and dt is not None:

@@ -236,7 +236,7 @@ from rmms_cli.kinematics.jacobian import task_rows, task_tuple
 #: The submodules, imported on first use where they are not already (PEP 562): ``compiled`` and
 #: ``compiled_track`` import numba, so they load only when asked for.
 _SUBMODULES = (
-    "analytic", "builds", "compiled", "compiled_track", "kernel", "kernel_linalg", "kernel_track", "lapack",
+    "analytic", "builds", "compiled", "compiled_track", "follow", "kernel", "kernel_linalg", "kernel_track", "lapack",
     "options", "starts", "steps", "tracking", "vectorized",
 )
 

@@ -4,7 +4,7 @@
 import importlib as _importlib
 
 #: The public submodules, imported on first use (PEP 562): ``import rmms_cli.process`` stays cheap.
-__all__ = ["files", "signals", "streams"]
+__all__ = ["files", "locked", "signals", "streams"]
 
 
 def __getattr__(name: str) -> object:
