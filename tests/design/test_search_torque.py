@@ -112,3 +112,12 @@ def test_an_arm_over_its_effort_is_not_ranked_above_the_planted_arm_and_the_outp
     assert short["why"] == "torque" and short["over_effort"] == len(targets)
     assert short["status"] in ("rejected", "scored") and not short["reach"]
     assert "torque (payload 1 kg)" in r.stderr
+
+
+def test_the_table_shows_torque_and_mass(tmp_path):
+    r = run_cli("search", _search(tmp_path, True, _planted_targets(tmp_path)), "--top", "2", "--workers", "1")
+    assert r.exit_code == 0, r
+    header = next(line for line in r.stdout.splitlines() if "sequence" in line)
+    assert [w for w in header.replace("┃", " ").split() if w in ("reach", "length", "mass", "torque")] == ["reach", "length", "mass", "torque"]
+    rows = [line for line in r.stdout.splitlines() if line.startswith("│ 1 ")]
+    assert rows and " kg " in rows[0] and rows[0].count("%") == 2  # reach and the load ratio, in %
