@@ -6,9 +6,10 @@
   Names are compared after Unicode normalization (NFKC), without invisible
   format characters (byte-order marks, zero-width spaces), surrounding
   whitespace and quotes, and case. A name may carry its unit (``q1_rad``,
-  ``roll_deg``, ``x_m``); the columns that rmms itself writes but the reader
-  does not need (``row``, ``converged``, ...) are ignored, so that rmms's CSV
-  output can be read back.
+  ``roll_deg``, ``x_m``, ``x_mm``, ``z_cm``: angles in deg or rad, lengths in
+  m, cm or mm); the columns that rmms itself writes but the reader does not
+  need (``row``, ``converged``, ...) are ignored, so that rmms's CSV output can
+  be read back.
 * :func:`parse_csv_rows`: the rows of a chunk, in SI, in one vectorized pass;
   a chunk with a bad row is read again row by row to name the line and column.
 * :func:`json_q`: one JSON Lines joint vector (duplicate keys refused).
@@ -128,10 +129,10 @@ def _unquote(text: str) -> str:
 # CSV headers
 
 #: Unit suffixes of column names and their factor to SI.
-UNIT_FACTORS = {"deg": math.pi / 180.0, "rad": 1.0, "m": 1.0}
+UNIT_FACTORS = {"deg": math.pi / 180.0, "rad": 1.0, "m": 1.0, "cm": 1e-2, "mm": 1e-3}
 #: The units each kind of quantity may be given in.
-QUANTITY_UNITS = {"angle": ("deg", "rad"), "length": ("m",), "number": ()}
-_UNIT_SUFFIX = re.compile(r"^(.+)_(deg|rad|m)$")
+QUANTITY_UNITS = {"angle": ("deg", "rad"), "length": ("m", "cm", "mm"), "number": ()}
+_UNIT_SUFFIX = re.compile(r"^(.+)_(deg|rad|mm|cm|m)$")
 
 
 def clean_column_name(cell: str) -> str:
