@@ -16,6 +16,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 import yaml
 
 from rmms_cli.design.space import load_search
@@ -121,3 +122,37 @@ def test_the_table_shows_torque_and_mass(tmp_path):
     assert [w for w in header.replace("┃", " ").split() if w in ("reach", "length", "mass", "torque")] == ["reach", "length", "mass", "torque"]
     rows = [line for line in r.stdout.splitlines() if line.startswith("│ 1 ")]
     assert rows and " kg " in rows[0] and rows[0].count("%") == 2  # reach and the load ratio, in %
+
+
+def test_the_torque_bound_rejects_a_slide_that_cannot_lift_the_payload_before_any_ik(tmp_path):
+    """A vertical slide_300 (300 N) under 40 kg and a pivot_c (1.1 kg): 41.1 kg x 9.81 m/s² = 403 N at every
+    configuration, so the arm is rejected before any IK, and its -o line says torque; under 20 kg (207 N) the bound
+    lets it through, it reaches every target, and its load ratio is the slide's, by hand."""
+    from rmms_cli.formats.yaml_schema import load_catalog
+    from rmms_cli.modular.assembly import Assembly, Stage
+    from tests.conftest import CATALOG
+
+    space = {"joints": [2, 2], "max_modules": 2, "modules": ["slide_300", "pivot_c"], "first": ["slide_300"],
+             "last": ["pivot_c"]}
+    cat = load_catalog(CATALOG)
+    chain = Assembly(name="a", stages=(Stage(cat["slide_300"]), Stage(cat["pivot_c"]))).chain()
+    rng = np.random.default_rng(2)
+    targets = modular_fk(chain, np.column_stack([rng.uniform(0.05, 0.25, 3), rng.uniform(-2.0, 2.0, 3)]))
+    for kg, rejected in ((40.0, True), (20.0, False)):
+        sub = tmp_path / f"kg{kg:g}"
+        sub.mkdir()
+        write_targets(sub / "targets.csv", targets)
+        doc = {"catalog": str(CATALOG), "task": {"targets": "targets.csv", "task": "position", "payload": {"mass": kg}},
+               "space": space, "objective": ["reach", "modules"], "ik": {"restarts": 5}}
+        (sub / "search.yaml").write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+        out = sub / "all.jsonl"
+        r = run_cli("search", sub / "search.yaml", "--json", "--workers", "1", "-o", out)
+        (line,) = _lines(out)
+        if rejected:
+            assert r.exit_code == 3, r
+            assert line["status"] == "rejected" and line["why"] == "torque" and line["over_effort"] == 3
+            assert "1 arms rejected before IK (the torque bound" in r.stderr and "IK: 0 of 0 target solves" in r.stderr
+        else:
+            assert r.exit_code == 0, r
+            assert line["status"] == "scored" and line["reach"] == 1.0 and line["why"] is None
+            assert line["torque"] == pytest.approx((kg + 1.1) * 9.81 / 300.0, rel=1e-9)  # the slide's load, by hand
