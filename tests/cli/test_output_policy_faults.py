@@ -120,9 +120,9 @@ KINDS = {
     "search-targets": lambda ws, f: ["search", _search_file(ws, f.name)],
     "search-catalog": lambda ws, f: ["search", _search_with_catalog(ws, f)],
 }
-#: The kinds whose refusal says what the file is (the others are refused by their reader's own check of a regular file:
-#: "not a file", or for a search's catalog and targets, "not found").
-NAMED_FIFO = {"yaml-config", "hrdf", "hrdf-include", "urdf", "track-path", "search-file"}
+#: The kinds whose refusal says what the file is (the others, a search's catalog and targets, are refused by the
+#: search file's own check of a regular file: "not found").
+NAMED_FIFO = {"yaml-config", "hrdf", "hrdf-include", "urdf", "urdf-config", "track-path", "search-file"}
 SUFFIX = {"yaml-config": ".yaml", "catalog": ".yaml", "hrdf": ".hrdf", "hrdf-include": ".hrdf", "urdf": ".urdf", "urdf-config": ".urdf",
           "track-path": ".csv", "search-file": ".yaml", "search-targets": ".csv", "search-catalog": ".yaml"}
 

@@ -11,7 +11,6 @@ import os
 from pathlib import Path
 from typing import Any
 
-from rmms_cli.errors import RmmsInputError
 from rmms_cli.formats.yaml_reader import load_yaml_document
 from rmms_cli.formats.yaml_schema import parse_assembly
 from rmms_cli.limits import check_arm_size
@@ -50,8 +49,6 @@ def load_assembly(path: str | os.PathLike, **urdf_options: Any) -> Assembly:
         check_arm_size(len(assembly.stages), len(assembly.joints), str(path))
         return assembly
     if str(path).lower().endswith(".urdf"):
-        if not os.path.isfile(path):
-            raise RmmsInputError("file not found" if not os.path.exists(path) else "not a file", source=str(path))
         from rmms_cli.formats.urdf import load_urdf_assembly
 
         assembly = load_urdf_assembly(path, **urdf_options)
