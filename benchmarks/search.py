@@ -26,6 +26,7 @@ Needs the ``distributed`` extra.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import statistics
@@ -39,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from rmms_cli.design.executors import TASK_SECONDS, DaskExecutor, InlineExecutor, ProcessExecutor
-from rmms_cli.design.search import Search
+from rmms_cli.design.search import SCORE_CHUNK, Search
 from rmms_cli.design.space import load_search
 
 REPO = Path(__file__).resolve().parent.parent
@@ -126,7 +127,10 @@ def projection(m: Measured) -> tuple[list[tuple[int, float, str]], dict[str, flo
       The scheduler hands out at most 1 / c tasks a second: e / c candidates a second;
     * ``k``: the coordinator's own seconds per candidate (inline wall minus its chunks' work): at most 1 / k.
 
-    rate(N) = min(N x r x eta, e / c, 1 / k); the limit named is the one that binds.
+    * ``p``: the chunks that can run at once: every evaluation chunk of an exhaustive search, but only
+      those of one generation in the evolutionary search (a generation waits for the one before it).
+
+    rate(N) = min(min(N, p) x r x eta, e / c, 1 / k); the limit named is the one that binds.
     """
     assert m.inline is not None
     candidates = m.dask[0][1].stats.evaluated
@@ -137,13 +141,20 @@ def projection(m: Measured) -> tuple[list[tuple[int, float, str]], dict[str, flo
     e = candidates * runs / m.dask_tasks
     c = m.task_cost
     k = max(1e-12, m.inline[0] - m.inline_work) / m.inline[1].stats.evaluated
+    st = m.inline[1].stats
+    if st.strategy == "evolutionary" and st.generations:
+        p = math.ceil(round(candidates / st.generations) / SCORE_CHUNK)  # evaluation chunks of a generation
+        cap = f"the generation ({p} chunks of {SCORE_CHUNK})"
+    else:
+        p = math.ceil(candidates / SCORE_CHUNK)
+        cap = f"the search ({p} evaluation chunks)"
     rows = []
     for n in PROJECTED:
-        bounds = {"workers": n * r * eta, "scheduler": e / c, "coordinator": 1 / k}
+        bounds = {"workers" if n <= p else cap: min(n, p) * r * eta, "scheduler": e / c, "coordinator": 1 / k}
         limit = min(bounds, key=lambda b: bounds[b])
         rows.append((n, bounds[limit], limit))
     info = {"r": r, "eta": eta, "e": e, "c": c, "k": k, "task_work": m.dask_work / m.dask_tasks,
-            "n_scheduler": (e / c) / (r * eta), "n_coordinator": (1 / k) / (r * eta)}
+            "n_scheduler": (e / c) / (r * eta), "n_coordinator": (1 / k) / (r * eta), "p": p}
     return rows, info
 
 
@@ -222,13 +233,18 @@ def report(m: Measured) -> None:
     for n, rate, limit in rows:
         print(f"| {n} | {rate:,.0f} | {limit} |")
     print(f"\nThe scheduler becomes the limit beyond about {info['n_scheduler']:,.0f} workers, "
-          f"the coordinator beyond about {info['n_coordinator']:,.0f}.")
+          f"the coordinator beyond about {info['n_coordinator']:,.0f}; at most {info['p']:,} chunks can run at once.")
 
 
 def machine() -> str:
     with open("/proc/loadavg", encoding="ascii") as f:
         load = " ".join(f.read().split()[:3])
     cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    except OSError:
+        pass
     return f"{platform.system()} {platform.machine()} ({cpu}), nproc {os.cpu_count()}, Python {platform.python_version()}, /proc/loadavg {load}"
 
 
