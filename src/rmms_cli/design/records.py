@@ -114,7 +114,7 @@ def code_of(problem: SearchProblem, sequence: Any) -> tuple[int, ...]:
         code.append(space.element(matches[0], s_idx[0]))
     code_t = tuple(code)
     if not space.is_valid(code_t):
-        raise ValueError("the sequence does not obey the rules of space (joints, max_modules, first, last)")
+        raise ValueError("the sequence does not obey the rules of space (joints, max_modules, first, last, the interfaces)")
     return code_t
 
 
@@ -152,6 +152,8 @@ def from_record(problem: SearchProblem, record: Any, index: int = -1) -> tuple[t
     dup = record["duplicates"]
     if isinstance(dup, bool) or not isinstance(dup, int) or dup < 0:
         raise ValueError("'duplicates' is not a count")
+    if record["why"] not in (None, "torque", "top-k"):
+        raise ValueError(f"'why' is {record['why']!r}, not null, 'torque' or 'top-k'")
     over = record["over_effort"]
     if isinstance(over, bool) or not isinstance(over, int) or over < 0:
         raise ValueError("'over_effort' is not a count")
