@@ -9,7 +9,6 @@ import numpy as np
 
 from rmms_cli.cli.common import (
     UserError,
-    check_picture_output,
     config_options,
     console,
     echo_json,
@@ -18,6 +17,9 @@ from rmms_cli.cli.common import (
     report_written,
     text_block,
     user_errors,
+)
+from rmms_cli.cli.outputs import (
+    check_picture_output,
     write_picture,
 )
 

@@ -9,7 +9,6 @@ import click
 import numpy as np
 
 from rmms_cli.cli.common import (
-    STDOUT_DASH_HELP,
     Arm,
     UserError,
     config_options,
@@ -22,10 +21,13 @@ from rmms_cli.cli.common import (
     matrix_table,
     new_table,
     print_table,
-    stdout_dash,
     styled,
     user_errors,
     warn,
+)
+from rmms_cli.cli.outputs import (
+    STDOUT_DASH_HELP,
+    stdout_dash,
 )
 
 if TYPE_CHECKING:

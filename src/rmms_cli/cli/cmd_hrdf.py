@@ -8,14 +8,16 @@ from pathlib import Path
 import click
 
 from rmms_cli.cli.common import (
-    STDOUT_DASH_HELP,
-    check_text_output,
     config_options,
     load_arm,
     report_written,
-    stdout_dash,
     user_errors,
     warn,
+)
+from rmms_cli.cli.outputs import (
+    STDOUT_DASH_HELP,
+    check_text_output,
+    stdout_dash,
     write_text_output,
 )
 

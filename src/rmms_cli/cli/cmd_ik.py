@@ -19,7 +19,6 @@ from rmms_cli.cli.common import (
     EXIT_NOT_CONVERGED,
     FAST_INSTALL_HINT,
     IK_FLAGS,
-    STDOUT_DASH_HELP,
     Arm,
     UserError,
     config_options,
@@ -35,9 +34,12 @@ from rmms_cli.cli.common import (
     parse_numbers,
     print_table,
     start_option,
-    stdout_dash,
     styled,
     user_errors,
+)
+from rmms_cli.cli.outputs import (
+    STDOUT_DASH_HELP,
+    stdout_dash,
 )
 from rmms_cli.errors import RmmsInputError
 

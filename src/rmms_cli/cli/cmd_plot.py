@@ -10,7 +10,6 @@ import click
 
 from rmms_cli.cli.common import (
     UserError,
-    check_picture_output,
     config_options,
     joint_values_option,
     limit_violations,
@@ -19,6 +18,9 @@ from rmms_cli.cli.common import (
     report_written,
     user_errors,
     warn,
+)
+from rmms_cli.cli.outputs import (
+    check_picture_output,
     write_picture,
 )
 

@@ -247,7 +247,7 @@ def _top_paths(problem: SearchProblem, count: int, directory: str) -> list[str]:
 def _check_outputs(problem: SearchProblem, output: str | None, write_top: tuple[int, str] | None) -> None:
     """Every output name before any work (rmms_cli.process.files): -o and each --write-top file are not the search
     file, its catalog or targets, nor each other, nor written through a symbolic link."""
-    from rmms_cli.cli.common import check_output
+    from rmms_cli.cli.outputs import check_output
 
     check_output(output)
     if write_top is not None:

@@ -9,7 +9,6 @@ import numpy as np
 
 from rmms_cli.cli.common import (
     EXIT_NOT_CONVERGED,
-    STDOUT_DASH_HELP,
     Arm,
     UserError,
     config_options,
@@ -23,10 +22,13 @@ from rmms_cli.cli.common import (
     new_table,
     parse_numbers,
     print_table,
-    stdout_dash,
     styled,
     user_errors,
     warn,
+)
+from rmms_cli.cli.outputs import (
+    STDOUT_DASH_HELP,
+    stdout_dash,
 )
 
 #: The arguments of Arm.torque and the options that set them (errors name the option).

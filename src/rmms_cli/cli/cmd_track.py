@@ -30,20 +30,22 @@ import numpy as np
 from rmms_cli.cli.common import (
     EXIT_NOT_CONVERGED,
     PLOT_INSTALL_HINT,
-    STDOUT_DASH_HELP,
     Arm,
     UserError,
-    check_output,
-    check_picture_output,
     config_options,
     load_arm,
     note,
     parse_numbers,
     report_written,
     start_option,
-    stdout_dash,
     stdout_is_broken,
     user_errors,
+)
+from rmms_cli.cli.outputs import (
+    STDOUT_DASH_HELP,
+    check_output,
+    check_picture_output,
+    stdout_dash,
     write_picture,
 )
 from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError

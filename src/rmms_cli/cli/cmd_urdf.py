@@ -5,13 +5,15 @@ from __future__ import annotations
 import click
 
 from rmms_cli.cli.common import (
-    STDOUT_DASH_HELP,
-    check_text_output,
     config_options,
     load_arm,
     report_written,
-    stdout_dash,
     user_errors,
+)
+from rmms_cli.cli.outputs import (
+    STDOUT_DASH_HELP,
+    check_text_output,
+    stdout_dash,
     write_text_output,
 )
 
