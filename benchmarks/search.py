@@ -79,13 +79,19 @@ def noop(problem: Any, items: Any) -> None:
     return None
 
 
-def task_cost(address: str, n_tasks: int, out: int) -> float:
-    """Seconds per task of no-op tasks through DaskExecutor (one chunk a task), ``out`` at once; the best of 3."""
+def task_cost(make: Callable[[], Any], n_tasks: int, out: int) -> float:
+    """Seconds per task of no-op tasks through the executor ``make()`` (one chunk a task), ``out`` at once; the best of 3.
+
+    With ``out`` = 1 this is the round trip of one task (what a generation of the evolutionary search waits
+    for); with several out, the cost per task when tasks flow.
+    """
     best = float("inf")
     for _ in range(3):
-        ex = DaskExecutor(address, task_seconds=0.0)
+        ex = make()
         ex.start(None)
         try:
+            ex.submit(noop, [-1])  # the pool's processes start here, not in the timing
+            ex.next_done()
             t0 = time.perf_counter()
             sent = done = 0
             while done < n_tasks:
@@ -112,6 +118,8 @@ class Measured:
     dask_tasks: int = 0
     dask_chunks: int = 0
     task_cost: float = 0.0
+    round_trip: float = 0.0  # one no-op task at a time, Dask
+    pool_round_trip: float = 0.0  # the same, local processes
 
     def median(self, runs: list[tuple[float, Search]]) -> float:
         return statistics.median(t for t, _ in runs)
@@ -198,8 +206,12 @@ def measure(path: Path, args: argparse.Namespace, distributed: Any) -> Measured:
             m.dask_tasks += ex.tasks_sent
             m.dask_chunks += ex.chunks_sent
             say(f"  round {rnd + 1}: processes {m.proc[-1][0]:.1f} s, Dask {t:.1f} s ({ex.tasks_sent} tasks for {ex.chunks_sent} chunks)")
-        m.task_cost = task_cost(cluster.scheduler_address, args.noop_tasks, 4 * args.workers)
-        say(f"  Dask cost per no-op task: {m.task_cost * 1e3:.2f} ms")
+        dask = lambda a=cluster.scheduler_address: DaskExecutor(a, task_seconds=0.0)  # noqa: E731
+        m.task_cost = task_cost(dask, args.noop_tasks, 4 * args.workers)
+        m.round_trip = task_cost(dask, args.noop_tasks // 10, 1)
+    m.pool_round_trip = task_cost(lambda: ProcessExecutor(args.workers), args.noop_tasks // 10, 1)
+    say(f"  Dask cost per no-op task: {m.task_cost * 1e3:.2f} ms; round trip of one task: Dask {m.round_trip * 1e3:.2f} ms, "
+        f"local processes {m.pool_round_trip * 1e3:.2f} ms")
     ref = [a.code for a in m.inline[1].ranking()]
     for kind, runs in (("processes", m.proc), ("Dask", m.dask)):
         for _, s in runs:
@@ -223,7 +235,8 @@ def report(m: Measured) -> None:
         print(f"| {kind} | {m.workers} | {t:.1f}: {', '.join(f'{x:.1f}' for x, _ in runs)} | {cand / t:.1f} | {cand / t / m.workers:.1f} |")
     print(f"\nDask behind local processes at {m.workers} workers: {1 - tp / td:+.0%} (processes median / Dask median = {tp / td:.2f}; "
           f"target: at most 20 % behind). Dask tasks: {m.dask_tasks} for {m.dask_chunks} chunks over {len(m.dask)} runs, "
-          f"aimed at {TASK_SECONDS * 1e3:.0f} ms of work.")
+          f"aimed at {TASK_SECONDS * 1e3:.0f} ms of work. Round trip of one no-op task: Dask {m.round_trip * 1e3:.2f} ms, "
+          f"local processes {m.pool_round_trip * 1e3:.2f} ms.")
     rows, info = projection(m)
     print(f"\nProjection (Dask): task work {info['task_work'] * 1e3:.0f} ms a task on average, {info['e']:.1f} assemblies a task, "
           f"{info['r']:.1f} assemblies per worker-second, efficiency here {info['eta']:.0%}; "
