@@ -181,3 +181,11 @@ def test_every_dotted_name_in_the_docs_and_docstrings_exists_where_it_says() -> 
         if home and home.startswith("rmms_cli") and home != module_name and not home.startswith(f"{module_name}."):
             wrong.append(f"{where}: {dotted} is defined in {home}, not under {module_name}")
     assert not wrong, "\n".join(wrong)
+
+
+def test_ci_runs_ruff_and_mypy_and_the_slow_sweeps() -> None:
+    """Issue 19: lint and types pass in .ci/run (a step of their own, whose failure fails CI), as do the slow tests."""
+    ci = (REPO / ".ci" / "run").read_text(encoding="utf-8")
+    assert re.search(r"^\s*set -euo pipefail", ci, re.MULTILINE), ".ci/run does not stop at the first failing step"
+    for step in ("ruff check .", "mypy", "pytest -m slow"):
+        assert re.search(rf"^{re.escape(step)}\s*$", ci, re.MULTILINE), f".ci/run has no line '{step}' of its own"
