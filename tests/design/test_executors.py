@@ -40,7 +40,7 @@ def test_task_groups_cut_the_queue_in_order_into_tasks_of_about_target(es, targe
     if not keep_all:  # what stays queued holds no None and less than a full task
         rest = es[total:]
         assert None not in rest
-        assert len(rest) < most and sum(rest) < target  # type: ignore[arg-type]
+        assert len(rest) < most and sum(float(e) for e in rest if e is not None) < target
 
 
 def test_task_groups_target_zero_or_nothing_measured():
