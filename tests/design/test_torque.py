@@ -96,9 +96,20 @@ def test_torque_bound_is_never_above_the_torque_at_a_configuration_that_meets_th
     targets = tool.copy()
     shift = rng.normal(size=(20, 3))
     targets[:, :3, 3] += slack * rng.uniform(0, 1, (20, 1)) * shift / np.linalg.norm(shift, axis=1, keepdims=True)
-    tau = np.abs(gravity_load(chain, arm_physics(asm, payload), q))
+    physics = arm_physics(asm, payload)
+    tau = np.abs(gravity_load(chain, physics, q))
     for j, bound in torque_bound(asm, chain, payload, targets, [0, 1, 2], slack):
         assert np.all(bound <= tau[:, j] * (1 + 1e-9) + 1e-9), (j, bound, tau[:, j])
+    # the whole pose (the last joint's bound too), each target also turned by up to rot_slack about each world axis
+    rot_slack = slack / 2.0
+    turn = np.array([se3.rpy_to_matrix(*rng.uniform(-rot_slack / 2, rot_slack / 2, 3)) for _ in range(20)])
+    targets[:, :3, :3] = turn @ targets[:, :3, :3]
+    bounds = torque_bound(asm, chain, payload, targets, [0, 1, 2, 3, 4, 5], slack, physics, rot_slack)
+    assert bounds and bounds[0][0] == chain.n_joints - 1
+    for j, bound in bounds:
+        assert np.all(bound <= tau[:, j] * (1 + 1e-9) + 1e-9), (j, bound, tau[:, j])
+    if slack == 0.0:  # exact at the target's own orientation
+        np.testing.assert_allclose(bounds[0][1], tau[:, -1], rtol=1e-9, atol=1e-9)
 
 
 def test_torque_bound_is_tight_for_a_horizontal_first_axis_holding_a_payload():

@@ -316,8 +316,12 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
     mask = reachable_mask(chain, problem.targets, rows, slack=2.0 * pos_tol)
     result = ArmResult(index=index, code=tuple(code), status=SCORED, excluded=int(n_targets - np.sum(mask)), dh_seconds=t1 - t0)
     physics = None
+    if problem.torque or "torque" in problem.objective:
+        from rmms_cli.design.torque import arm_physics
+
+        physics = arm_physics(assembly, problem.payload)
     if problem.torque:
-        held = _torque_mask(assembly, chain, problem, rows, 2.0 * pos_tol)
+        held = _torque_mask(assembly, chain, problem, rows, 2.0 * pos_tol, physics, rot_tol)
         result.torque_excluded = result.over_effort = int(np.sum(mask & ~held))
         if result.torque_excluded and not np.any(mask & held):  # it can hold no target it reaches: it could never pass
             result.status, result.reason = REJECTED, "torque"
@@ -325,10 +329,6 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
             result.torque_seconds = time.perf_counter() - t1
             return result
         mask &= held
-    if problem.torque or "torque" in problem.objective:
-        from rmms_cli.design.torque import arm_physics
-
-        physics = arm_physics(assembly, problem.payload)
     result.torque_seconds = time.perf_counter() - t1
     candidates = np.flatnonzero(mask)
     kth = top.kth() if top is not None else None
@@ -391,13 +391,14 @@ def _known(structure: dict[str, float | None], upper: dict[str, float]) -> dict[
     return {**{k: v for k, v in structure.items() if v is not None}, **upper}
 
 
-def _torque_mask(assembly: Any, chain: ModularChain, problem: SearchProblem, rows: Sequence[int], slack: float) -> np.ndarray:
+def _torque_mask(assembly: Any, chain: ModularChain, problem: SearchProblem, rows: Sequence[int], slack: float, physics: Any,
+                 rot_slack: float) -> np.ndarray:
     """Which targets the torque bound does not exclude (:func:`rmms_cli.design.torque.torque_bound`): (T,) bool."""
     from rmms_cli.design.torque import LOAD_TOL, torque_bound
 
     held = np.ones(problem.targets.shape[0], dtype=bool)
     joints = assembly.joints
-    for j, tau in torque_bound(assembly, chain, problem.payload, problem.targets, rows, slack):
+    for j, tau in torque_bound(assembly, chain, problem.payload, problem.targets, rows, slack, physics, rot_slack):
         effort = joints[j].effort
         if effort is not None:
             held &= tau <= float(effort) * (1.0 + LOAD_TOL)

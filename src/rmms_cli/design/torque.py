@@ -185,6 +185,8 @@ def torque_bound(
     targets: FloatArray,
     rows: Sequence[int],
     slack: float,
+    physics: ArmPhysics | None = None,
+    rot_slack: float = 0.0,
 ) -> list[tuple[int, FloatArray]]:
     """Lower bounds on the gravity torque of some joints when the tool point is at each target.
 
@@ -202,6 +204,11 @@ def torque_bound(
         The task rows; the lever bound needs the horizontal position rows x and y (0 and 1).
     slack
         How far (m) the tool point may be from a target's position and still meet it.
+    physics
+        The candidate's :class:`ArmPhysics` (with the payload), for the bound of the last joint when the
+        task meets the whole orientation (rows 3, 4 and 5); None: no such bound.
+    rot_slack
+        How far (rad) the tool's orientation may be from a target's and still meet it.
 
     Returns
     -------
@@ -234,6 +241,13 @@ def torque_bound(
     hence ``s(c_k) ≥ max(−A_k, s(t) − B_k)``; the payload's CoM is ``|com|`` from t. Every term grows
     with s(t), so ``|τ_1| ≥ G sin φ_1 · max(0, m_p (λ − |com|) + Σ_k m_k max(−A_k, λ − B_k))``.
 
+    *The last joint, when the task meets the orientation* (rows 3, 4, 5): its moving frame is rigid
+    with the tool, ``F_N = T_tool C_N⁻¹``, so at a target its torque is known before any IK:
+    ``τ_N = −z_N · (R_N h_N) × g`` (revolute: the origin's terms cancel) or ``−M_N gᵀ z_N`` (prismatic),
+    with h_N the first moment of link N in that frame (the payload included). The tool may be turned by
+    an angle θ ≤ √3 ``rot_slack`` from the target; that changes z_N and R_N h_N by at most θ times their
+    lengths, so the bound is ``|τ_N| − 2 G θ |h_N|`` (``|τ_N| − G M_N θ`` for a slide).
+
     A later revolute joint gets no bound: the vertical joints before it turn its axis, and an arm
     stretched along that axis holds its tool point with no lever at all. Nothing here depends on q,
     the limits or the joints after i, so a target whose bound exceeds the joint's effort cannot be
@@ -242,6 +256,8 @@ def torque_bound(
     out: list[tuple[int, FloatArray]] = []
     n = chain.n_joints
     T = targets.shape[0]
+    if physics is not None and {3, 4, 5} <= set(rows):
+        out.append((n - 1, _last_joint_bound(chain, physics, targets, rot_slack)))
     W = chain.joint_frames_home()
     z = W[:, :3, 2]
     p = W[:, :3, 3]
@@ -259,6 +275,21 @@ def torque_bound(
         if not chain.prismatic[i] and sin_phi > VERTICAL_TOL:
             break  # the axes after a tilted revolute joint turn with it
     return out
+
+
+def _last_joint_bound(chain: ModularChain, physics: ArmPhysics, targets: FloatArray, rot_slack: float) -> FloatArray:
+    """The bound of the last joint at targets of known orientation (see :func:`torque_bound`): (T,) N·m or N."""
+    n = chain.n_joints
+    R = targets[:, :3, :3] @ np.linalg.inv(chain.segments[n])[:3, :3]  # F_N = T_tool C_N^-1
+    z = R[:, :, 2]
+    theta = math.sqrt(3.0) * rot_slack
+    g = np.array([0.0, 0.0, -G])
+    if chain.prismatic[n - 1]:
+        m = float(physics.mass[n - 1])
+        return np.maximum(np.abs(m * (z @ g)) - G * m * theta, 0.0)
+    h = physics.moment[n - 1]
+    tau = -np.einsum("tk,tk->t", z, np.cross(R @ h, g))
+    return np.maximum(np.abs(tau) - 2.0 * G * theta * float(np.linalg.norm(h)), 0.0)
 
 
 def _lever_bound(assembly: Assembly, p: FloatArray, z: FloatArray, sin_phi: float, lengths: FloatArray, masses: FloatArray,
