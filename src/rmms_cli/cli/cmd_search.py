@@ -44,6 +44,12 @@ def _check_range(option: str, value: int | None, lo: int, hi: int) -> None:
         raise RmmsInputError(f"expected an integer from {lo:,} to {hi:,}, got {value}", source=option)
 
 
+class _Stopped(UserError):
+    """A run that stopped before its end for a reason other than a signal (a lost Dask cluster): one line, exit 130."""
+
+    exit_code = EXIT_INTERRUPTED
+
+
 class CandidateLine(DoneLine):
     """One kept line of a search's output file: its arm (the key), result and duplicates."""
 
@@ -150,7 +156,7 @@ def _executor(workers: int | None, scheduler: str | None, timeout: float = 30.0)
     from rmms_cli.design.executors import DaskExecutor, InlineExecutor, ProcessExecutor, default_workers
 
     if scheduler is not None:
-        return DaskExecutor(scheduler, timeout=timeout)
+        return DaskExecutor(scheduler, timeout=timeout, quiet=True)
     n = default_workers() if workers is None else workers
     return InlineExecutor() if n == 1 else ProcessExecutor(n)
 
@@ -316,8 +322,8 @@ def search(
     """Choose the arm for a task: rank module sequences of a catalog by how they meet the targets of SEARCH_FILE.
 
     Exit status: 0 an arm reaches every target, 3 none does (the ranking still
-    shows the best), 2 invalid input, 130 interrupted (the output file keeps every
-    finished candidate; continue with --resume).
+    shows the best), 2 invalid input, 130 interrupted or the Dask cluster lost (the
+    output file keeps every finished candidate; continue with --resume).
     """
     from rmms_cli.design.search import Search
     from rmms_cli.design.space import load_search
@@ -347,7 +353,7 @@ def search(
         progress=progress,
     )
     progress.search = run
-    interrupted = _run_search(run, executor, progress, layout, search_file, output, resume, to_stdout)
+    interrupted = _run_search_on(run, executor, progress, layout, search_file, output, resume, to_stdout)
     _report(run, problem, top, as_json, output, write_top, interrupted, to_stdout)
     if interrupted is not None:
         click.get_current_context().exit(EXIT_INTERRUPTED)
@@ -382,6 +388,18 @@ def _check_search_options(search_file: str, top: int, as_json: bool, output: str
         raise RmmsInputError("is a directory, expected an output file name", source=output)
     if output not in (None, "-") and os.path.exists(output) and os.path.exists(search_file) and os.path.samefile(output, search_file):
         raise UserError(f"{output}: the output file is the search file")
+
+
+def _run_search_on(run: Search, executor: InlineExecutor | ProcessExecutor | DaskExecutor, progress: _Progress,
+                   layout: CandidateLayout, search_file: str, output: str | None, resume: bool, to_stdout: bool) -> int | None:
+    """:func:`_run_search`; a Dask cluster lost mid-run is a stop like an interrupt (exit 130), told in one line."""
+    from rmms_cli.design.executors import ClusterLost
+
+    try:
+        return _run_search(run, executor, progress, layout, search_file, output, resume, to_stdout)
+    except ClusterLost as exc:
+        kept = f"every finished candidate is kept in {output}: continue with --resume" if output else "nothing was kept (no -o FILE)"
+        raise _Stopped(f"--scheduler: {exc}; {kept}") from None
 
 
 def _run_search(run: Search, executor: InlineExecutor | ProcessExecutor | DaskExecutor, progress: _Progress, layout: CandidateLayout, search_file: str,

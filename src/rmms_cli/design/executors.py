@@ -16,7 +16,10 @@ result.
   scattered to every worker once. Several chunks go into one Dask task, so that a
   task holds about :data:`TASK_SECONDS` of work (:func:`task_groups`, from the work
   per candidate measured on the tasks done so far). Dask reschedules the task of a
-  worker that is lost; the coordinator counts each chunk once. Needs the
+  worker that is lost; the coordinator counts each chunk once. A scheduler address
+  whose scheme cannot work here (no backend, ``tls://`` without certificates) is an
+  :class:`~rmms_cli.errors.RmmsInputError` before any work; a scheduler (or every
+  worker holding the problem) lost mid-run raises :class:`ClusterLost`. Needs the
   ``distributed`` extra, imported only here and only when used.
 """
 
@@ -24,13 +27,14 @@ from __future__ import annotations
 
 import collections
 import itertools
+import logging
 import os
 import signal
 import time
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
-from rmms_cli.errors import RmmsInputError
+from rmms_cli.errors import RmmsInputError, exception_line, quote
 
 if TYPE_CHECKING:
     import concurrent.futures
@@ -238,6 +242,109 @@ def run_group(problem: Any, calls: Sequence[tuple[Callable, tuple]]) -> tuple[li
     return out, time.perf_counter() - t0
 
 
+class ClusterLost(RuntimeError):
+    """The Dask cluster went away mid-run: the scheduler, or every worker that held the problem.
+
+    The chunks handed back before it are whole (the output file keeps them); the rest is lost with the
+    cluster's state, so the run cannot go on, only start again (``--resume``).
+    """
+
+
+#: Most times :class:`DaskExecutor` scatters the problem again after the workers holding it were all lost.
+MAX_RESCATTERS = 3
+#: Seconds :meth:`DaskExecutor.close` waits for a client whose scheduler may be gone.
+CLOSE_SECONDS = 5.0
+#: Address schemes that need the TLS certificates of the Dask configuration.
+_TLS_SCHEMES = ("tls", "wss")
+
+
+def check_scheduler_address(address: str) -> tuple[str, Any]:
+    """Refuse a scheduler address that cannot work here, before any connection is tried.
+
+    Parameters
+    ----------
+    address
+        ``scheme://host:port`` (no scheme: Dask's default, ``tcp``).
+
+    Returns
+    -------
+    scheme : str
+        The address's scheme.
+    security : distributed.Security or None
+        The TLS settings of the Dask configuration for ``tls://`` and ``wss://`` (certificates present);
+        None for the other schemes.
+
+    Raises
+    ------
+    RmmsInputError
+        (source ``--scheduler``) a malformed address, a scheme Dask does not know, a scheme whose
+        backend is not installed (``ucx://`` without UCX), or ``tls://`` / ``wss://`` without the
+        certificates (``distributed.comm.tls.*`` in the Dask configuration).
+    """
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import get_backend
+
+    shown = quote(address)
+    try:
+        scheme, location = parse_address(address)
+        backend = get_backend(scheme)
+    except (ValueError, TypeError) as exc:
+        raise RmmsInputError(f"not a Dask scheduler address: {shown} ({exception_line(exc)})", source="--scheduler") from None
+    if not location:
+        raise RmmsInputError(f"not a Dask scheduler address: {shown} (expected scheme://host:port, e.g. tcp://10.0.0.5:8786)",
+                             source="--scheduler")
+    try:
+        backend.get_connector()
+    except Exception as exc:  # noqa: BLE001 - e.g. the UCX connector is abstract without its package
+        raise RmmsInputError(f"the {scheme}:// scheme of {shown} needs a Dask comm backend that is not installed here "
+                             f"({exception_line(exc)}); use tcp://", source="--scheduler") from None
+    if scheme not in _TLS_SCHEMES:
+        return scheme, None
+    from distributed.security import Security
+
+    try:
+        security = Security()
+        context = security.get_connection_args("client").get("ssl_context")
+    except Exception as exc:  # noqa: BLE001 - unreadable certificate files, a bad cipher list
+        raise RmmsInputError(f"the TLS settings of the Dask configuration do not load ({exception_line(exc)})",
+                             source="--scheduler") from None
+    if context is None:
+        raise RmmsInputError(
+            f"{scheme}:// needs TLS certificates, and the Dask configuration has none: set distributed.comm.tls.ca-file, "
+            "distributed.comm.tls.client.cert and distributed.comm.tls.client.key (or DASK_DISTRIBUTED__COMM__TLS__CA_FILE ...)",
+            source="--scheduler",
+        )
+    return scheme, security
+
+
+def _quiet_logs() -> None:
+    """Only critical messages from the loggers of distributed (its configuration gives several their own level)."""
+    for name in ["distributed", *logging.root.manager.loggerDict]:
+        if name == "distributed" or name.startswith("distributed."):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _disarm(client: Any) -> None:
+    """Mark a client that failed or whose scheduler is gone as closed, so that its ``__del__`` does not wait for it
+    again (and print "Exception ignored in Client.__del__"), and stop its event loop thread."""
+    try:
+        client.status = "closed"
+        client._loop_runner.stop()
+    except Exception:  # noqa: BLE001 - a client that failed early has no loop runner
+        pass
+
+
+def _failed_client(exc: BaseException, cls: type) -> Any:
+    """The half-made ``cls`` instance whose ``__init__`` raised ``exc`` (from the traceback's frames), or None."""
+    tb = exc.__traceback__
+    while tb is not None:
+        obj = tb.tb_frame.f_locals.get("self")
+        if isinstance(obj, cls):
+            return obj
+        tb = tb.tb_next
+    return None
+
+
 class DaskExecutor:
     """Chunks as futures on a Dask distributed cluster, several chunks to a task.
 
@@ -262,7 +369,7 @@ class DaskExecutor:
     name = "dask"
 
     def __init__(self, address: str | None = None, client: Any = None, timeout: float = 30.0,
-                 task_seconds: float = TASK_SECONDS) -> None:
+                 task_seconds: float = TASK_SECONDS, quiet: bool = False) -> None:
         try:
             import distributed
         except ImportError:
@@ -272,20 +379,30 @@ class DaskExecutor:
             ) from None
         self._distributed = distributed
         self._own = client is None
+        self.address = address
+        if quiet:  # the command line: a lost cluster is one line of ours, not distributed's log
+            _quiet_logs()
         if client is None:
-            try:
-                client = distributed.Client(address, timeout=timeout, set_as_default=False)
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise RmmsInputError(f"cannot connect to the Dask scheduler at {address}: {exc}", source="--scheduler") from None
+            client = self._connect(address, timeout)
         self.client = client
-        info = client.scheduler_info()
+        self.address = self.address or getattr(getattr(client, "scheduler", None), "address", None)
+        try:
+            info = client.scheduler_info()
+        except Exception as exc:  # noqa: BLE001 - the scheduler went away right after the connection
+            if self._own:
+                _disarm(client)
+            raise RmmsInputError(f"the Dask scheduler at {self.address} went away ({exception_line(exc)})", source="--scheduler") from None
         self.workers = max(1, sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values()))
         self.task_seconds = float(task_seconds)
+        self._lost: str | None = None  # why the cluster was lost, once it is
         self._problem = None
         self._ac = distributed.as_completed(loop=client.loop)
         self._handles = itertools.count()
         self._queue: list[tuple[int, Callable, tuple, int]] = []  # (handle, fn, args, candidates), not sent yet
         self._tasks: dict[Any, list[tuple[int, Callable, int]]] = {}  # future -> its chunks (handle, fn, candidates)
+        self._calls: dict[Any, list[tuple[Callable, tuple]]] = {}  # future -> its calls (fn, args), to send it again
+        self._value: Any = None  # the problem itself, to scatter it again
+        self.rescatters = 0  # times the problem was scattered again (the last workers holding it lost)
         self._ready: collections.deque = collections.deque()  # (handle, result) of chunks done, not handed back yet
         #: Seconds of work per candidate, by chunk function (a running estimate over the tasks done).
         self.per_candidate: dict[str, float] = {}
@@ -294,8 +411,54 @@ class DaskExecutor:
         self.chunks_sent = 0
         self.work_seconds = 0.0
 
+    def _connect(self, address: str | None, timeout: float) -> Any:
+        """A client of the scheduler at ``address`` (checked first: :func:`check_scheduler_address`)."""
+        if address is None:
+            raise RmmsInputError("expected a scheduler address (tcp://host:8786) or a client", source="--scheduler")
+        _, security = check_scheduler_address(address)
+        Client = self._distributed.Client
+        try:
+            return Client(address, timeout=timeout, set_as_default=False, security=security)
+        except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, a backend's own errors: all mean "not connected"
+            half = _failed_client(exc, Client)
+            if half is not None:
+                _disarm(half)
+            raise RmmsInputError(f"cannot connect to the Dask scheduler at {quote(address)}: {exception_line(exc)}",
+                                 source="--scheduler") from None
+
+    def _cluster_lost(self, exc: BaseException) -> ClusterLost:
+        """The :class:`ClusterLost` to raise for ``exc`` (the executor is unusable from now on)."""
+        if self.client.status != "running":
+            reason = "the connection to the scheduler is lost"
+        else:
+            reason = getattr(exc, "reason", None) or exception_line(exc)
+        self._lost = str(reason)
+        return ClusterLost(f"the Dask cluster at {self.address} was lost mid-run ({reason})")
+
     def start(self, problem: Any) -> None:
-        self._problem = self.client.scatter(problem, broadcast=True, hash=False)
+        self._value = problem
+        try:
+            self._problem = self.client.scatter(problem, broadcast=True, hash=False)
+        except (OSError, TimeoutError, self._distributed.CancelledError) as exc:
+            raise self._cluster_lost(exc) from None
+
+    def _again(self, exc: BaseException) -> None:
+        """The scheduler dropped a task (``exc``) while it is still connected: the workers that held the scattered
+        problem are all gone (one worker killed and restarted). Scatter the problem again and send every task
+        still out again, with its calls; the old futures are forgotten, so each chunk still counts once.
+        Raises :class:`ClusterLost` when the scheduler is gone too, or after :data:`MAX_RESCATTERS` times."""
+        if self.client.status != "running" or self.rescatters >= MAX_RESCATTERS:
+            raise self._cluster_lost(exc) from None
+        self.rescatters += 1
+        self.start(self._value)
+        for old in list(self._calls):
+            calls, chunks = self._calls.pop(old), self._tasks.pop(old)
+            try:
+                fut = self.client.submit(run_group, self._problem, calls, pure=False)
+            except (OSError, TimeoutError, self._distributed.CancelledError) as exc2:
+                raise self._cluster_lost(exc2) from None
+            self._tasks[fut], self._calls[fut] = chunks, calls
+            self._ac.add(fut)
 
     def submit(self, fn: Callable, *args: Any) -> int:
         """Queue ``fn(problem, *args)``; a task is sent as soon as the queue holds :attr:`task_seconds` of work."""
@@ -326,8 +489,12 @@ class DaskExecutor:
         i = 0
         for size in sizes:
             group, i = self._queue[i : i + size], i + size
-            fut = self.client.submit(run_group, self._problem, [(fn, args) for _, fn, args, _ in group], pure=False)
-            self._tasks[fut] = [(h, fn, n) for h, fn, _, n in group]
+            calls = [(fn, args) for _, fn, args, _ in group]
+            try:
+                fut = self.client.submit(run_group, self._problem, calls, pure=False)
+            except (OSError, TimeoutError, self._distributed.CancelledError) as exc:
+                raise self._cluster_lost(exc) from None
+            self._tasks[fut], self._calls[fut] = [(h, fn, n) for h, fn, _, n in group], calls
             self._ac.add(fut)
             self.tasks_sent += 1
             self.chunks_sent += len(group)
@@ -343,17 +510,27 @@ class DaskExecutor:
         """
         if self._ready:
             return self._ready.popleft()
+        if self._lost is not None:
+            raise ClusterLost(f"the Dask cluster at {self.address} was lost mid-run ({self._lost})")
         if len(self._tasks) < 2 * self.workers:
             self._send(keep_all=True)
         while True:
             fut = next(self._ac)
-            chunks = self._tasks.pop(fut, None)
-            if chunks is None:  # a task already counted (every chunk counts once)
+            if fut not in self._tasks:  # a task already counted, or sent again (every chunk counts once)
                 continue
             try:
                 results, seconds = fut.result()
             except self._distributed.KilledWorker as exc:
                 raise RmmsInputError(f"the Dask cluster lost the workers running a chunk too often ({exc})", source="--scheduler") from None
+            except self._distributed.CancelledError as exc:
+                # Only close() cancels tasks: a cancelled task is one the scheduler dropped (the connection to it
+                # lost, or the scattered problem gone with the last worker holding it).
+                self._again(exc)
+                continue
+            except (OSError, TimeoutError) as exc:
+                raise self._cluster_lost(exc) from None
+            chunks = self._tasks.pop(fut)
+            del self._calls[fut]
             self._measured(chunks, float(seconds))
             self._ready.extend((h, r) for (h, _, _), r in zip(chunks, results))
             return self._ready.popleft()
@@ -369,16 +546,25 @@ class DaskExecutor:
         self.per_candidate[name] = per if old is None else (1 - NEWEST_WEIGHT) * old + NEWEST_WEIGHT * per
 
     def close(self, cancel: bool = False) -> None:
-        if cancel and self._tasks:
+        """Drop what is left (``cancel``: cancel the tasks still out) and close the client, if this executor opened it.
+
+        Waits at most :data:`CLOSE_SECONDS` for a scheduler that may be gone; a client that does not close in
+        time is marked closed, so that nothing waits for it again when it is collected.
+        """
+        lost = self._lost is not None or self.client.status != "running"
+        if cancel and self._tasks and not lost:
             try:
                 self.client.cancel(list(self._tasks), force=True)
             except Exception:  # noqa: BLE001 - the cluster may be gone already
                 pass
         self._tasks.clear()
+        self._calls.clear()
         self._queue.clear()
         self._ready.clear()
         if self._own:
             try:
-                self.client.close()
+                self.client.close(timeout=CLOSE_SECONDS)
             except Exception:  # noqa: BLE001 - closing a client of a cluster that may be gone
                 pass
+            finally:
+                _disarm(self.client)
