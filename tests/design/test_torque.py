@@ -196,3 +196,22 @@ def test_an_arm_of_x5_1_is_not_folded_with_the_same_arm_of_x5_9(tmp_path):
         S = problem.space.n_sigmas
         codes = [(names.index(a) * S, names.index("X5LightRight") * S, names.index(b) * S) for a, b in (("X5-1", "X5-1"), ("X5-9", "X5-9"))]
         assert len({_digest(problem, c)[0] for c in codes}) == distinct
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_code_physics_equals_arm_physics_of_the_assembly(seed, tmp_path_factory):
+    import random
+
+    from rmms_cli.design.space import load_search
+    from rmms_cli.design.torque import code_physics
+    from tests.design.tiny import write_search
+
+    problem = load_search(write_search(tmp_path_factory.mktemp("phys"), np.eye(4)[None], tool="Trans(0.01, 0.02, 0.05)"))
+    code = problem.space.sample(random.Random(seed))
+    payload = random_payload(np.random.default_rng(seed))
+    a = arm_physics(problem.space.assembly(code, problem.base, problem.tool), payload)
+    b = code_physics(problem.space, code, problem.tool, payload)
+    np.testing.assert_allclose(b.mass, a.mass, rtol=1e-12)
+    np.testing.assert_allclose(b.moment, a.moment, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(b.effort, a.effort)

@@ -83,9 +83,9 @@ def _digest(problem: SearchProblem, code: Sequence[int]) -> tuple[bytes | None, 
     digest, err, offsets = hit
     if digest is None or offsets is None or not _physics_matter(problem):
         return digest, err, generated
-    from rmms_cli.design.torque import arm_physics
+    from rmms_cli.design.torque import code_physics
 
-    physics = arm_physics(assembly, problem.payload)  # the same geometry may weigh otherwise
+    physics = code_physics(problem.space, code, problem.tool, problem.payload)  # the same geometry may weigh otherwise
     total = assembly.mass()
     weighed = key[1] + b"".join(np.ascontiguousarray(a).tobytes() for a in (physics.mass, physics.moment, physics.effort))
     weighed += repr(total).encode()
@@ -317,9 +317,9 @@ def score_arm(problem: SearchProblem, index: int, code: Sequence[int], top: TopK
     result = ArmResult(index=index, code=tuple(code), status=SCORED, excluded=int(n_targets - np.sum(mask)), dh_seconds=t1 - t0)
     physics = None
     if problem.torque or "torque" in problem.objective:
-        from rmms_cli.design.torque import arm_physics
+        from rmms_cli.design.torque import code_physics
 
-        physics = arm_physics(assembly, problem.payload)
+        physics = code_physics(problem.space, code, problem.tool, problem.payload)
     if problem.torque:
         held = _torque_mask(assembly, chain, problem, rows, 2.0 * pos_tol, physics, rot_tol)
         result.torque_excluded = result.over_effort = int(np.sum(mask & ~held))

@@ -24,10 +24,14 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rmms_cli.modular.assembly import Assembly, JointModule, ModularChain
+
+if TYPE_CHECKING:
+    from rmms_cli.design.space import SearchSpace
 from rmms_cli.typing import BoolArray, FloatArray
 
 #: |g| (m/s²) of the default gravity (0, 0, −9.81), the gravity of the search.
@@ -106,6 +110,64 @@ def arm_physics(assembly: Assembly, payload: tuple[float, tuple[float, float, fl
         moment[n - 1] += m_p * (tool[:3, :3] @ np.asarray(com_p) + tool[:3, 3])
     effort = np.array([np.inf if m.effort is None else float(m.effort) for m in assembly.joints], dtype=float)
     return ArmPhysics(mass=mass, moment=moment, effort=effort)
+
+
+def code_physics(space: SearchSpace, code: Sequence[int], tool: FloatArray,
+                 payload: tuple[float, tuple[float, float, float]] = (0.0, (0.0, 0.0, 0.0))) -> ArmPhysics:
+    """:func:`arm_physics` of a candidate given by its code (the search's hot path: one matrix product a stage).
+
+    Each element (module, twist) of the space gets, once, ``Rot(z, σ) · L`` (a link) and its CoM in the
+    frame before the twist, ``Rot(z, σ) · [c, 1]`` (kept in ``space._tables``); a stage is then one
+    matrix-vector and one matrix product. Equal to :func:`arm_physics` of ``space.assembly(code, base, tool)``
+    (tested).
+    """
+    table = space._tables.get("physics")
+    if table is None:
+        table = space._tables["physics"] = _element_table(space)
+    steps, masses, coms, is_joint, efforts = table
+    n = sum(is_joint[e] for e in code)
+    mass = np.zeros(n)
+    moment = np.zeros((n, 3))
+    link = -1
+    T = np.eye(4)
+    for e in code:
+        if link >= 0:
+            mass[link] += masses[e]
+            moment[link] += masses[e] * (T @ coms[e])[:3]
+        if is_joint[e]:
+            link += 1
+            T = steps[e]
+        else:
+            T = T @ steps[e]
+    m_p, com_p = payload
+    if m_p > 0.0:
+        at = T @ tool
+        mass[n - 1] += m_p
+        moment[n - 1] += m_p * (at[:3, :3] @ np.asarray(com_p) + at[:3, 3])
+    effort = np.array([efforts[e] for e in code if is_joint[e]], dtype=float)
+    return ArmPhysics(mass=mass, moment=moment, effort=effort)
+
+
+def _element_table(space: SearchSpace) -> tuple[list[FloatArray], list[float], list[FloatArray], list[bool], list[float]]:
+    """Per element of a code: the step (``Rot(z, σ) L`` for a link, ``Ju`` for a joint), the mass, the CoM in
+    the frame before the twist (homogeneous), whether it is a joint, its effort (``inf``: none)."""
+    steps, masses, coms, is_joint, efforts = [], [], [], [], []
+    for option in space.options:
+        m = option.module
+        for sigma in space.sigmas:
+            R = _twist(sigma)
+            c = np.zeros(3) if m.inertial is None else np.asarray(m.inertial.com, dtype=float)
+            coms.append(R @ np.append(c, 1.0))
+            masses.append(0.0 if m.mass is None else float(m.mass))
+            if isinstance(m, JointModule):
+                steps.append(np.asarray(m.Ju, dtype=float))
+                is_joint.append(True)
+                efforts.append(np.inf if m.effort is None else float(m.effort))
+            else:
+                steps.append(R @ m.L)
+                is_joint.append(False)
+                efforts.append(np.inf)
+    return steps, masses, coms, is_joint, efforts
 
 
 def gravity_load(chain: ModularChain, physics: ArmPhysics, q: FloatArray) -> FloatArray:
