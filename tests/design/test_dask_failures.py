@@ -82,6 +82,7 @@ def inline() -> list[tuple]:
 
 @contextlib.contextmanager
 def _cluster(n_workers: int = 2):
+    """A LocalCluster of worker processes on loopback (the scheduler in this process)."""
     cluster = distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                        dashboard_address=":0")
     try:
@@ -132,6 +133,19 @@ def test_an_address_that_cannot_work_is_one_line_and_exit_2_before_any_work(tmp_
     _clean(r.stderr)
     assert not out.exists()  # refused before the output was opened
     assert elapsed < 30, elapsed  # no reconnect wait (the search itself takes longer than the start-up)
+
+
+def test_a_scheduler_without_workers_is_one_line_and_exit_2_after_the_connect_timeout(tmp_path):
+    out = tmp_path / "out.jsonl"
+    with _cluster(n_workers=0) as cluster:
+        t0 = time.monotonic()
+        r = _run("--scheduler", cluster.scheduler_address, "--connect-timeout", "2", "-o", out)
+        elapsed = time.monotonic() - t0
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and "--scheduler" in r.stderr and "no workers" in r.stderr, r.stderr
+    _clean(r.stderr)
+    assert not out.exists()
+    assert elapsed < 30, elapsed  # not a wait for ever
 
 
 def test_scheduler_closed_mid_search_stops_cleanly_and_resume_finishes_it(tmp_path, inline):

@@ -392,6 +392,16 @@ class DaskExecutor:
             if self._own:
                 _disarm(client)
             raise RmmsInputError(f"the Dask scheduler at {self.address} went away ({exception_line(exc)})", source="--scheduler") from None
+        self._timeout = float(timeout)
+        if not info.get("workers"):  # a scheduler whose workers are still starting, or that has none
+            try:
+                client.wait_for_workers(1, timeout=timeout)
+                info = client.scheduler_info()
+            except Exception as exc:  # noqa: BLE001 - TimeoutError, or the scheduler went away meanwhile
+                if self._own:
+                    _disarm(client)
+                raise RmmsInputError(f"the Dask scheduler at {self.address} has no workers (none came within {timeout:g} s: "
+                                     f"{exception_line(exc)})", source="--scheduler") from None
         self.workers = max(1, sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values()))
         self.task_seconds = float(task_seconds)
         self._lost: str | None = None  # why the cluster was lost, once it is
@@ -450,6 +460,10 @@ class DaskExecutor:
         if self.client.status != "running" or self.rescatters >= MAX_RESCATTERS:
             raise self._cluster_lost(exc) from None
         self.rescatters += 1
+        try:
+            self.client.wait_for_workers(1, timeout=self._timeout)  # the lost worker's restart, if any
+        except Exception as exc2:  # noqa: BLE001 - TimeoutError: no worker came back
+            raise self._cluster_lost(exc2) from None
         self.start(self._value)
         for old in list(self._calls):
             calls, chunks = self._calls.pop(old), self._tasks.pop(old)
