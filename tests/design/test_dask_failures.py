@@ -19,6 +19,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -182,6 +183,32 @@ def test_scheduler_closed_mid_search_stops_cleanly_and_resume_finishes_it(tmp_pa
     assert out.read_bytes().startswith(kept)  # the kept lines stay; the rest is added
     codes = [json.dumps(json.loads(line)["sequence"]) for line in out.read_text().splitlines()]
     assert len(codes) == len(set(codes)) == len(inline)  # every arm once
+
+
+def test_scheduler_closed_mid_search_to_stdout_says_where_the_candidates_are(inline):
+    """``-o -``: the candidates finished before the loss are whole lines on stdout, and the one line says so."""
+    with _cluster() as cluster:
+        p = subprocess.Popen([sys.executable, "-m", "rmms_cli", "search", str(SEARCH), "--scheduler", cluster.scheduler_address,
+                              "-o", "-"], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        guard = threading.Timer(RUN_TIMEOUT, p.kill)  # the readline below never waits for ever
+        guard.start()
+        try:
+            assert p.stdout is not None  # (stdout=PIPE)
+            first = p.stdout.readline()
+            cluster.sync(cluster.scheduler.close)
+            rest, stderr = p.communicate(timeout=RUN_TIMEOUT)
+        finally:
+            guard.cancel()
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+    assert p.returncode == 130, stderr
+    assert stderr.count("\n") == 1 and "lost" in stderr and "stdout" in stderr, stderr
+    _clean(stderr)
+    lines = (first + rest).splitlines()
+    assert 0 < len(lines) < len(inline)
+    for line in lines:
+        json.loads(line)
 
 
 def _busy_worker_pid(cluster, timeout: float = 30.0) -> int:
