@@ -34,9 +34,16 @@ if TYPE_CHECKING:
 
 #: Bounds of the numeric options.
 MAX_TOP = 1000
-MAX_WORKERS = 1024
+#: --workers is at most this many times the cores (each worker is a process of about 35 MB, and more than the
+#: cores only queue for them).
+WORKERS_PER_CORE = 4
 MAX_SEED = 2**32 - 1
 MAX_CONNECT_TIMEOUT = 3600.0
+
+
+def max_workers() -> int:
+    """The largest ``--workers``: :data:`WORKERS_PER_CORE` x the cores of this machine."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
 
 
 def _check_range(option: str, value: int | None, lo: int, hi: int) -> None:
@@ -70,7 +77,10 @@ class CandidateLayout:
     csv = False
 
     def __init__(self, problem: Any):
+        from rmms_cli.design.records import problem_digest
+
         self.problem = problem
+        self.digest = problem_digest(problem)
 
     def header(self) -> None:
         return None
@@ -78,12 +88,18 @@ class CandidateLayout:
     def format(self, chunk: Any, results: Any) -> str:
         from rmms_cli.design.records import dumps, to_record
 
-        return "".join(dumps(to_record(self.problem, arm.code, res, arm.duplicates)) + "\n" for arm, res in results)
+        return "".join(dumps({**to_record(self.problem, arm.code, res, arm.duplicates), "problem": self.digest}) + "\n"
+                       for arm, res in results)
 
     def scan(self, text: str) -> CandidateLine:
-        from rmms_cli.design.records import from_record
+        """The candidate of a line; ValueError when it is not one, or was written for another problem (its digest)."""
+        from rmms_cli.design.records import check_problem, from_record
 
-        code, result, dup = from_record(self.problem, json.loads(text))
+        record = json.loads(text)
+        if not isinstance(record, dict):
+            raise ValueError("expected a JSON object")
+        check_problem(self.digest, record.pop("problem", None))
+        code, result, dup = from_record(self.problem, record)
         return CandidateLine(code, result, dup)
 
     def partial_ok(self, text: str) -> bool:
@@ -198,11 +214,14 @@ def _summary(search: Any, interrupted: int | None) -> list[str]:
             f"{s.duplicates:,} duplicates folded (same DH table)"
         )
     else:
+        why = ", more than --max-candidates" if s.space_size > search.max_candidates else ""
         lines.append(
-            f"evolutionary search (seed {search.problem.seed}, budget {s.budget:,} arms): the space holds {s.space_size:,} sequences, "
-            f"more than --max-candidates; {s.generations} generations, {s.sequences:,} sequences, {s.distinct:,} distinct arms, "
+            f"evolutionary search (seed {search.problem.seed}, budget {s.budget:,} arms): the space holds {s.space_size:,} sequences"
+            f"{why}; {s.generations} generations, {s.sequences:,} sequences, {s.distinct:,} distinct arms, "
             f"{s.duplicates:,} duplicates folded (same DH table)"
         )
+        if interrupted is None and search.stop_text():
+            lines.append(f"stopped: {search.stop_text()}")
     if s.invalid:
         lines.append(f"{s.invalid:,} sequences have no DH table and were skipped (first: {s.invalid_example})")
     kept = f", {s.kept:,} of them read back from the output file (--resume)" if s.kept else ""
@@ -301,6 +320,8 @@ def _write_top(search: Any, count: int, directory: str) -> list[str]:
 @click.option("--connect-timeout", type=float, default=30.0, show_default=True, help="With --scheduler: seconds to wait for the scheduler.")
 @click.option("--max-candidates", type=int, default=100_000, show_default=True, help="Enumerate the space when it holds at most this many sequences; else search it.")
 @click.option("--budget", type=int, default=None, help="Evolutionary search: evaluate at most this many distinct arms. Default 2000.")
+@click.option("--stall", type=int, default=None, metavar="G",
+              help="Evolutionary search: stop after G generations in a row without a new distinct arm. Default 20.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the evolutionary search and of the IK restarts.")
 @click.option("--strategy", type=click.Choice(["auto", "exhaustive", "evolutionary"]), default="auto", show_default=True, help="auto: exhaustive when the space holds at most --max-candidates sequences.")
 @user_errors
@@ -316,6 +337,7 @@ def search(
     connect_timeout: float,
     max_candidates: int,
     budget: int | None,
+    stall: int | None,
     seed: int,
     strategy: str,
 ) -> None:
@@ -327,11 +349,13 @@ def search(
     """
     from rmms_cli.design.search import Search
     from rmms_cli.design.space import load_search
-    from rmms_cli.design.strategies import DEFAULT_BUDGET
+    from rmms_cli.design.strategies import DEFAULT_BUDGET, DEFAULT_STALL, MAX_STALL, check_strategy
 
     _check_search_options(search_file, top, as_json, output, resume, write_top, workers, scheduler, connect_timeout,
                           max_candidates, budget, seed)
+    _check_range("--stall", stall, 1, MAX_STALL)
     problem = load_search(search_file).with_seed(seed)
+    check_strategy(problem.space.count(), strategy, max_candidates)  # before any output is opened
     _check_outputs(problem, output, write_top)
     k = max(top, write_top[0] if write_top else 0)
     layout = CandidateLayout(problem)
@@ -348,6 +372,7 @@ def search(
         strategy=strategy,
         max_candidates=max_candidates,
         budget=DEFAULT_BUDGET if budget is None else budget,
+        stall=DEFAULT_STALL if stall is None else stall,
         done=done,
         done_source=output,
         progress=progress,
@@ -368,7 +393,9 @@ def _check_search_options(search_file: str, top: int, as_json: bool, output: str
     from rmms_cli.design.strategies import MAX_BUDGET, MAX_MAX_CANDIDATES
 
     _check_range("--top", top, 1, MAX_TOP)
-    _check_range("--workers", workers, 1, MAX_WORKERS)
+    if workers is not None and not 1 <= workers <= max_workers():
+        raise RmmsInputError(f"expected an integer from 1 to {max_workers()} ({WORKERS_PER_CORE} x the {os.cpu_count() or 1} cores "
+                             f"of this machine), got {workers}", source="--workers")
     _check_range("--max-candidates", max_candidates, 1, MAX_MAX_CANDIDATES)
     _check_range("--budget", budget, 1, MAX_BUDGET)
     _check_range("--seed", seed, 0, MAX_SEED)

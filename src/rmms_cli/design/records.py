@@ -7,6 +7,11 @@ One object per candidate, in SI like every JSON of rmms (σ in radians)::
      "mass": 9.3, "duplicates": 3, "status": "scored", "why": null, "over_effort": 0,
      "ik": "numeric", "bound": null}
 
+A line of ``-o FILE.jsonl`` has one more key, ``"problem"``: the digest of the problem it
+was evaluated for (:func:`problem_digest`), one short hex digest per part, so that
+``--resume`` refuses a file written for another problem and names the part that differs
+(:func:`check_problem`). ``--json`` does not print it.
+
 ``--json`` puts ``"rank"`` first. ``status`` is ``scored`` (every target tried),
 ``pruned`` (stopped between batches of targets) or ``rejected`` (dropped by a
 bound before any IK); a pruned or rejected candidate cannot enter the top K, its
@@ -22,12 +27,15 @@ why an arm fell short: ``torque`` (it lost targets to the effort limits), ``top-
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from rmms_cli.design.scoring import PRUNED, REJECTED, SCORED, ArmResult
 from rmms_cli.design.space import SearchProblem
@@ -38,6 +46,67 @@ RECORD_KEYS = ("sequence", "joints", "modules", "reach", "manipulability", "marg
 #: The keys of ``bound``.
 BOUND_KEYS = ("reach", "manipulability", "margin", "torque")
 _STATUSES = (SCORED, PRUNED, REJECTED)
+
+
+#: The parts of a problem's digest (the ``"problem"`` key of an ``-o`` line), in the order they are checked.
+DIGEST_PARTS = ("catalog", "space", "targets", "task", "tool", "base", "ik", "objective")
+#: What each part covers, for the message of :func:`check_problem`.
+_PART_TEXT = {
+    "catalog": "the catalog (the bytes of the catalog file, the inline modules and the units)",
+    "space": "the space (modules, parameters, twists, joints, max_modules, first, last)",
+    "targets": "the targets (their poses in SI)",
+    "task": "the task (task.task, task.payload, task.torque)",
+    "tool": "the tool transform",
+    "base": "the base transform",
+    "ik": "the IK settings (ik)",
+    "objective": "the objective",
+}
+
+
+def _hex(*parts: Any) -> str:
+    h = hashlib.blake2b(digest_size=8)
+    for part in parts:
+        if isinstance(part, np.ndarray):
+            h.update(np.ascontiguousarray(part, dtype=float).tobytes())
+        else:
+            h.update(json.dumps(part, sort_keys=True, default=str).encode("utf-8"))
+        h.update(b"\x00")
+    return h.hexdigest()
+
+
+def problem_digest(problem: SearchProblem) -> dict[str, str]:
+    """The digest of a search problem, one 16-hex-digit BLAKE2b per part of :data:`DIGEST_PARTS`.
+
+    Parts are computed from values, not names: the catalog from the bytes of its file
+    (``problem.catalog_bytes``) with the inline modules, targets, tool and base as float64 SI
+    arrays, so a moved file gives the same digest and an edited one another. The seed is
+    not part of it (``--resume`` with another ``--seed`` keeps the lines and says so).
+    """
+    space = problem.space
+    mates = None if space.mates is None else np.asarray(space.mates, dtype=float)
+    mass, com = problem.payload
+    return {
+        "catalog": _hex(problem.catalog_bytes, problem.raw.get("modules"), problem.raw.get("units")),
+        "space": _hex([[o.name, [[k, float(v)] for k, v in o.params]] for o in space.options], [float(x) for x in space.sigmas],
+                      list(space.joints), space.max_modules, sorted(space.first), sorted(space.last),
+                      mates if mates is not None else "any"),
+        "targets": _hex(np.asarray(problem.targets, dtype=float)),
+        "task": _hex(problem.task, float(mass), [float(c) for c in com], bool(problem.torque)),
+        "tool": _hex(np.asarray(problem.tool, dtype=float)),
+        "base": _hex(np.asarray(problem.base, dtype=float)),
+        "ik": _hex({k: problem.ik[k] for k in sorted(problem.ik)}),
+        "objective": _hex(list(problem.objective)),
+    }
+
+
+def check_problem(expected: dict[str, str], found: Any) -> None:
+    """Raise ValueError naming the first part of ``found`` (a line's ``"problem"``) that is not ``expected``'s."""
+    if not isinstance(found, dict):
+        raise ValueError("the line has no problem digest (written by an older rmms?): run the search again without --resume")
+    for part in DIGEST_PARTS:
+        if found.get(part) != expected[part]:
+            raise ValueError(f"the file was written for another problem: its part '{part}' differs ({_PART_TEXT[part]}); "
+                             "run without --resume, or with another -o file")
 
 
 def _num(x: float | None) -> float | None:

@@ -38,7 +38,7 @@ from rmms_cli.design import strategies
 from rmms_cli.design.bounds import TopK
 from rmms_cli.design.scoring import PRUNED, REJECTED, SCORED, ArmResult, canonical_chunk, score_chunk
 from rmms_cli.design.space import SearchProblem, order_key
-from rmms_cli.design.strategies import DEFAULT_BUDGET, DEFAULT_MAX_CANDIDATES
+from rmms_cli.design.strategies import DEFAULT_BUDGET, DEFAULT_MAX_CANDIDATES, DEFAULT_STALL
 
 #: Sequences per canonical-form chunk, and arms per evaluation chunk (fixed: results must not depend on the workers).
 CANONICAL_CHUNK = 256
@@ -106,6 +106,9 @@ class SearchStats:
     analytic: int = 0
     generations: int = 0
     budget: int = 0
+    stall: int = 0
+    #: Why the search stopped: a key of :data:`rmms_cli.design.strategies.STOP_TEXT` ("" while it runs or when interrupted).
+    stop_reason: str = ""
     dh_seconds: float = 0.0
     ik_seconds: float = 0.0
     canonical_seconds: float = 0.0
@@ -135,6 +138,8 @@ class Search:
         ``auto`` enumerates the space when it holds at most this many sequences.
     budget
         The evolutionary search evaluates at most this many distinct arms.
+    stall
+        The evolutionary search stops after this many generations in a row without a new distinct arm.
     prune
         False: evaluate every arm fully (the ranking is the same; for tests and measurements).
     done
@@ -155,6 +160,7 @@ class Search:
         strategy: str = "auto",
         max_candidates: int = DEFAULT_MAX_CANDIDATES,
         budget: int = DEFAULT_BUDGET,
+        stall: int = DEFAULT_STALL,
         prune: bool = True,
         done: dict | None = None,
         done_source: str | None = None,
@@ -169,6 +175,9 @@ class Search:
         self.strategy = strategy
         self.max_candidates = int(max_candidates)
         self.budget = int(budget)
+        self.stall = int(stall)
+        if self.stall < 1:
+            raise ValueError(f"stall must be at least 1, got {stall}")
         self.prune = prune
         self.done = dict(done or {})
         self.done_source = done_source
@@ -177,7 +186,7 @@ class Search:
         self.arms: dict[bytes, Arm] = {}
         self.digest_of: dict[tuple[int, ...], bytes | None] = {}
         self.top = TopK(self.k)
-        self.stats = SearchStats(budget=self.budget)
+        self.stats = SearchStats(budget=self.budget, stall=self.stall)
         self._t0 = 0.0
         self._score_t0 = 0.0
         self._best: Arm | None = None
@@ -202,6 +211,7 @@ class Search:
         self.stats.space_size = space_size
         self.stats.workers = self.executor.workers
         self.stats.executor = self.executor.name
+        strategies.check_strategy(space_size, self.strategy, self.max_candidates)
         exhaustive = self.strategy == "exhaustive" or (self.strategy == "auto" and space_size <= self.max_candidates)
         self.stats.strategy = "exhaustive" if exhaustive else "evolutionary"
         self.executor.start(self.problem)
@@ -209,9 +219,16 @@ class Search:
             if exhaustive:
                 yield from strategies.exhaustive(self)
             else:
-                yield from strategies.evolutionary(self, self.budget)
+                yield from strategies.evolutionary(self, self.budget, self.stall)
         finally:
             self.stats.wall_seconds = time.perf_counter() - self._t0
+
+    def stop_text(self) -> str:
+        """Why the search stopped, in words ("" while it runs or when it was interrupted)."""
+        reason = self.stats.stop_reason
+        if not reason:
+            return ""
+        return strategies.STOP_TEXT[reason].format(budget=self.budget, stall=self.stall)
 
     def ranking(self, k: int | None = None) -> list[Arm]:
         """The K best scored arms, best first (ties: the earlier sequence in the enumeration order)."""

@@ -388,6 +388,9 @@ class SearchProblem:
         its effort (with the payload), and the torque bound may exclude targets before any IK.
     physics
         Every module that may be used has a mass: the load ratio (``torque`` of the output) is known.
+    catalog_bytes
+        BLAKE2b digest (hex) of the bytes of the catalog file as read (empty without one): the
+        ``catalog`` part of :func:`rmms_cli.design.records.problem_digest`, by content, not path.
     """
 
     name: str
@@ -408,6 +411,7 @@ class SearchProblem:
     payload: tuple[float, tuple[float, float, float]] = (0.0, (0.0, 0.0, 0.0))
     torque: bool = False
     physics: bool = False
+    catalog_bytes: str = ""
 
     def with_seed(self, seed: int) -> SearchProblem:
         return replace(self, seed=int(seed))
@@ -682,6 +686,17 @@ def _options(ctx: SchemaContext, name: str, entry: CatalogEntry, swept: dict[str
     return out
 
 
+def _file_digest(ctx: SchemaContext, path: Path) -> str:
+    """BLAKE2b (16 bytes, hex) of the bytes of a file read just before (the catalog)."""
+    import hashlib
+
+    try:
+        with open(path, "rb") as fh:
+            return hashlib.blake2b(fh.read(), digest_size=16).hexdigest()
+    except OSError as exc:
+        raise ctx.error("catalog", f"cannot read the catalog file: {exc.strerror}") from None
+
+
 def load_search(path: str | os.PathLike) -> SearchProblem:
     """Read and check a search file (see ``docs/search.md``) -> :class:`SearchProblem` (SI).
 
@@ -705,6 +720,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
 
     modules: dict[str, CatalogEntry] = {}
     catalog_path = None
+    catalog_bytes = ""
     rules = ANY_TO_ANY
     if data.get("catalog") is not None:
         rel = ctx.string(data["catalog"], "catalog")
@@ -712,6 +728,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         if not cat.is_file():
             raise ctx.error("catalog", f"catalog file not found: {cat}")
         catalog = read_catalog(cat)
+        catalog_bytes = _file_digest(ctx, cat)
         modules.update(catalog.modules)
         rules = catalog.rules
         catalog_path = str(cat)
@@ -812,6 +829,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         payload=payload,
         torque=torque,
         physics=all(o.mass is not None for o in options),
+        catalog_bytes=catalog_bytes,
         raw={
             "catalog": catalog_path,
             "modules": data.get("modules"),

@@ -13,6 +13,15 @@
   or were seen before are drawn again, never evaluated nor counted. The next population is the best μ of parents and children.
   Everything random comes from one ``random.Random(seed)`` and the scores are
   deterministic, so a run is reproducible, locally or on a cluster.
+
+  It stops at the first of: ``--budget`` distinct arms evaluated (``"budget"``),
+  ``--stall`` generations in a row without a new distinct arm (``"stall"``: the
+  sequences drawn all fold into arms seen before; default :data:`DEFAULT_STALL`), or no
+  new sequence that obeys the rules could be drawn (``"exhausted"``). The reason is
+  ``search.stats.stop_reason``.
+
+The exhaustive search is refused (:func:`check_strategy`) on a space of more than
+``--max-candidates`` sequences: enumerating it costs time and memory in proportion.
 """
 
 from __future__ import annotations
@@ -40,20 +49,37 @@ CROSSOVER = 0.6
 NEWCOMERS = 0.1
 #: Attempts at drawing a new child per child wanted, before the space counts as exhausted.
 TRIES_PER_CHILD = 30
+#: Default of ``--stall``: generations in a row without a new distinct arm before the evolutionary search stops.
+DEFAULT_STALL = 20
+MAX_STALL = 100_000
+#: Why a search stopped (``SearchStats.stop_reason``), and the summary's words for it.
+STOP_TEXT = {
+    "enumerated": "every sequence of the space was enumerated",
+    "budget": "the budget of {budget:,} arms was evaluated",
+    "stall": "{stall} generations in a row without a new distinct arm (--stall)",
+    "exhausted": "no new sequence obeying the rules of the space could be drawn",
+}
+
+
+def check_strategy(space_size: int, strategy: str, max_candidates: int) -> None:
+    """Refuse ``--strategy exhaustive`` on a space of more than ``max_candidates`` sequences (RmmsInputError)."""
+    if strategy == "exhaustive" and space_size > max_candidates:
+        hint = (f"raise --max-candidates (at most {MAX_MAX_CANDIDATES:,}) or use --strategy evolutionary"
+                if space_size <= MAX_MAX_CANDIDATES else "use --strategy evolutionary (it is above the largest --max-candidates)")
+        raise RmmsInputError(
+            f"the space holds {space_size:,} sequences, more than --max-candidates {max_candidates:,}: {hint}",
+            source="--strategy exhaustive",
+        )
 
 
 def exhaustive(search: Search) -> Iterator[list]:
     """Evaluate every sequence of the space; yields the ``[(arm, result), ...]`` of each evaluation chunk."""
     space = search.problem.space
-    if search.stats.space_size > MAX_MAX_CANDIDATES:
-        raise RmmsInputError(
-            f"the space holds {search.stats.space_size:,} sequences, more than can be enumerated ({MAX_MAX_CANDIDATES:,}); "
-            "use the evolutionary search",
-            source="--strategy",
-        )
+    check_strategy(search.stats.space_size, "exhaustive", min(search.max_candidates, MAX_MAX_CANDIDATES))
     arms = search.canonicalize(list(space.enumerate()))
     search.check_done()
     yield from search.evaluate(capable_first(search, arms), fixed_bar=False)
+    search.stats.stop_reason = "enumerated"
 
 
 def capable_first(search: Search, arms: list[Arm]) -> list[Arm]:
@@ -156,14 +182,21 @@ def _children(search: Search, population: list[Arm], wanted: int, rnd: random.Ra
     return out
 
 
-def evolutionary(search: Search, budget: int) -> Iterator[list]:
-    """Evaluate at most ``budget`` distinct arms proposed by a seeded evolutionary search (yields as :func:`exhaustive`)."""
+def evolutionary(search: Search, budget: int, stall: int = DEFAULT_STALL) -> Iterator[list]:
+    """Evaluate at most ``budget`` distinct arms proposed by a seeded evolutionary search (yields as :func:`exhaustive`).
+
+    Stops too after ``stall`` generations in a row that bring no new distinct arm, or when no
+    new sequence can be drawn; ``search.stats.stop_reason`` says which.
+    """
     rnd = random.Random(search.problem.seed)
     size = max(2, min(POPULATION, budget))
     population: list[Arm] = []
     codes = _children(search, [], size, rnd)
+    idle = 0
+    reason = "exhausted"  # the loop ends without a break: no new sequence could be drawn
     while codes:
         new = search.canonicalize(codes)
+        idle = 0 if new else idle + 1
         room = budget - search.stats.evaluated
         yield from search.evaluate(new[: max(room, 0)], fixed_bar=True)
         search.stats.generations += 1
@@ -174,5 +207,10 @@ def evolutionary(search: Search, budget: int) -> Iterator[list]:
                 pool[d] = search.arms[d]
         population = sorted(pool.values(), key=lambda arm: _selection_key(search, arm))[:size]
         if search.stats.evaluated >= budget:
+            reason = "budget"
+            break
+        if idle >= stall:
+            reason = "stall"
             break
         codes = _children(search, population, size, rnd)
+    search.stats.stop_reason = reason
