@@ -85,7 +85,7 @@ def test_resume_of_a_file_of_a_changed_problem_exits_2_naming_the_part(ref, tmp_
     assert r.exit_code == 2, r
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr
     part = name.split("-")[0]
-    assert f"part '{part}' differs" in r.stderr and "line 1" in r.stderr, r.stderr
+    assert f"its part '{part}' (" in r.stderr and "differs" in r.stderr and "line 1" in r.stderr, r.stderr
     assert target.read_bytes() == before  # untouched
 
 

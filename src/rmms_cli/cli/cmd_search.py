@@ -34,8 +34,8 @@ if TYPE_CHECKING:
 
 #: Bounds of the numeric options.
 MAX_TOP = 1000
-#: --workers is at most this many times the cores (each worker is a process of about 35 MB, and more than the
-#: cores only queue for them).
+#: --workers is at most this many times the cores (workers beyond the cores only queue for them, and each costs
+#: memory: 64 workers on 2 cores meant 133 processes and 2.2 GB).
 WORKERS_PER_CORE = 4
 MAX_SEED = 2**32 - 1
 MAX_CONNECT_TIMEOUT = 3600.0

@@ -52,13 +52,13 @@ _STATUSES = (SCORED, PRUNED, REJECTED)
 DIGEST_PARTS = ("catalog", "space", "targets", "task", "tool", "base", "ik", "objective")
 #: What each part covers, for the message of :func:`check_problem`.
 _PART_TEXT = {
-    "catalog": "the catalog (the bytes of the catalog file, the inline modules and the units)",
-    "space": "the space (modules, parameters, twists, joints, max_modules, first, last)",
-    "targets": "the targets (their poses in SI)",
-    "task": "the task (task.task, task.payload, task.torque)",
+    "catalog": "the bytes of the catalog file, the inline modules, the units",
+    "space": "space.modules, params, sigmas, joints, max_modules, first, last",
+    "targets": "the target poses in SI",
+    "task": "task.task, task.payload, task.torque",
     "tool": "the tool transform",
     "base": "the base transform",
-    "ik": "the IK settings (ik)",
+    "ik": "the ik settings",
     "objective": "the objective",
 }
 
@@ -105,7 +105,7 @@ def check_problem(expected: dict[str, str], found: Any) -> None:
         raise ValueError("the line has no problem digest (written by an older rmms?): run the search again without --resume")
     for part in DIGEST_PARTS:
         if found.get(part) != expected[part]:
-            raise ValueError(f"the file was written for another problem: its part '{part}' differs ({_PART_TEXT[part]}); "
+            raise ValueError(f"the file was written for another problem: its part '{part}' ({_PART_TEXT[part]}) differs; "
                              "run without --resume, or with another -o file")
 
 
