@@ -9,7 +9,7 @@ For each search file:
    passes ``--scheduler``; the process pool is started by each run, as ``--workers N`` does). Medians
    are compared: "Dask behind" is ``1 - processes median / Dask median``;
 3. Dask's cost per task on the same cluster: ``--noop-tasks`` tasks that do nothing, through
-   :class:`~rmms_cli.design.executors.DaskExecutor` (client, scheduler and worker round trip, with
+   :class:`~rmms_cli.design.dask_executor.DaskExecutor` (client, scheduler and worker round trip, with
    ``4 x workers`` tasks out at once);
 4. the projection for 1, 10, 100 and 1000 workers (see :func:`projection`).
 
@@ -39,7 +39,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from rmms_cli.design.executors import TASK_SECONDS, DaskExecutor, InlineExecutor, ProcessExecutor
+from rmms_cli.design.dask_executor import TASK_SECONDS, DaskExecutor
+from rmms_cli.design.executors import InlineExecutor, ProcessExecutor
 from rmms_cli.design.search import SCORE_CHUNK, Search
 from rmms_cli.design.space import load_search
 

@@ -107,7 +107,7 @@ def _wait_for_lines(p: subprocess.Popen, out: Path, n: int = 1, timeout: float =
     while _lines(out) < n:
         assert p.poll() is None, f"the search ended before writing {n} line(s): {p.communicate()}"
         assert time.monotonic() < deadline, "no output line in time"
-        time.sleep(0.02)
+        time.sleep(0.005)
     return _lines(out)
 
 
@@ -149,13 +149,27 @@ def test_a_scheduler_without_workers_is_one_line_and_exit_2_after_the_connect_ti
     assert elapsed < 30, elapsed  # not a wait for ever
 
 
+def _close_scheduler_with_workers_frozen(cluster, pids: list[int]) -> None:
+    """Close the scheduler (the workers and the client lose it) with the workers frozen meanwhile, so that the search
+    cannot finish first (on a quiet machine the tiny search ends a few hundred ms after its first line)."""
+    for pid in pids:
+        os.kill(pid, signal.SIGSTOP)
+    try:
+        cluster.sync(cluster.scheduler.close)
+    finally:
+        for pid in pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGCONT)
+
+
 def test_scheduler_closed_mid_search_stops_cleanly_and_resume_finishes_it(tmp_path, inline):
     out = tmp_path / "out.jsonl"
     with _cluster() as cluster:
         p = _start(out, cluster.scheduler_address)
+        pids = [w.pid for w in cluster.workers.values() if getattr(w, "pid", None)]
         try:
             _wait_for_lines(p, out)
-            cluster.sync(cluster.scheduler.close)  # the scheduler dies; the workers and the client lose it
+            _close_scheduler_with_workers_frozen(cluster, pids)
             t0 = time.monotonic()
             stdout, stderr = p.communicate(timeout=RUN_TIMEOUT)
             stopped_in = time.monotonic() - t0
@@ -194,8 +208,9 @@ def test_scheduler_closed_mid_search_to_stdout_says_where_the_candidates_are(inl
         guard.start()
         try:
             assert p.stdout is not None  # (stdout=PIPE)
+            pids = [w.pid for w in cluster.workers.values() if getattr(w, "pid", None)]
             first = p.stdout.readline()
-            cluster.sync(cluster.scheduler.close)
+            _close_scheduler_with_workers_frozen(cluster, pids)
             rest, stderr = p.communicate(timeout=RUN_TIMEOUT)
         finally:
             guard.cancel()

@@ -10,7 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rmms_cli.design.executors import InlineExecutor, run_group, task_groups
+from rmms_cli.design.dask_executor import run_group, task_groups
+from rmms_cli.design.executors import InlineExecutor
 
 estimates = st.lists(st.one_of(st.none(), st.floats(0.0, 0.3)), max_size=60)
 
@@ -100,7 +101,7 @@ def inline(chunks: list[list[int]]) -> dict[int, list[int]]:
 
 @pytest.mark.parametrize("task_seconds", [0.0, 0.05])
 def test_dask_groups_chunks_into_tasks_and_gives_the_inline_results_once_each(cluster, task_seconds):
-    from rmms_cli.design.executors import DaskExecutor
+    from rmms_cli.design.dask_executor import DaskExecutor
 
     chunks = [list(range(i, i + 1 + i % 3)) for i in range(60)]  # 1-3 items a chunk, 120 items
     ex = DaskExecutor(cluster.scheduler_address, task_seconds=task_seconds)
@@ -124,7 +125,7 @@ def test_dask_groups_chunks_into_tasks_and_gives_the_inline_results_once_each(cl
 
 def test_dask_waits_for_a_short_queue_rest_and_sends_it(cluster):
     """Chunks far short of a task are queued, yet none is forgotten: next_done sends the rest (the coordinator waits on it)."""
-    from rmms_cli.design.executors import DaskExecutor
+    from rmms_cli.design.dask_executor import DaskExecutor
 
     ex = DaskExecutor(cluster.scheduler_address, task_seconds=10.0)
     ex.start(5)
@@ -145,7 +146,7 @@ def test_dask_waits_for_a_short_queue_rest_and_sends_it(cluster):
 
 def test_dask_search_on_threads_ranks_like_inline(tmp_path, cluster):
     """A whole search through grouped Dask tasks: the ranking and the counts of the inline run."""
-    from rmms_cli.design.executors import DaskExecutor
+    from rmms_cli.design.dask_executor import DaskExecutor
     from tests.design.test_search import planted_problem, run
 
     problem, _ = planted_problem(tmp_path, 3)

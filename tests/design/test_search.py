@@ -168,7 +168,7 @@ def test_local_processes_rank_like_inline(planted, strategy):
 def test_dask_local_cluster_ranks_like_inline_and_processes(planted, strategy):
     """A real distributed.LocalCluster (two worker processes on loopback), not a mock."""
     distributed = pytest.importorskip("distributed", reason="the Dask tests need the 'distributed' extra (pip install '.[distributed]')")
-    from rmms_cli.design.executors import DaskExecutor
+    from rmms_cli.design.dask_executor import DaskExecutor
 
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0") as cluster:
         dask_run = run(planted, DaskExecutor(cluster.scheduler_address), k=5, strategy=strategy, budget=60)

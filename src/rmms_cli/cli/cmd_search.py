@@ -28,7 +28,8 @@ if TYPE_CHECKING:
     from rich.progress import Progress, TaskID
     from rich.table import Table
 
-    from rmms_cli.design.executors import DaskExecutor, InlineExecutor, ProcessExecutor
+    from rmms_cli.design.dask_executor import DaskExecutor
+    from rmms_cli.design.executors import InlineExecutor, ProcessExecutor
     from rmms_cli.design.search import Search
     from rmms_cli.design.space import SearchProblem
 
@@ -169,7 +170,8 @@ class _Progress:
 
 
 def _executor(workers: int | None, scheduler: str | None, timeout: float = 30.0) -> InlineExecutor | ProcessExecutor | DaskExecutor:
-    from rmms_cli.design.executors import DaskExecutor, InlineExecutor, ProcessExecutor, default_workers
+    from rmms_cli.design.dask_executor import DaskExecutor
+    from rmms_cli.design.executors import InlineExecutor, ProcessExecutor, default_workers
 
     if scheduler is not None:
         return DaskExecutor(scheduler, timeout=timeout, quiet=True)
@@ -420,7 +422,7 @@ def _check_search_options(search_file: str, top: int, as_json: bool, output: str
 def _run_search_on(run: Search, executor: InlineExecutor | ProcessExecutor | DaskExecutor, progress: _Progress,
                    layout: CandidateLayout, search_file: str, output: str | None, resume: bool, to_stdout: bool) -> int | None:
     """:func:`_run_search`; a Dask cluster lost mid-run is a stop like an interrupt (exit 130), told in one line."""
-    from rmms_cli.design.executors import ClusterLost
+    from rmms_cli.design.dask_executor import ClusterLost
 
     try:
         return _run_search(run, executor, progress, layout, search_file, output, resume, to_stdout)

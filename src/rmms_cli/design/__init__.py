@@ -17,7 +17,7 @@ it only for a Dask cluster.
 import importlib as _importlib
 
 #: The public submodules, imported on first use (PEP 562): ``import rmms_cli.design`` stays cheap.
-__all__ = ["bounds", "canonical", "executors", "objectives", "records", "scoring", "search", "space", "strategies", "torque"]
+__all__ = ["bounds", "canonical", "dask_executor", "executors", "objectives", "records", "scoring", "search", "space", "strategies", "torque"]
 
 
 def __getattr__(name: str) -> object:
