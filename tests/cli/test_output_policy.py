@@ -65,6 +65,11 @@ def make_inputs(root: Path) -> dict[str, Path]:
     files["part"].write_text('<?xml version="1.0"?>\n<robot version="1.6.0">\n<bracket type="X5LightRight"/><actuator type="X5-4"/>\n</robot>\n')
     files["kit"].write_text('<?xml version="1.0"?>\n<robot version="1.6.0">\n<actuator type="X8-9"/><link type="X5" extension="0.3" twist="pi"/>'
                             '<actuator type="X5-9"/><include path="part.hrdf"/><end-effector/>\n</robot>\n')
+    files["stargets"] = d / "stargets.csv"
+    shutil.copy(CONFIGS / "search_tiny_targets.csv", files["stargets"])
+    search = (CONFIGS / "search_tiny.yaml").read_text().replace("catalog: ../modules_db/rmms.yaml", "catalog: cat.yaml")
+    files["search"] = d / "search.yaml"
+    files["search"].write_text(search.replace("targets: search_tiny_targets.csv", "targets: stargets.csv"))
     arm = load_arm(str(files["arm"]))
     rng = np.random.default_rng(20)
     Q = rng.uniform(-1.0, 1.0, (5, arm.n))
@@ -118,6 +123,8 @@ COMMANDS = [
             ("arm7", "cat", "path"), {"-o": ("rows.jsonl", _jsonl), "--plot": ("track.png", _png)}),
     Command("plot", lambda i, o: ["plot", i["arm"], "-o", o["-o"]], ("arm", "cat"), {"-o": ("arm.png", _png)}),
     Command("experiment", lambda i, o: ["experiment", "singularity", i["exp"], "--plot", o["--plot"]], ("exp", "cat"), {"--plot": ("omega.png", _png)}),
+    Command("search", lambda i, o: ["search", i["search"], "--workers", "1", "--top", "2", "-o", o["-o"]], ("search", "cat", "stargets"),
+            {"-o": ("ranking.jsonl", _jsonl)}),
 ]
 BY_NAME = {c.name: c for c in COMMANDS}
 ROLES = [(c.name, role) for c in COMMANDS for role in c.outputs]
@@ -238,3 +245,23 @@ def test_a_bad_picture_name_is_refused_before_any_work(ws, command: str, role: s
     line = _refused(run_cli(*cmd.args(ws, _outputs(cmd, ws, **{role: name}))), names=str(name))
     assert ("unknown picture format" in line) == (bad != "missing-directory"), line
     assert _listing(out) == []  # no picture, and no other output of the run (track's rows) written first
+
+
+@pytest.mark.parametrize("case", ["is-the-search-file", "is-a-symlink", "is-o"])
+def test_a_write_top_file_that_is_an_input_a_link_or_the_other_output_is_refused_before_work(ws, case: str) -> None:
+    """``--write-top N DIR`` writes DIR/<name>_<rank>.yaml: each of those names is checked like ``-o``, before the search."""
+    d = ws["root"] / "in"
+    search = d / "tiny_1.yaml"  # the name rank 1 of the search 'tiny' gets
+    search.write_text(ws["search"].read_text())
+    before = {p.name: sha256(p) for p in d.iterdir() if p.is_file()}
+    top = d if case == "is-the-search-file" else ws["root"] / "out"
+    out = ws["root"] / "out" / "ranking.jsonl"
+    if case == "is-a-symlink":
+        (top / "tiny_1.yaml").symlink_to(ws["root"] / "outside" / "victim.yaml")
+    if case == "is-o":
+        out = top / "tiny_1.yaml"
+    res = run_cli("search", search, "--workers", "1", "--top", "2", "-o", out, "--write-top", "1", top)
+    _refused(res, names=str(top / "tiny_1.yaml"))
+    assert {p.name: sha256(p) for p in d.iterdir() if p.is_file()} == before
+    assert not out.exists() or out.is_symlink() or case == "is-the-search-file"
+    assert _listing(ws["root"] / "outside") == []

@@ -233,7 +233,7 @@ def _limited(nbytes: int):
 
 #: (command, output role) of every writing command; a streamed output keeps whole lines, a whole file its earlier version.
 LIMITED = [(c.name, role) for c in COMMANDS for role in c.outputs]
-STREAMED = {("fk", "-o"), ("torque", "-o"), ("ik", "-o"), ("track", "-o")}
+STREAMED = {("fk", "-o"), ("torque", "-o"), ("ik", "-o"), ("track", "-o"), ("search", "-o")}
 
 
 def _args_for(ws: dict[str, Path], command: str, role: str, path: Path) -> list[object]:
