@@ -116,11 +116,16 @@ def test_dask_groups_chunks_into_tasks_and_gives_the_inline_results_once_each(cl
     if task_seconds == 0:
         assert ex.tasks_sent == len(chunks)
     else:
-        # measured at about 2 ms an item, so a task of 50 ms would take up to 8 chunks; the window of 16 chunks
-        # out and 2 workers cap a task at 16 // 4 = 4 chunks: at least a few tasks carry more than one chunk
-        assert ex.tasks_sent < 0.6 * len(chunks)
         per = ex.per_candidate["work"]
-        assert 0.001 < per < 0.02
+        assert per > 0.001  # at least the 2 ms an item sleeps (a loaded machine measures more, never less)
+        # at about 2 ms an item, a task of 50 ms would take up to 8 chunks; the window of 16 chunks out and 2 workers
+        # cap a task at 16 // 4 = 4 chunks: many tasks carry more than one chunk. Under heavy load the measured work
+        # an item grows (48 ms seen in CI) and the tasks rightly shrink to one chunk each; the grouping is asserted
+        # where the measured work leaves room for it.
+        if per * 8 < task_seconds:
+            assert ex.tasks_sent < 0.6 * len(chunks)
+        else:
+            assert ex.tasks_sent <= len(chunks)
 
 
 def test_dask_waits_for_a_short_queue_rest_and_sends_it(cluster):
