@@ -101,6 +101,8 @@ class SphinxHabits(griffe.Extension):
 
     def _document_exports_once(self, module: Any) -> None:
         for name in module.exports or ():
+            if not isinstance(name, str):  # an entry griffe could not evaluate (``*_SUBMODULES``): no member to hide
+                continue
             member = module.members.get(name)
             try:
                 target = member.final_target if member is not None and member.is_alias else None
