@@ -39,6 +39,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from machine import cpu_model  # benchmarks/machine.py
+
 from rmms_cli.design.dask_executor import TASK_SECONDS, DaskExecutor
 from rmms_cli.design.executors import InlineExecutor, ProcessExecutor
 from rmms_cli.design.search import SCORE_CHUNK, Search
@@ -251,15 +253,11 @@ def report(m: Measured) -> None:
 
 
 def machine() -> str:
+    """The machine line of the tables: system, CPU, cores, Python and the load now."""
     with open("/proc/loadavg", encoding="ascii") as f:
         load = " ".join(f.read().split()[:3])
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
-    except OSError:
-        pass
-    return f"{platform.system()} {platform.machine()} ({cpu}), nproc {os.cpu_count()}, Python {platform.python_version()}, /proc/loadavg {load}"
+    return (f"{platform.system()} {platform.machine()} ({cpu_model()}), nproc {os.cpu_count()}, Python {platform.python_version()}, "
+            f"/proc/loadavg {load}")
 
 
 def main() -> None:

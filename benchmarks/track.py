@@ -23,7 +23,6 @@ Every round checks that the two loops' rows agree within 1e-12. The compiled lin
 from __future__ import annotations
 
 import math
-import os
 import platform
 import statistics
 import time
@@ -31,6 +30,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+from machine import load, machine  # benchmarks/machine.py
 
 from rmms_cli.arm import load_arm
 from rmms_cli.cli.cmd_track import read_path
@@ -42,25 +42,6 @@ REPEATS = 15
 OBJECTIVES = ("none", "limits", "manipulability")
 PAPER_MS_PER_ITERATION = 35.0
 Q0_DEG = [0, 30, 0, 60, 0, 45, 0]
-
-
-def _machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores"
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:
-        return "n/a"
 
 
 def _waypoints():
@@ -94,7 +75,7 @@ def main() -> None:
         loops: tuple[str, ...] = ("numpy",)
     else:
         loops = ("numpy", "numba")
-    load_before = _load()
+    load_before = load()
     for objective in OBJECTIVES:  # warm-up: imports, caches, the compile of the loop
         for loop in loops:
             _loop_run(arm, q0, objective, loop)
@@ -115,10 +96,10 @@ def main() -> None:
                 got[loop] = rows
             if len(loops) == 2:
                 worst = max(worst, _max_difference(got["numpy"], got["numba"]))
-    load_after = _load()
+    load_after = load()
 
     now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    print(f"benchmarks/track.py, {now}, {_machine()}, Python {platform.python_version()}, numpy {np.__version__}")
+    print(f"benchmarks/track.py, {now}, {machine()}, Python {platform.python_version()}, numpy {np.__version__}")
     print(f"load average (1, 5, 15 min) before {load_before}, after {load_after}")
     print(f"rmms_7dof, examples/path.csv: {count} sub-steps after the first waypoint, median {iterations:g} Newton steps "
           f"per sub-step; median of {REPEATS} alternating rounds")

@@ -31,6 +31,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+from machine import load, machine  # benchmarks/machine.py
 
 from rmms_cli.arm import load_arm
 from rmms_cli.kinematics.fk import fk
@@ -43,25 +44,6 @@ POSES = 600
 ROUNDS = 3
 RADIUS = 0.05
 STEP = 0.001
-
-
-def _machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores"
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:
-        return "n/a"
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -122,8 +104,8 @@ def main() -> None:
     import numpy
 
     now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    print(f"benchmarks/track_follow.py, {now}, {_machine()}, Python {platform.python_version()}, numpy {numpy.__version__}")
-    before = _load()
+    print(f"benchmarks/track_follow.py, {now}, {machine()}, Python {platform.python_version()}, numpy {numpy.__version__}")
+    before = load()
     lines = _poses()
     latency: dict[str, list[float]] = {"numpy": [], "auto": []}
     cpu_per_pose: dict[str, list[float]] = {"numpy": [], "auto": []}
@@ -135,7 +117,7 @@ def main() -> None:
             latency[backend].extend(lat)
             cpu_per_pose[backend].append(cpu / len(lat))
             substeps[backend].extend(subs)
-    print(f"load average (1, 5, 15 min) before {before}, after {_load()}")
+    print(f"load average (1, 5, 15 min) before {before}, after {load()}")
     print(f"rmms_7dof, rmms track --follow - through a pipe: {POSES} poses {STEP * 1e3:g} mm apart after the first, "
           f"{ROUNDS} rounds per loop, alternating")
     print(f"{'loop':<38}{'median':>12}{'90th pct':>12}{'rate':>10}{'rmms CPU/pose':>16}{'sub-steps':>11}")
