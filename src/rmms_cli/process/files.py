@@ -380,35 +380,11 @@ def atomic_output(path: str) -> Iterator[IO[bytes]]:
         When the file cannot be written (a full disk, ``ulimit -f``, no
         permission): ``path: cannot write: <reason>``.
     """
-    if _is_stream(path):
-        try:
-            with open(path, "wb") as fh:
-                yield fh
-        except OSError as exc:
-            raise OutputError(path, io_reason(exc)) from None
-        return
-    _check_writable(path)
-    directory, name = os.path.split(path)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=".tmp", dir=directory or ".")
-    except OSError as exc:
-        raise OutputError(path, io_reason(exc)) from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            yield fh
-            fh.flush()
-            if hasattr(os, "fchmod"):
-                os.fchmod(fh.fileno(), _new_mode(path))
+    with atomic_path(path) as name, open(name, "wb") as fh:  # atomic_path: the temporary name and its errors
+        yield fh
+        fh.flush()
+        if name != path:  # a temporary file (not a FIFO or a device): on the disk before it replaces the name
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise OutputError(path, io_reason(exc), " (the earlier file, if any, is left as it was)") from None
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 @contextlib.contextmanager
