@@ -52,6 +52,7 @@ def run(args: list[str] | None = None) -> None:
             raise
     with signals.protect():
         late = streams.finish()
+    signals.finished()  # a signal during Python's shutdown is death by the signal, not a traceback
     sys.exit(late if late is not None else code)
 
 

@@ -111,3 +111,16 @@ def test_a_signal_at_any_phase_of_a_parallel_search_is_130_within_10_s_and_leave
         assert took < 10, (delay, took)
         codes.append(proc.returncode)
     assert codes.count(130) >= len(codes) // 2, codes  # most signals land while it runs
+
+
+def test_after_the_command_a_signal_takes_its_default_action() -> None:
+    """Once ``run`` has its status, SIGINT/SIGTERM are back to their defaults: a signal during Python's shutdown kills the
+    process (as the batch start-up test allows) instead of raising where nothing catches it ("Exception ignored",
+    a traceback through process/signals, seen in CI when a SIGTERM came just after a run had finished)."""
+    code = (
+        "import signal, rmms_cli.__main__ as m\n"
+        "try:\n    m.run(['--version'])\nexcept SystemExit:\n    pass\n"
+        "print(signal.getsignal(signal.SIGINT) is signal.SIG_DFL, signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=_env(), capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "True True", out.stdout

@@ -127,6 +127,21 @@ def handled() -> Iterator[None]:
         _state.pending = None
 
 
+def finished() -> None:
+    """The command is over (its status known, its output flushed): a signal from now on takes its default action.
+
+    Python's shutdown (joining threads, flushing streams) runs after the entry point returns; a
+    signal there must end the process as it would any finished program (death by the signal),
+    not raise :class:`Interrupted` where nothing catches it ("Exception ignored" and a traceback).
+    """
+    if not _main_thread():
+        return
+    _state.done = True
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_DFL)
+    _state.installed = False
+
+
 @contextlib.contextmanager
 def protect() -> Iterator[None]:
     """A block that a signal must not cut (writing lines): the signal is raised when the block ends."""
