@@ -170,11 +170,85 @@ def test_bad_payload_options_are_exit_2_naming_the_option(extra, words):
     assert words in r.stderr and "Traceback" not in r.stderr
 
 
-def test_payload_with_targets_is_exit_2(tmp_path):
-    targets = tmp_path / "t.csv"
-    targets.write_text("x,y,z,roll,pitch,yaw\n0.41,-0.15,0.83,3,-2,120\n")
-    r = run_cli("ik", SIX, "--targets", targets, "--payload", "1")
-    assert r.exit_code == 2 and "--payload" in r.stderr and "--targets" in r.stderr
+# ------------------------------------------------------------------ --targets: the same check on every row
+
+
+def six_targets_file(tmp_path) -> object:
+    """SIX_TARGET (its nearest branches over at 7.5 kg), a pose of a light configuration, and SIX_TARGET again."""
+    arm = rmms_cli.load(str(SIX))
+    light = modular_fk(arm.chain, np.radians([0.0, 10.0, 20.0, 0.0, 10.0, 0.0]))
+    rows = [six_target(), light, six_target()]
+    path = tmp_path / "targets.csv"
+    cells = ",".join(f"m{i}{j}" for i in range(4) for j in range(4))
+    path.write_text(cells + "\n" + "".join(",".join(repr(float(v)) for v in T.ravel()) + "\n" for T in rows))
+    return path, rows
+
+
+def one_target(T: np.ndarray, *extra: object) -> tuple[int, dict]:
+    code, out, _ = ik_json(SIX, "--target-matrix", matrix_text(T), *extra)
+    return code, out
+
+
+@pytest.mark.parametrize("payload", ["7.5", "11"])
+def test_every_row_of_targets_gets_the_one_target_answer_with_its_torques(tmp_path, payload):
+    arm = rmms_cli.load(str(SIX))
+    path, rows = six_targets_file(tmp_path)
+    r = run_cli("ik", SIX, "--targets", path, "--payload", payload)
+    lines = [json.loads(line) for line in r.stdout.splitlines()]
+    assert len(lines) == 3
+    for line, T in zip(lines, rows):
+        code, one = one_target(T, "--payload", payload)
+        for key in ("converged", "within_effort", "method"):
+            assert line[key] == one[key], key
+        np.testing.assert_allclose(line["q"], one["q"], atol=1e-12)
+        q = np.array(line["q"])
+        np.testing.assert_allclose(modular_fk(arm.chain, q), T, atol=1e-9)  # every row's q reaches its target
+        tau = pinocchio_gravity(arm, q, float(payload))[0]
+        np.testing.assert_allclose(line["tau"], tau, rtol=1e-9, atol=1e-9 * np.max(np.abs(tau)))
+        load = np.abs(tau) / arm.effort
+        np.testing.assert_allclose([math.nan if v is None else v for v in line["load"]], load, rtol=1e-9, atol=1e-12)
+        assert line["within_effort"] == bool(np.all(load <= 1.0))
+        assert not line["converged"] or line["within_effort"]
+    over = sum(not line["within_effort"] for line in lines)
+    if payload == "11":
+        assert over == 2 and r.exit_code == 3 and "1 of 3 converged; 2 over an effort limit" in r.stderr
+    else:
+        assert over == 0 and r.exit_code == 0 and "3 of 3 converged" in r.stderr
+
+
+def test_targets_with_payload_to_csv_has_torque_and_load_columns(tmp_path):
+    path, _ = six_targets_file(tmp_path)
+    out = tmp_path / "out.csv"
+    r = run_cli("ik", SIX, "--targets", path, "--payload", "11", "-o", out)
+    assert r.exit_code == 3, r
+    import csv
+
+    table = list(csv.DictReader(out.open()))
+    lines = [json.loads(line) for line in run_cli("ik", SIX, "--targets", path, "--payload", "11").stdout.splitlines()]
+    for row, line in zip(table, lines):
+        assert row["within_effort"] == ("true" if line["within_effort"] else "false")
+        np.testing.assert_allclose([float(row[f"tau{j}_Nm"]) for j in range(1, 7)], line["tau"], rtol=1e-15)
+        np.testing.assert_allclose([float(row[f"load{j}"]) for j in range(1, 7)], line["load"], rtol=1e-15)
+    # the output, read back as a targets file, is the same targets (its torque columns are rmms's own, ignored)
+    again = run_cli("ik", SIX, "--targets", path, "--payload", "11", "-o", tmp_path / "again.csv")
+    assert again.exit_code == 3
+    assert (tmp_path / "again.csv").read_text() == out.read_text()
+
+
+def test_numeric_targets_with_payload_take_another_restart(planar_file, tmp_path):
+    path = tmp_path / "targets.csv"
+    cells = ",".join(f"m{i}{j}" for i in range(4) for j in range(4))
+    path.write_text(cells + "\n" + ",".join(repr(float(v)) for v in TARGET.ravel()) + "\n")
+    args = ("ik", planar_file, "--targets", path, "--task", "xz", "--q0", "70 -80")
+    plain = json.loads(run_cli(*args).stdout)
+    assert plain["restarts_used"] == 0 and "tau" not in plain
+    r = run_cli(*args, "--payload", PAYLOAD)
+    assert r.exit_code == 0, r
+    line = json.loads(r.stdout)
+    assert line["converged"] and line["within_effort"] and line["restarts_used"] > 0
+    np.testing.assert_allclose(line["tau"], hand_torque(np.array(line["q"])), rtol=1e-9, atol=1e-9)
+    code, one, _ = planar_ik(planar_file, TARGET, "--q0", "70 -80", "--payload", PAYLOAD)
+    np.testing.assert_allclose(line["q"], one["q"], atol=1e-9)
 
 
 def test_a_module_without_a_mass_is_exit_2_naming_it(tmp_path):

@@ -77,13 +77,15 @@ from rmms_cli.typing import FloatArray
 IK_KEYS = ("converged", "q", "iterations", "restarts_used", "position_error", "orientation_error", "manipulability", "method")
 #: Keys of one ``rmms ik --targets --all`` result (every closed-form solution of a target), after ``row`` and ``input_digest``.
 IK_ALL_KEYS = ("converged", "solutions", "method", "family")
+#: Keys a result line of ``rmms ik --targets --payload`` adds after :data:`IK_KEYS`.
+IK_EFFORT_KEYS = ("tau", "load", "within_effort")
 #: Keys of one FK result, in output order after ``row`` and ``input_digest``.
 FK_KEYS = ("q", "T", "position", "rpy", "quaternion")
 #: Keys of rmms's own output lines that a JSON Lines joint file may carry besides "q" (ignored).
-JSONL_INPUT_EXTRA_KEYS = frozenset({"row", "input_digest", *IK_KEYS, *FK_KEYS} - {"q"})
+JSONL_INPUT_EXTRA_KEYS = frozenset({"row", "input_digest", *IK_KEYS, *IK_EFFORT_KEYS, *FK_KEYS} - {"q"})
 
 #: Columns of rmms's own CSV output that a reader ignores when it does not need them.
-_OUTPUT_COLUMNS = r"row|input_digest|converged|iterations|restarts_used|position_error(_m)?|orientation_error(_rad)?|manipulability|method|qw|qx|qy|qz"
+_OUTPUT_COLUMNS = r"row|input_digest|converged|iterations|restarts_used|position_error(_m)?|orientation_error(_rad)?|manipulability|method|qw|qx|qy|qz|tau\d+_(Nm|N)|load\d+|within_effort"
 IK_IGNORED = _IK_IGNORED = re.compile(rf"(?:{_OUTPUT_COLUMNS}|q\d+(_rad|_deg|_m)?)\Z").match
 _FK_IGNORED = re.compile(rf"(?:{_OUTPUT_COLUMNS}|m[0-3][0-3]|[xyz](_m)?|(roll|pitch|yaw)(_rad|_deg)?)\Z").match
 
@@ -95,21 +97,35 @@ def q_csv_names(arm: Any) -> tuple[str, ...]:
     return tuple(f"q{j + 1}_{'m' if p else 'rad'}" for j, p in enumerate(np.asarray(arm.chain.prismatic, dtype=bool)))
 
 
-def ik_layout(arm: Any, csv: bool) -> ColumnLayout:
-    """The output lines of ``rmms ik --targets``: row, input_digest, then :data:`IK_KEYS` (SI)."""
-    return ColumnLayout(
-        [
-            Field("converged", "bool", count="not_converged"),
-            Field("q", "vector", q_csv_names(arm)),
-            Field("iterations", "int"),
-            Field("restarts_used", "int"),
-            Field("position_error", "float", ("position_error_m",)),
-            Field("orientation_error", "float", ("orientation_error_rad",)),
-            Field("manipulability", "float"),
-            Field("method", "str"),
-        ],
-        csv,
-    )
+def tau_csv_names(arm: Any) -> tuple[str, ...]:
+    """CSV header cells of the joint torques, with units: ``tau1_Nm`` (revolute), ``tau3_N`` (prismatic)."""
+    return tuple(f"tau{j + 1}_{'N' if p else 'Nm'}" for j, p in enumerate(np.asarray(arm.chain.prismatic, dtype=bool)))
+
+
+def ik_layout(arm: Any, csv: bool, effort: bool = False) -> ColumnLayout:
+    """The output lines of ``rmms ik --targets``: row, input_digest, then :data:`IK_KEYS` (SI).
+
+    With ``effort`` (``--payload``) also :data:`IK_EFFORT_KEYS`: ``tau`` (N·m or N, what each joint
+    applies to hold the arm and its payload at q), ``load`` (|τ| / effort limit; null, or an empty CSV
+    cell, for a joint without a limit) and ``within_effort`` (counted as ``over_effort`` when false).
+    """
+    fields = [
+        Field("converged", "bool", count="not_converged"),
+        Field("q", "vector", q_csv_names(arm)),
+        Field("iterations", "int"),
+        Field("restarts_used", "int"),
+        Field("position_error", "float", ("position_error_m",)),
+        Field("orientation_error", "float", ("orientation_error_rad",)),
+        Field("manipulability", "float"),
+        Field("method", "str"),
+    ]
+    if effort:
+        fields += [
+            Field("tau", "vector", tau_csv_names(arm)),
+            Field("load", "nullable", tuple(f"load{j + 1}" for j in range(arm.n))),
+            Field("within_effort", "bool", count="over_effort"),
+        ]
+    return ColumnLayout(fields, csv)
 
 
 def ik_all_layout() -> ColumnLayout:
@@ -236,8 +252,24 @@ def _get(result: Any, key: str) -> Any:
     return result[key] if isinstance(result, dict) else getattr(result, key)
 
 
-def ik_columns(results: Sequence[Any], n: int) -> dict[str, Any]:
-    """The results of a chunk (IKResult objects or dicts with :data:`IK_KEYS`) as one array or list per key."""
+def ik_columns(results: Sequence[Any], n: int, effort: bool = False) -> dict[str, Any]:
+    """The results of a chunk (IKResult objects or dicts with :data:`IK_KEYS`) as one array or list per key.
+
+    With ``effort`` the results are IKResult objects of a payload check (``tau`` and ``load`` set), and the
+    columns of :data:`IK_EFFORT_KEYS` are added.
+    """
+    columns = _ik_columns(results, n)
+    if effort:
+        try:
+            columns["tau"] = np.array([r.tau for r in results], dtype=float).reshape(len(results), n)
+            columns["load"] = np.array([r.load for r in results], dtype=float).reshape(len(results), n)
+            columns["within_effort"] = np.array([bool(r.within_effort) for r in results], dtype=bool)
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise RuntimeError(f"internal error: a payload-checked IK result must have tau and load ({exc})") from None
+    return columns
+
+
+def _ik_columns(results: Sequence[Any], n: int) -> dict[str, Any]:
     try:
         q = [_get(r, "q") for r in results]
         try:
@@ -272,7 +304,9 @@ def ik_all_columns(results: Sequence[Any]) -> dict[str, Any]:
 
 
 def _ik_summary(stats: RunStats) -> list[str]:
-    return [f"{stats.total - stats.counts.get('not_converged', 0)} of {stats.total} converged"]
+    line = f"{stats.total - stats.counts.get('not_converged', 0)} of {stats.total} converged"
+    over = stats.counts.get("over_effort", 0)
+    return [line + (f"; {over} over an effort limit at the reported q" if over else "")]
 
 
 def _ik_status(stats: RunStats) -> int:
@@ -345,7 +379,7 @@ def read_targets(path: str, optional: Sequence[Column] = (), stream: bool = Fals
 def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveChunk | None = None, *, on_error: str = "fail",
             resume: bool = False, chunk_size: int = DEFAULT_CHUNK_SIZE, progress: StartProgress | None = None,
             all_solutions: bool = False, make_solve_chunk: Callable[[int | None], SolveChunk] | None = None,
-            few: int = 0) -> tuple[BatchSpec, Any]:
+            few: int = 0, effort: bool = False) -> tuple[BatchSpec, Any]:
     """The batch spec of ``rmms ik --targets`` (and the open input file, to close after the run).
 
     The file is read once, as the run goes (a regular file's first ``few + 1`` rows ahead, to
@@ -399,17 +433,23 @@ def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveC
         V = chunk.values
         T = se3.project_rigid(V.reshape(-1, 4, 4)) if matrix else se3.poses_from_xyz_rpy(V)
         results = solve(T)
-        return ik_all_columns(results) if all_solutions else ik_columns(results, arm.n)
+        return ik_all_columns(results) if all_solutions else ik_columns(results, arm.n, effort)
+
+    def tally(results: dict[str, Any]) -> dict[str, int]:
+        counts = {"not_converged": int(np.count_nonzero(~results["converged"]))}
+        if "within_effort" in results:
+            counts["over_effort"] = int(np.count_nonzero(~results["within_effort"]))
+        return counts
 
     spec = BatchSpec(
         source=file_chunks(lines, chunk_size, on_error, _csv_parser(targets_path, header), finish, where),
         compute=compute,
-        layout=ik_all_layout() if all_solutions else ik_layout(arm, is_csv_name(output)),
+        layout=ik_all_layout() if all_solutions else ik_layout(arm, is_csv_name(output), effort),
         output=output,
         input_name=targets_path,
         resume=resume,
         on_error=on_error,
-        tally=lambda results: {"not_converged": int(np.count_nonzero(~results["converged"]))},
+        tally=tally,
         summary=_ik_summary,
         status=_ik_status,
         mismatch="this row's target",
@@ -437,6 +477,7 @@ def run_ik_targets(
     all_solutions: bool = False,
     make_solve_chunk: Callable[[int | None], SolveChunk] | None = None,
     few: int = 0,
+    effort: bool = False,
 ) -> int:
     """Solve every target of a CSV file, streaming the results (``rmms ik --targets``).
 
@@ -475,6 +516,10 @@ def run_ik_targets(
         (counted from the rows read ahead), else None (``rmms ik`` chooses the IK backend so).
     few
         See ``make_solve_chunk`` (0: the rows are not counted).
+    effort
+        ``rmms ik --payload``: the results are IKResult objects of a payload check
+        (:func:`rmms_cli.arm.solve.batch_chunk` ``check=``) and each line also carries
+        :data:`IK_EFFORT_KEYS` (see :func:`ik_layout`).
 
     Returns
     -------
@@ -488,7 +533,8 @@ def run_ik_targets(
         or an output file that does not match the input with ``resume``.
     """
     spec, fh = ik_spec(arm, targets_path, output, solve_chunk, on_error=on_error, resume=resume, chunk_size=chunk_size,
-                       progress=progress, all_solutions=all_solutions, make_solve_chunk=make_solve_chunk, few=few)
+                       progress=progress, all_solutions=all_solutions, make_solve_chunk=make_solve_chunk, few=few,
+                       effort=effort)
     with fh:
         return run_batch(spec)
 

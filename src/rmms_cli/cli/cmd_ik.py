@@ -238,8 +238,6 @@ def ik(
     from rmms_cli.kinematics.jacobian import task_rows
 
     _check_target_sources(target, target_matrix, targets_path, output, on_error, resume, chunk_size, trace)
-    if targets_path is not None and payload is not None:
-        raise UserError("--payload checks one target (--target or --target-matrix), not --targets")
     options, numeric_given = _ik_options(method, eps, max_iter, mu, lambda0, damping, task, restarts, seed, trace)
     rows = task_rows(options.task)
     arm = load_arm(config, urdf_base, urdf_tip)
@@ -254,7 +252,7 @@ def ik(
     _, analytic = ik_analytic.choose_method(arm, method, task, numeric_given, fix, want_all)
     if targets_path is not None:
         code = _solve_targets_file(arm, targets_path, output, on_error, resume, chunk_size, q0, options, analytic,
-                                   want_all)
+                                   want_all, check)
     elif analytic is not None:
         code = ik_analytic.run_one(arm, analytic, _target_from_options(target, target_matrix, rad), q0, as_json,
                                    want_all, check, payload)
@@ -312,7 +310,7 @@ def _ik_options(method: str, eps: float | None, max_iter: int | None, mu: float 
 
 def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_error: str, resume: bool,
                         chunk_size: int | None, q0: np.ndarray | None, options: object, analytic: object,
-                        want_all: bool) -> int:
+                        want_all: bool, check: EffortCheck | None = None) -> int:
     """--targets: the batch run (numeric or analytic); its exit status.
 
     The file is read once, by the batch job, which counts the rows of a short file as it starts
@@ -325,7 +323,7 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
     def make_solve_chunk(rows: int | None):  # noqa: ANN202 - rows: the file's targets when few, else None
         if analytic is None and batch_backend(rows) == "auto":  # a batch large enough for the compiled backend, or a pipe
             note_numpy_backend()
-        return batch_chunk(arm, analytic, q0, want_all, options, rows)  # type: ignore[arg-type]
+        return batch_chunk(arm, analytic, q0, want_all, options, rows, check)  # type: ignore[arg-type]
 
     extra: dict[str, Any] = {"all_solutions": True} if want_all else {}
     return run_ik_targets(
@@ -338,6 +336,7 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
         resume=resume,
         chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
         progress=progress_bar,
+        effort=check is not None and not want_all,
         **extra,
     )
 
