@@ -54,7 +54,7 @@ _EXPORTS = {
 }
 #: The library's subpackages, imported on first use (the layers of the docstring's table).
 _SUBPACKAGES = (
-    "spatial", "modular", "dh", "kinematics", "dynamics", "ik", "formats", "arm", "batch", "plotting",
+    "spatial", "modular", "dh", "kinematics", "dynamics", "collision", "ik", "formats", "arm", "batch", "plotting",
     "experiments", "design", "process",
 )  # fmt: skip
 #: Reachable as ``rmms_cli.cli`` but not the library's API (click commands; ``rmms --help`` documents them).

@@ -37,6 +37,7 @@ LAYERS: dict[str, int] = {
     "kinematics": 4,
     "ik": 5,
     "dynamics": 5,  # inertias and the RNEA on the DH table: above kinematics, beside ik (neither uses the other)
+    "collision": 5,  # primitives on the DH links: beside dynamics, whose placement of the inertials it uses
     "formats": 6,
     "arm": 7,
     "batch": 8,

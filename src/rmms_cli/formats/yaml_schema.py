@@ -17,6 +17,7 @@ from typing import Any, Literal
 import numpy as np
 
 from rmms_cli.errors import RmmsInputError, quote, suggest
+from rmms_cli.formats.yaml_collision import parse_collision
 from rmms_cli.formats.yaml_interfaces import INTERFACE_KEYS, check_interface_types, parse_interfaces, parse_mates
 from rmms_cli.formats.yaml_physics import (
     PHYSICS_KEYS,
@@ -47,8 +48,8 @@ ANGLE_UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
 _CATALOG_KEYS = {"units", "modules", "name", "description", "mates"}
 _ASSEMBLY_KEYS = {"name", "description", "catalog", "modules", "units", "base", "sequence", "tool", "experiment"}
 _STAGE_KEYS = {"module", "sigma", "params"}
-_LINK_KEYS = {"kind", "L", "description", "params", *PHYSICS_KEYS, *INTERFACE_KEYS}
-_JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "effort", "description", "params", *PHYSICS_KEYS, *INTERFACE_KEYS}
+_LINK_KEYS = {"kind", "L", "description", "params", "collision", *PHYSICS_KEYS, *INTERFACE_KEYS}
+_JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "effort", "description", "params", "collision", *PHYSICS_KEYS, *INTERFACE_KEYS}
 
 
 _SEQUENCE_ITEM = re.compile(r"sequence\[(\d+)\]")
@@ -205,6 +206,8 @@ _TRANSFORM_KEYS = {"link": ("L",), "joint": ("Jo", "Ju")}
 
 def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind: Literal["link", "joint"]) -> ParametricModule:
     """A module with ``params: {name: default}`` and ``{name}`` placeholders in its transforms."""
+    if spec.get("collision") is not None:  # fixed primitives would not follow the parameters
+        raise ctx.error(_join(path, "collision"), "a module with params takes no collision primitives (they would not follow its parameters)")
     # Everything but the transforms, the parameters and the mass is validated as for a plain module.
     plain = _parse_module(ctx, name, {**spec, "params": None, **dict.fromkeys(PHYSICS_KEYS), **{k: "I" for k in _TRANSFORM_KEYS[kind] if k in spec}}, path)
     ppath = _join(path, "params")
@@ -270,7 +273,7 @@ def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> Catalo
         ctx.mapping(spec, path, _LINK_KEYS, "a link module")
         L = ctx.transform(ctx.require(spec, "L", path, "the link transform, lower -> upper connector"), _join(path, "L"))
         return LinkModule(name=name, L=L, inertial=plain_inertial(ctx, spec, path),  # its mass is the inertial's
-                          interfaces=parse_interfaces(ctx, spec, path))
+                          interfaces=parse_interfaces(ctx, spec, path), collision=parse_collision(ctx, spec, path, joint=False))
     if kind != "joint":
         raise ctx.error(_join(path, "kind"), f"expected 'link' or 'joint', got {describe_value(kind)}{suggest(kind, ['link', 'joint'])}")
     ctx.mapping(spec, path, _JOINT_KEYS, "a joint module")
@@ -306,7 +309,7 @@ def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> Catalo
             raise ctx.error(vpath, f"expected a velocity limit > 0 (per second) of at most {MAX_VELOCITY:g} in SI, got {spec['velocity']!r}")
     return JointModule(name=name, joint=joint, Jo=Jo, Ju=Ju, limits=limits, velocity=velocity,
                        effort=parse_effort(ctx, spec, path), inertial=plain_inertial(ctx, spec, path),
-                       interfaces=parse_interfaces(ctx, spec, path))
+                       interfaces=parse_interfaces(ctx, spec, path), collision=parse_collision(ctx, spec, path, joint=True))
 
 
 

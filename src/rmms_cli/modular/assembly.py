@@ -40,6 +40,7 @@ from rmms_cli.spatial import se3
 from rmms_cli.spatial.notation import CompiledTransform
 
 if TYPE_CHECKING:  # the type only: the readers of the formats build the inertials, this layer holds them
+    from rmms_cli.collision.primitives import Primitive
     from rmms_cli.dynamics.inertial import Inertial
 
 JointType = Literal["revolute", "prismatic"]
@@ -85,6 +86,7 @@ class LinkModule(FrozenArrays):
     params: Mapping[str, float] | None = None
     inertial: Inertial | None = None
     interfaces: Interfaces | None = None
+    collision: tuple[Primitive, ...] = ()  # collision primitives in the input frame (rmms_cli.collision)
     kind: Literal["link"] = field(default="link", init=False)
 
     _ARRAYS = (("L", float),)
@@ -137,6 +139,7 @@ class JointModule(FrozenArrays):
     effort: float | None = None
     inertial: Inertial | None = None
     interfaces: Interfaces | None = None
+    collision: tuple[Primitive, ...] = ()  # collision primitives in the input frame at q = 0 (rmms_cli.collision)
     kind: Literal["joint"] = field(default="joint", init=False)
 
     _ARRAYS = (("Jo", float), ("Ju", float))
