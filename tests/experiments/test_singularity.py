@@ -133,7 +133,7 @@ def test_config_without_experiment_is_exit_2():
         ({"path": [{"steps": 2}]}, r"experiment.start: missing required field"),
         ({"start": [0] * 6}, r"experiment.path: give exactly one of path \(segments\) or toward"),
         ({"start": [0] * 6, "toward": [0] * 5}, r"experiment.toward: expected a list of 6 numbers"),
-        ({"start": [0] * 6, "toward": [0] * 6, "fractions": [0.5, 2]}, r"experiment.fractions\[1\]: expected a number from 1e-06 to 1"),
+        ({"start": [0] * 6, "toward": [0] * 6, "fractions": [0.5, 2.5]}, r"experiment.fractions\[1\]: expected a number from 1e-06 to 2,"),
         ({"start": [0] * 6, "toward": [0] * 6, "points": 0}, r"experiment.points: expected an integer from 1"),
         ({"start": [0] * 6, "toward": [0] * 6, "roundtrip": {"via": [0] * 6, "legs": 2}}, r"experiment.roundtrip.legs: unknown key"),
         ({"start": [0] * 6, "toward": [0] * 6, "roundtrip": {"points": 3}}, r"experiment.roundtrip.via: missing required field"),

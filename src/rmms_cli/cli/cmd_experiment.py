@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import click
 import numpy as np
@@ -43,16 +44,22 @@ def _check_common(lambda0: float | None, mu: float | None, plot_path: str | None
             raise UserError("--plot needs matplotlib, which is not installed: pip install matplotlib (or, from a clone of rmms: pip install '.[plot]')") from None
 
 
-def _load(config: str, urdf_base: str | None, urdf_tip: str | None, mu: float | None, plot_path: str | None):  # noqa: ANN202
-    import dataclasses
+_FLAGS = {"points": "--points", "max_iter": "--max-iter", "fractions": "--fraction", "mu": "--mu", "past_reach": "--past-reach"}
 
+
+def _load(config: str, urdf_base: str | None, urdf_tip: str | None, plot_path: str | None, **protocol: Any):  # noqa: ANN202
+    """The arm and its experiment, with the protocol options (:func:`rmms_cli.experiments.protocols.with_protocol`) applied."""
+    from rmms_cli.errors import RmmsInputError
+    from rmms_cli.experiments.protocols import with_protocol
     from rmms_cli.experiments.singularity import parse_experiment
 
     arm = load_arm(config, urdf_base, urdf_tip)
     check_picture_output(plot_path, "--plot")  # again, now that the config and its catalog are known: not one of them
     spec = parse_experiment(arm.assembly.metadata.get("experiment"), arm.dh, config)
-    if mu is not None:
-        spec = dataclasses.replace(spec, mu=mu)
+    try:
+        spec = with_protocol(spec, arm.dh, **protocol)
+    except RmmsInputError as exc:
+        raise UserError(f"{_FLAGS.get(exc.source or '', str(exc.source))}: {exc.message}") from None
     return arm, spec
 
 
@@ -61,9 +68,10 @@ def _method_json(r: dict) -> dict:
 
 
 def _method_options(fn: Callable) -> Callable:
-    """The options both experiments take after --plot: --lambda0, --mu, --json and the config's."""
+    """The options both experiments take after --plot: --lambda0, --mu, --max-iter, --json and the config's."""
     fn = config_options(fn)
     fn = click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")(fn)
+    fn = click.option("--max-iter", type=int, default=None, help="Newton steps per path point instead of the config's max_iter (1: one step per control tick).")(fn)
     fn = click.option("--mu", type=float, default=None, help="μ of eq. 10 instead of the config's (default 1/√10, the paper's choice).")(fn)
     return click.option("--lambda0", type=float, default=None, help="λ0 for sr instead of the config's (default 0.1·eps, the paper's choice).")(fn)
 
@@ -71,9 +79,15 @@ def _method_options(fn: Callable) -> Callable:
 @experiment.command("singularity")
 @click.argument("config", type=click.Path(dir_okay=False))
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Draw ω along the path for both methods into this image (needs matplotlib: pip install '.[plot]').")
+@click.option("--points", type=int, default=None, help="Path points per path instead of the config's (1: one point-to-point solve to the goal).")
+@click.option("--fraction", "fractions", type=float, multiple=True,
+              help="A path length, as a fraction of the way to the singular pose, instead of the config's fractions (repeatable; up to 2, beyond 1 the goal is past the reach).")
+@click.option("--past-reach", type=float, default=None, metavar="M",
+              help="End the way M metres past the reach (the singular pose moved out along the direction it cannot move in) instead of at the singular pose.")
 @_method_options
 @user_errors
-def singularity(config: str, plot_path: str | None, lambda0: float | None, mu: float | None, as_json: bool, urdf_base: str | None, urdf_tip: str | None) -> None:
+def singularity(config: str, plot_path: str | None, points: int | None, fractions: tuple[float, ...], past_reach: float | None, lambda0: float | None,
+                mu: float | None, max_iter: int | None, as_json: bool, urdf_base: str | None, urdf_tip: str | None) -> None:
     """The paper's Table 1: from a nearly singular start toward the singularity, with pinv and with sr.
 
     The start, the singular configuration (toward) and the path lengths
@@ -85,7 +99,8 @@ def singularity(config: str, plot_path: str | None, lambda0: float | None, mu: f
     from rmms_cli.experiments.singularity import table1_runs
 
     _check_common(lambda0, mu, plot_path)
-    arm, spec = _load(config, urdf_base, urdf_tip, mu, plot_path)
+    arm, spec = _load(config, urdf_base, urdf_tip, plot_path, points=points, max_iter=max_iter, fractions=fractions or None, mu=mu,
+                      past_reach=past_reach)
     runs = table1_runs(arm.dh, spec, lambda0)
     if plot_path is not None:
         _plot({f"{m}, {_fraction_label(run)}": r for run in runs for m, r in run["methods"].items()}, plot_path, arm.assembly.name, "path point")
@@ -96,6 +111,7 @@ def singularity(config: str, plot_path: str | None, lambda0: float | None, mu: f
                 "task": spec.task_name,
                 "eps": spec.eps,
                 "mu": spec.mu,
+                "max_iter": spec.max_iter,
                 "points": int(runs[-1]["methods"]["sr"]["points"]),
                 "omega_singular": runs[-1]["omega_target"],
                 "methods": {m: _method_json(r) for m, r in runs[-1]["methods"].items()},
@@ -142,7 +158,8 @@ def _fraction_label(run: dict) -> str:
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Draw ω along the round trip for both methods into this image (needs matplotlib).")
 @_method_options
 @user_errors
-def roundtrip(config: str, plot_path: str | None, lambda0: float | None, mu: float | None, as_json: bool, urdf_base: str | None, urdf_tip: str | None) -> None:
+def roundtrip(config: str, plot_path: str | None, lambda0: float | None, mu: float | None, max_iter: int | None, as_json: bool,
+              urdf_base: str | None, urdf_tip: str | None) -> None:
     """The paper's Figures 6-7: from a nearly singular start to a distant point and back, with pinv and with sr.
 
     The distant point is the config's 'experiment: roundtrip: via' (joint
@@ -151,12 +168,12 @@ def roundtrip(config: str, plot_path: str | None, lambda0: float | None, mu: flo
     from rmms_cli.experiments.singularity import roundtrip_experiment
 
     _check_common(lambda0, mu, plot_path)
-    arm, spec = _load(config, urdf_base, urdf_tip, mu, plot_path)
+    arm, spec = _load(config, urdf_base, urdf_tip, plot_path, max_iter=max_iter, mu=mu)
     result = roundtrip_experiment(arm.dh, spec, lambda0)
     if plot_path is not None:
         _plot(result["methods"], plot_path, arm.assembly.name, "path point (out and back)")
     if as_json:
-        echo_json({"name": arm.assembly.name, "task": result["task_name"], "eps": spec.eps, "mu": spec.mu, "points": result["points"],
+        echo_json({"name": arm.assembly.name, "task": result["task_name"], "eps": spec.eps, "mu": spec.mu, "max_iter": spec.max_iter, "points": result["points"],
                    "via_position": result["via_position"], "methods": {m: _method_json(r) for m, r in result["methods"].items()}})
         return
     table = new_table(

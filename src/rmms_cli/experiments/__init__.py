@@ -3,7 +3,7 @@
 import importlib as _importlib
 
 #: The public submodules, imported on first use (PEP 562): ``import rmms_cli.experiments`` stays cheap.
-__all__ = ["singularity"]
+__all__ = ["protocols", "singularity"]
 
 
 def __getattr__(name: str) -> object:

@@ -31,7 +31,7 @@ The section (values in m and degrees, whatever the file's ``units``)::
     experiment:
       start: [0, 2.3, 0]        # joint values: deg (revolute) / m (prismatic)
       toward: [0, 0, 0]         # the singular configuration the path heads for
-      fractions: [0.5, 0.9, 1]  # path lengths, as fractions of the way there
+      fractions: [0.5, 0.9, 1]  # path lengths, as fractions of the way there (up to 2: past the reach)
       points: 10                # path points per path
       task: planar              # rows of the task (see rmms_cli.kinematics.jacobian.parse_task)
       eps: 1.0e-4               # convergence tolerance (scaled); λ0 = 0.1·eps unless lambda0 is given
@@ -62,6 +62,9 @@ _KEYS = {"description", "start", "task", "eps", "max_iter", "mu", "lambda0", "pa
 _ROUNDTRIP_KEYS = {"via", "points", "task"}
 #: Default path lengths of the Table 1 protocol, as fractions of the way to the singular configuration.
 DEFAULT_FRACTIONS = (0.25, 0.5, 0.9, 0.99, 1.0)
+#: Largest path length, as a fraction of the way to the pose of the singular configuration: beyond 1 the
+#: path goes on along the same line (and rotation) past that pose, out of the reach of the stretched arm.
+MAX_FRACTION = 2.0
 _SEGMENT_KEYS = {"translate", "rotate", "steps"}
 #: Largest number of path points (:data:`rmms_cli.limits.MAX_PATH_POINTS`).
 MAX_POINTS = MAX_PATH_POINTS
@@ -93,6 +96,9 @@ class ExperimentSpec:
         Path points per path (``toward`` protocol).
     roundtrip
         ``{"via": (N,) joint values, "points": K, "task": rows, "task_name": str}`` or None.
+    goal
+        (4, 4) the end of the way (fraction 1) when it is not the pose of ``toward``: a goal past
+        the reach (``past_reach`` of :func:`rmms_cli.experiments.protocols.with_protocol`), or None.
     """
 
     start: FloatArray
@@ -108,15 +114,16 @@ class ExperimentSpec:
     fractions: tuple[float, ...] = ()
     points: int = 0
     roundtrip: dict | None = None
+    goal: FloatArray | None = None
 
     def path_to(self, dh: DHTable, fraction: float) -> FloatArray:
-        """(points, 4, 4) the path points toward the singular configuration, ``fraction`` of the way there."""
+        """(points, 4, 4) the path points toward the singular configuration (or ``goal``), ``fraction`` of the way there."""
         from rmms_cli.spatial.interpolation import interpolate
 
         if self.toward is None:
             raise ValueError("path_to needs a singular configuration `toward`")
         T0 = fk(dh, self.start)
-        T1 = interpolate(T0, fk(dh, self.toward), [fraction])[0]
+        T1 = interpolate(T0, fk(dh, self.toward) if self.goal is None else self.goal, [fraction])[0]
         return interpolate(T0, T1, np.arange(1, self.points + 1) / self.points)
 
 
@@ -231,7 +238,7 @@ def parse_experiment(raw: Any, dh: DHTable, source: str | None = None) -> Experi
         fr = raw.get("fractions", list(DEFAULT_FRACTIONS))
         if not isinstance(fr, list) or not fr or len(fr) > 100:
             raise _err(source, "experiment.fractions", f"expected a list of 1 to 100 fractions of the way, got {quote(fr, 60)}")
-        fractions = tuple(_number(v, source, f"experiment.fractions[{k}]", low=1e-6, high=1.0) for k, v in enumerate(fr))
+        fractions = tuple(_number(v, source, f"experiment.fractions[{k}]", low=1e-6, high=MAX_FRACTION) for k, v in enumerate(fr))
         if len(fractions) * points * max_iter > MAX_EXPERIMENT_STEPS:
             raise _err(source, "experiment.points", f"fractions x points x max_iter is more than the limit of {MAX_EXPERIMENT_STEPS} Newton steps per method")
         T0 = fk(dh, start)
