@@ -42,6 +42,7 @@ nav:
       - The IK kernel: ik-kernel.md
       - URDF: urdf.md
       - HEBI: hebi.md
+      - The module catalog: catalog.md
       - Batch runs: batch.md
       - Tracking: tracking.md
       - Dynamics: dynamics.md

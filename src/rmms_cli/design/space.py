@@ -9,7 +9,8 @@ sequences first, then lexicographically by module (in ``space.modules`` order)
 and σ (in ``space.sigmas`` order). That order is the enumeration order of the
 exhaustive search, and "the shortest sequence" of an arm is its first one in it.
 
-The rules: the number of joint modules lies in ``space.joints`` (min, max), the
+The rules: the number of joints lies in ``space.joints`` (min, max; a module of several
+joints counts each, :mod:`rmms_cli.modular.multijoint`, and is one module everywhere else), the
 sequence has at most ``space.max_modules`` modules, its first module is one of
 ``space.first`` and its last one of ``space.last`` (when given).
 
@@ -19,6 +20,7 @@ the file and the key path (``space.sigmas[1]``), like the assembly reader.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import os
@@ -44,6 +46,7 @@ from rmms_cli.formats.yaml_schema import (
 )
 from rmms_cli.modular.assembly import Assembly, CatalogEntry, JointModule, Module, ParametricModule, Stage
 from rmms_cli.modular.interfaces import ANY_TO_ANY, mate_matrix
+from rmms_cli.modular.multijoint import MultiJointModule
 from rmms_cli.typing import FloatArray
 
 if TYPE_CHECKING:
@@ -91,7 +94,7 @@ class ModuleOption:
         The same values in the search file's units, as written there (for the ranking
         and ``--write-top``).
     length
-        Module length (m): ``|L|`` for a link, ``|Jo| + |Ju|`` for a joint.
+        Module length (m): ``|L|`` for a link, ``|Jo| + |Ju|`` for a joint (every ``|Jo|`` of a module of several joints).
     mass
         The module's mass (kg), or None when the catalog gives none.
     effort
@@ -99,7 +102,7 @@ class ModuleOption:
     """
 
     name: str
-    module: Module
+    module: Module | MultiJointModule
     params: tuple[tuple[str, float], ...] = ()
     file_params: tuple[tuple[str, float], ...] = ()
     length: float = 0.0
@@ -108,10 +111,17 @@ class ModuleOption:
 
     @property
     def is_joint(self) -> bool:
-        return isinstance(self.module, JointModule)
+        return self.dof > 0
+
+    @functools.cached_property
+    def dof(self) -> int:
+        """The number of joints of the module: 0 (a link), 1, or those of a module of several joints."""
+        return self.module.dof if isinstance(self.module, MultiJointModule) else int(isinstance(self.module, JointModule))
 
 
-def _module_length(module: Module) -> float:
+def _module_length(module: Module | MultiJointModule) -> float:
+    if isinstance(module, MultiJointModule):
+        return float(sum(np.linalg.norm(j.Jo[:3, 3]) for j in module.joints) + np.linalg.norm(module.Ju[:3, 3]))
     if isinstance(module, JointModule):
         return float(np.linalg.norm(module.Jo[:3, 3]) + np.linalg.norm(module.Ju[:3, 3]))
     return float(np.linalg.norm(module.L[:3, 3]))
@@ -128,7 +138,7 @@ class SearchSpace:
     sigmas
         The twists allowed between modules (radians), in file order.
     joints
-        (min, max) number of joint modules.
+        (min, max) number of joints (degrees of freedom).
     max_modules
         Most modules in a sequence.
     first, last
@@ -162,15 +172,25 @@ class SearchSpace:
         return divmod(element, len(self.sigmas))
 
     def stages(self, code: Sequence[int]) -> tuple[Stage, ...]:
+        """The stages of a candidate: one per module, or the parts of a module of several joints."""
         S = len(self.sigmas)
-        return tuple(Stage(module=self.options[e // S].module, sigma=self.sigmas[e % S]) for e in code)
+        out: list[Stage] = []
+        for e in code:
+            m, sigma = self.options[e // S].module, self.sigmas[e % S]
+            out.extend(m.stages(sigma) if isinstance(m, MultiJointModule) else (Stage(module=m, sigma=sigma),))
+        return tuple(out)
+
+    @property
+    def multi_joint(self) -> bool:
+        """Whether a module of the space has several joints (its elements are not one stage each)."""
+        return any(isinstance(o.module, MultiJointModule) for o in self.options)
 
     def assembly(self, code: Sequence[int], base: FloatArray, tool: FloatArray, name: str = "candidate") -> Assembly:
         return Assembly(name=name, stages=self.stages(code), base=base, tool=tool)
 
     def n_joints(self, code: Sequence[int]) -> int:
         S = len(self.sigmas)
-        return sum(self.options[e // S].is_joint for e in code)
+        return sum(self.options[e // S].dof for e in code)
 
     def is_valid(self, code: Sequence[int]) -> bool:
         """Whether a code obeys the rules."""
@@ -238,14 +258,14 @@ class SearchSpace:
         for j in range(jmax + 1):
             table[length][j] = [1 if jmin <= j <= jmax else 0] * C
         for p in range(length - 1, -1, -1):
-            # the allowed options at p, grouped: (in-class, out-class, is joint) -> how many (times the twists)
-            groups: dict[tuple[int, int, bool], int] = {}
+            # the allowed options at p, grouped: (in-class, out-class, joints) -> how many (times the twists)
+            groups: dict[tuple[int, int, int], int] = {}
             for o in self._allowed(length, p):
-                key = (in_class[o], out_class[o], self.options[o].is_joint)
+                key = (in_class[o], out_class[o], self.options[o].dof)
                 groups[key] = groups.get(key, 0) + S
             for j in range(jmax + 1):
-                nxt_link, nxt_joint = table[p + 1][j], table[p + 1][j + 1]
-                ways = {key: n * (nxt_joint if key[2] else nxt_link)[key[1]] for key, n in groups.items()}
+                nxt = table[p + 1]
+                ways = {key: n * nxt[j + key[2]][key[1]] if j + key[2] <= jmax + 1 else 0 for key, n in groups.items()}
                 table[p][j] = [sum(w for key, w in ways.items() if accepts[c][key[0]]) for c in range(C)]
         self._tables[length] = out = tuple(tuple(tuple(row) for row in rows) for rows in table)
         return out
@@ -278,8 +298,8 @@ class SearchSpace:
         for o in allowed[p]:
             if not accepts[c][in_class[o]]:
                 continue
-            jj = j + self.options[o].is_joint
-            if table[p + 1][jj][out_class[o]] == 0:
+            jj = j + self.options[o].dof
+            if jj > self.joints[1] or table[p + 1][jj][out_class[o]] == 0:
                 continue
             for s in range(S):
                 code.append(o * S + s)
@@ -305,8 +325,8 @@ class SearchSpace:
             for o in self._allowed(length, p):
                 if not accepts[c][in_class[o]]:
                     continue
-                jj = j + self.options[o].is_joint
-                w = table[p + 1][jj][out_class[o]]
+                jj = j + self.options[o].dof
+                w = table[p + 1][jj][out_class[o]] if jj <= self.joints[1] else 0
                 if w:
                     choices.append(o)
                     weights.append(w)
@@ -318,7 +338,7 @@ class SearchSpace:
                 k += 1
             o = choices[k]
             code.append(o * S + rnd.randrange(S))
-            j += self.options[o].is_joint
+            j += self.options[o].dof
             c = out_class[o]
         return tuple(code)
 
@@ -332,7 +352,7 @@ class SearchSpace:
         known = [m for m in masses if m is not None]
         return {
             "modules": float(len(opts)),
-            "joints": float(sum(o.is_joint for o in opts)),
+            "joints": float(sum(o.dof for o in opts)),
             "length": float(sum(o.length for o in opts)),
             "mass": float(sum(known)) if len(known) == len(masses) else None,
         }

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rmms_cli.modular.assembly import Assembly, JointModule, ModularChain
+from rmms_cli.modular.assembly import Assembly, JointModule, LinkModule, ModularChain
 
 if TYPE_CHECKING:
     from rmms_cli.design.space import SearchSpace
@@ -121,6 +121,8 @@ def code_physics(space: SearchSpace, code: Sequence[int], tool: FloatArray,
     matrix-vector and one matrix product. Equal to :func:`arm_physics` of ``space.assembly(code, base, tool)``
     (tested).
     """
+    if space.multi_joint:  # an element is several stages: weigh the assembly (issue 25)
+        return arm_physics(space.assembly(code, np.eye(4), tool), payload)
     table = space._tables.get("physics")
     if table is None:
         table = space._tables["physics"] = _element_table(space)
@@ -154,6 +156,7 @@ def _element_table(space: SearchSpace) -> tuple[list[FloatArray], list[float], l
     steps, masses, coms, is_joint, efforts = [], [], [], [], []
     for option in space.options:
         m = option.module
+        assert isinstance(m, (LinkModule, JointModule))  # code_physics weighs a space with modules of several joints by arm_physics
         for sigma in space.sigmas:
             R = _twist(sigma)
             c = np.zeros(3) if m.inertial is None else np.asarray(m.inertial.com, dtype=float)

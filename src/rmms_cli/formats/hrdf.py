@@ -695,7 +695,7 @@ def _hebi_element(module: Module, catalog: dict[str, CatalogEntry]) -> tuple[str
         if not isinstance(module, JointModule) or not (_same(entry.Jo, module.Jo) and _same(entry.Ju, module.Ju)):
             return None
         return ("actuator", {"type": module.name}) if module.name in ACTUATOR_TYPES else None
-    if not isinstance(module, LinkModule) or not _same(entry.L, module.L):
+    if not isinstance(module, LinkModule) or not isinstance(entry, LinkModule) or not _same(entry.L, module.L):
         return None
     if module.name in BRACKET_TYPES:
         return "bracket", {"type": module.name}

@@ -19,6 +19,7 @@ import numpy as np
 from rmms_cli.errors import RmmsInputError, quote, suggest
 from rmms_cli.formats.yaml_collision import parse_collision
 from rmms_cli.formats.yaml_interfaces import INTERFACE_KEYS, check_interface_types, parse_interfaces, parse_mates
+from rmms_cli.formats.yaml_multijoint import parse_multi_joint
 from rmms_cli.formats.yaml_physics import (
     PHYSICS_KEYS,
     parse_com,
@@ -40,6 +41,7 @@ from rmms_cli.modular.assembly import (
     Stage,
 )
 from rmms_cli.modular.interfaces import MatingRules, find_mismatch
+from rmms_cli.modular.multijoint import MultiJointModule
 from rmms_cli.spatial.notation import PARAM_NAME, CompiledTransform, compile_transform_string, parse_transform
 
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
@@ -267,6 +269,8 @@ def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> Catalo
     if not isinstance(spec, dict):
         raise ctx.error(path, f"expected a mapping describing the module, got {describe_value(spec)}")
     kind = ctx.require(spec, "kind", path, "'link' or 'joint'")
+    if kind == "joint" and "joints" in spec:  # a module of several joints (formats/yaml_multijoint.py)
+        return parse_multi_joint(ctx, name, spec, path, _JOINT_KEYS, _parse_module)
     if kind in ("link", "joint") and spec.get("params") is not None:
         return _parse_parametric(ctx, name, spec, path, kind)
     if kind == "link":
@@ -335,10 +339,13 @@ class Catalog:
         Name -> module (a :class:`~rmms_cli.modular.assembly.ParametricModule` for one with ``params``).
     rules
         The catalog's ``mates`` (:data:`~rmms_cli.modular.interfaces.ANY_TO_ANY` when it declares none).
+    aliases
+        Other names a sequence may use -> the module's name (a CoBRA module's unique ``name`` -> its ID).
     """
 
     modules: dict[str, CatalogEntry]
     rules: MatingRules
+    aliases: dict[str, str] = dataclasses.field(default_factory=dict)
 
 
 def load_catalog(path: str | os.PathLike) -> dict[str, CatalogEntry]:
@@ -360,6 +367,11 @@ def read_catalog(path: str | os.PathLike) -> Catalog:
         For every mistake (naming the key path), a module interface type that a declared
         ``mates`` does not know among them.
     """
+    if str(path).lower().endswith(".json"):  # a CoBRA module file (formats/cobra_catalog.py)
+        from rmms_cli.formats.cobra_catalog import load_cobra_catalog
+
+        cobra = load_cobra_catalog(path)
+        return Catalog(modules=dict(cobra.modules), rules=cobra.rules, aliases=dict(cobra.aliases))
     source = str(path)
     doc = load_yaml_document(path)
     data = doc.data
@@ -412,6 +424,7 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
 
     modules: dict[str, CatalogEntry] = {}
     rules = parse_mates(ctx, None)  # a catalog's rule, or any to any
+    aliases: dict[str, str] = {}
     if data.get("catalog") is not None:
         rel = ctx.string(data["catalog"], "catalog")
         cat_path = Path(base_dir) / rel
@@ -421,6 +434,7 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
             raise ctx.error("catalog", f"catalog file {why}: {cat_path}{relative}")
         catalog = read_catalog(cat_path)
         modules.update(catalog.modules)
+        aliases = catalog.aliases
         rules = catalog.rules
     if data.get("modules") is not None:
         inline = parse_modules(ctx, data["modules"], "modules")
@@ -435,7 +449,8 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
     if not seq:
         raise ctx.error("sequence", "the sequence is empty: list at least one joint module")
     check_arm_size(len(seq), 0, source, ctx.where("sequence"))
-    stages = []
+    stages: list[Stage] = []
+    units: list[Module | MultiJointModule] = []  # the modules as sequenced (a module of several joints once)
     for k, item in enumerate(seq):
         path = f"sequence[{k}]"
         if isinstance(item, str):
@@ -444,17 +459,20 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
         name = ctx.require(item, "module", path, "the name of a module in the catalog")
         if not isinstance(name, str):
             raise ctx.error(f"{path}.module", f"expected the name of a module (a string), got {describe_value(name)}")
+        name = aliases.get(name, name) if name not in modules else name  # a CoBRA module's name
         if name not in modules:
             raise ctx.error(f"{path}.module", f"unknown module {quote(name)}{suggest(name, modules)}")
         sigma = ctx.number(item["sigma"], f"{path}.sigma") * angle_scale if item.get("sigma") is not None else 0.0
-        stages.append(Stage(module=_stage_module(ctx, modules[name], item.get("params"), path), sigma=sigma))
-    bad = find_mismatch(rules, [s.module for s in stages])
+        unit = _stage_module(ctx, modules[name], item.get("params"), path)
+        units.append(unit)
+        stages.extend(unit.stages(sigma) if isinstance(unit, MultiJointModule) else (Stage(module=unit, sigma=sigma),))
+    bad = find_mismatch(rules, units)
     if bad is not None:  # neighbours that cannot be bolted together: named at the upper one
         raise ctx.error(f"sequence[{bad.index + 1}]", bad.message())
-    n_joints = sum(isinstance(s.module, JointModule) for s in stages)
+    n_joints = sum(isinstance(s.module, JointModule) for s in stages)  # every joint of a module of several joints
     if n_joints == 0:
         raise ctx.error("sequence", "the assembly has no joint modules: an arm needs at least one joint")
-    check_arm_size(len(stages), n_joints, source, ctx.where("sequence"))
+    check_arm_size(len(units), n_joints, source, ctx.where("sequence"))
 
     name = ctx.string(data["name"], "name") if data.get("name") is not None else Path(source).stem
     return Assembly(
@@ -467,7 +485,7 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
     )
 
 
-def _stage_module(ctx: SchemaContext, entry: CatalogEntry, params: Any, path: str) -> Module:
+def _stage_module(ctx: SchemaContext, entry: CatalogEntry, params: Any, path: str) -> Module | MultiJointModule:
     """The module of one stage: a parametric module gets its defaults and the stage's ``params`` (file units)."""
     ppath = f"{path}.params"
     if not isinstance(entry, ParametricModule):

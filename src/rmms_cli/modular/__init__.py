@@ -3,7 +3,7 @@
 import importlib as _importlib
 
 #: The public submodules, imported on first use (PEP 562): ``import rmms_cli.modular`` stays cheap.
-__all__ = ["assembly", "frozen", "interfaces"]
+__all__ = ["assembly", "frozen", "interfaces", "multijoint"]
 
 
 def __getattr__(name: str) -> object:

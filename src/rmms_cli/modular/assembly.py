@@ -28,7 +28,7 @@ import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal, Protocol, cast
+from typing import TYPE_CHECKING, Literal, Protocol, Union, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,6 +42,7 @@ from rmms_cli.spatial.notation import CompiledTransform
 if TYPE_CHECKING:  # the type only: the readers of the formats build the inertials, this layer holds them
     from rmms_cli.collision.primitives import Primitive
     from rmms_cli.dynamics.inertial import Inertial
+    from rmms_cli.modular.multijoint import MultiJointModule
 
 JointType = Literal["revolute", "prismatic"]
 
@@ -314,15 +315,17 @@ class ParametricModule:
         )
 
 
-CatalogEntry = LinkModule | JointModule | ParametricModule
+CatalogEntry = Union[LinkModule, JointModule, ParametricModule, "MultiJointModule"]  # modular/multijoint.py imports this module
 
 
 @dataclass(frozen=True)
 class Stage:
-    """One module in an assembly, mounted with twist ``sigma`` (radians) about the connector z axis."""
+    """One module in an assembly, mounted with twist ``sigma`` (radians) about the connector z axis; part ``part`` of ``unit`` (:mod:`rmms_cli.modular.multijoint`)."""
 
     module: Module
     sigma: float = 0.0
+    unit: MultiJointModule | None = field(default=None, compare=False, repr=False)
+    part: int = 0
 
 
 @dataclass(frozen=True)
@@ -388,7 +391,7 @@ class Assembly(FrozenArrays):
     name
         Name of the arm (the file stem when the file gives none).
     stages
-        The modules from the base outwards.
+        The modules from the base outwards (a module of several joints as its parts, :mod:`rmms_cli.modular.multijoint`).
     base
         world -> first lower connector, (4, 4).
     tool
@@ -407,6 +410,12 @@ class Assembly(FrozenArrays):
     metadata: dict = field(default_factory=dict)
 
     _ARRAYS = (("base", float), ("tool", float))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not all(isinstance(s.module, (LinkModule, JointModule)) for s in self.stages):  # a module of several joints: its parts
+            parts = [s.module.stages(s.sigma) if hasattr(s.module, "parts") else (s,) for s in self.stages]  # type: ignore[union-attr]
+            object.__setattr__(self, "stages", tuple(p for group in parts for p in group))
 
     @property
     def joints(self) -> list[JointModule]:
