@@ -143,6 +143,9 @@ def singularity(config: str, plot_path: str | None, points: int | None, fraction
     out.print(table)
     if spec.description:
         out.print(text_block(spec.description))
+    if past_reach is not None:  # the config's description speaks of the singular pose: say where the path ends instead
+        out.print(text_block(f"--past-reach {past_reach:g}: the way ends {past_reach * 1e3:g} mm past the reach (the singular pose moved out, "
+                             "its orientation kept), not at the singular pose."))
     if plot_path is not None:
         report_written(plot_path, f"ω along the path of {arm.assembly.name}, pinv and sr")
 
