@@ -374,7 +374,9 @@ def closed_loop(
         follow_through=True,
     )
     waypoints = [Waypoint(fk(dh, spec.start))] + [Waypoint(T) for T in targets]
-    tracker = Tracker(dh, waypoints, spec.start, options)
+    # the numpy loop, the reference form: past the reach the Newton steps do not converge, and there the
+    # compiled loop's last-bit differences grow from step to step (docs/experiments.md quotes these numbers)
+    tracker = Tracker(dh, waypoints, spec.start, options, loop="numpy")
     rows = list(tracker.rows())
     assert len(rows) == targets.shape[0] + 1, "one row per path point"
     q = np.array([r.q for r in rows])
