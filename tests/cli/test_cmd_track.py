@@ -182,10 +182,16 @@ def test_plot_compare_writes_a_png(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_sigint_keeps_every_written_row(tmp_path):
+@pytest.mark.parametrize(("loop", "step"), [("numpy", "0.0002"), ("numba", "0.00001")])
+def test_sigint_keeps_every_written_row(tmp_path, loop, step, warm_track_loop):
+    """Ctrl-C mid-run: exit 130, every row written is whole. The compiled loop (in pieces of 256 sub-steps, ~30 times
+    faster) gets a path of 20 times more sub-steps, so that the signal comes before the end."""
+    if loop == "numba":
+        pytest.importorskip("numba")
     out = tmp_path / "out.jsonl"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    cmd = [sys.executable, "-m", "rmms_cli", "track", str(SEVEN), "--path", str(PATH), "--q0", "0 30 0 60 0 45 0", "--step", "0.0002", "-o", str(out)]
+    cmd = [sys.executable, "-m", "rmms_cli", "track", str(SEVEN), "--path", str(PATH), "--q0", "0 30 0 60 0 45 0", "--step", step,
+           "--loop", loop, "-o", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=REPO)
     deadline = time.time() + 60
     while time.time() < deadline and (not out.exists() or out.read_text().count("\n") < 5):

@@ -193,7 +193,7 @@ def _rows_in(path: Path) -> int:
 def test_a_second_track_on_one_output_is_refused_at_once_and_the_first_keeps_its_rows(ws, suffix: str) -> None:
     path = _long_path(ws, 6)
     out = ws["root"] / "out" / f"rows{suffix}"
-    args = ["track", ws["arm7"], "--path", path, "--q0", Q0_7, "-o", out]
+    args = ["track", ws["arm7"], "--path", path, "--q0", Q0_7, "--loop", "numpy", "-o", out]  # numpy: slow enough to be held
     reference = ws["root"] / "out" / f"reference{suffix}"
     r, _ = _run([*args[:-1], reference])
     assert r.returncode == 0, r.stderr

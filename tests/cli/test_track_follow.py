@@ -65,7 +65,7 @@ def _targets(arm, count):
 
 
 @pytest.mark.parametrize("backend", ["numpy", "auto"])
-def test_each_pose_is_answered_before_the_next_is_written_and_on_target_by_modular_fk(backend):
+def test_each_pose_is_answered_before_the_next_is_written_and_on_target_by_modular_fk(backend, warm_track_loop):
     arm = load_arm(str(SEVEN))
     proc = _start(env={"RMMS_IK_BACKEND": backend})
     try:

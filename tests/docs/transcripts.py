@@ -24,8 +24,8 @@ Normalisation (the only differences tolerated between the document and a run):
   (``/s``, ``rows/s``) are not compared;
 * a leading ``pip install ... &&`` is not run: the tests run in the environment
   that is already installed;
-* before the first example, ``rmms ik --warm-up`` compiles the numba kernels
-  (when numba is installed), as a CI job or an image build does: the pages show a
+* before the first example, ``rmms ik --warm-up`` and ``rmms track --warm-up``
+  compile the numba kernels (when numba is installed), as a CI job or an image build does: the pages show a
   warmed installation, without the one-time compile notice.
 
 A block is not run when the line before its fence is the HTML comment
@@ -134,10 +134,12 @@ _WARMED: list[bool] = []
 
 
 def _warm_up(cwd: Path) -> None:
-    """Compile the numba kernels once per test session (``rmms ik --warm-up``); nothing is compared."""
+    """Compile the numba kernels once per test session (``rmms ik --warm-up``, ``rmms track --warm-up``); nothing is
+    compared."""
     if not _WARMED:
-        subprocess.run(["rmms", "ik", "--warm-up"], cwd=cwd, env=_environment(), stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL, timeout=COMMAND_TIMEOUT, check=False)
+        for command in ("ik", "track"):
+            subprocess.run(["rmms", command, "--warm-up"], cwd=cwd, env=_environment(), stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL, timeout=COMMAND_TIMEOUT, check=False)
         _WARMED.append(True)
 
 

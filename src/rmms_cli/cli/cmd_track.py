@@ -16,10 +16,8 @@ line (the formats of ``--path``), and answers each with one flushed JSON line
 
 from __future__ import annotations
 
-import json
 import math
 import signal
-import sys
 import threading
 from collections.abc import Iterable, Iterator
 from typing import TYPE_CHECKING, Any
@@ -50,16 +48,12 @@ from rmms_cli.cli.outputs import (
 )
 from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
 
-#: Keys of one output row, in order (pinned by the issue); ``t`` only when the path has times.
-ROW_KEYS = ("index", "waypoint", "t", "q", "converged", "iterations", "position_error", "orientation_error", "manipulability",
-            "lambda", "max_joint_step")
 _TIME_COLUMN = "t"
 #: Bounds of --dt (s).
 DT_RANGE = (1e-6, 1e6)
 
 if TYPE_CHECKING:
     from rmms_cli.ik.tracking import Tracker, TrackOptions, TrackRow, Waypoint
-    from rmms_cli.process.locked import LockedOutput
 
 
 # ----------------------------------------------------------------------------------------------- the path
@@ -95,84 +89,30 @@ def read_path(path: str) -> tuple[bool, Iterator[Waypoint]]:
     return timed, waypoints()
 
 
-# ----------------------------------------------------------------------------------------------- output rows
-
-
-def row_dict(row: TrackRow, timed: bool) -> dict:
-    """The output object of one row (SI units), keys in :data:`ROW_KEYS` order."""
-    out = {
-        "index": row.index,
-        "waypoint": row.waypoint,
-        "t": row.t,
-        "q": [float(v) for v in row.q],
-        "converged": row.converged,
-        "iterations": row.iterations,
-        "position_error": row.position_error,
-        "orientation_error": row.orientation_error,
-        "manipulability": row.manipulability,
-        "lambda": row.lam,
-        "max_joint_step": row.max_joint_step,
-    }
-    if not timed:
-        del out["t"]
-    return out
-
-
-def csv_columns(arm: Arm, timed: bool) -> list[str]:
-    """The CSV header of the rows: the keys of :data:`ROW_KEYS`, ``q`` as ``q1_rad``/``q3_m`` and the errors with
-    their units, as in the CSV output of ``rmms ik --targets``."""
-    from rmms_cli.batch.jobs import q_csv_names
-
-    names = {"position_error": "position_error_m", "orientation_error": "orientation_error_rad"}
-    cols: list[str] = []
-    for k in ROW_KEYS:
-        if k == "q":
-            cols.extend(q_csv_names(arm))
-        elif timed or k != "t":
-            cols.append(names.get(k, k))
-    return cols
-
-
-class _Writer:
-    """Writes rows one at a time (each row one write call, whole or not at all): an interrupted run keeps every row written.
-
-    ``out`` is the locked ``-o`` file (:class:`rmms_cli.process.locked.LockedOutput`: a write that fails
-    leaves the file cut back to its last whole row), or None for stdout.
-    """
-
-    def __init__(self, out: LockedOutput | None, csv: bool, arm: Arm, timed: bool):
-        self.out, self.csv, self.timed = out, csv, timed
-        if csv:
-            self._put(",".join(csv_columns(arm, timed)) + "\n")
-
-    def _put(self, text: str) -> None:
-        if self.out is not None:
-            self.out.write(text)
-        else:
-            sys.stdout.write(text)
-            sys.stdout.flush()
-
-    def write(self, row: TrackRow) -> None:
-        d = row_dict(row, self.timed)
-        if self.csv:
-            cells: list[str] = []
-            for k, v in d.items():
-                if k == "q":
-                    cells.extend(repr(x) for x in v)
-                elif isinstance(v, bool):
-                    cells.append("true" if v else "false")
-                else:
-                    cells.append(repr(v) if isinstance(v, float) else str(v))
-            self._put(",".join(cells) + "\n")
-        else:
-            self._put(json.dumps(d, allow_nan=False) + "\n")
-
-
 # ----------------------------------------------------------------------------------------------- the command
+
+
+def _warm_up(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
+    """``--warm-up``: compile the tracking loop with numba now (or load it from numba's cache) and exit."""
+    if not value or ctx.resilient_parsing:
+        return
+    from rmms_cli.cli.common import FAST_INSTALL_HINT
+
+    try:
+        from rmms_cli.ik import compiled_track
+    except ImportError:
+        raise UserError(f"--warm-up: numba is not installed ({FAST_INSTALL_HINT}); the numpy loop needs no compiling") from None
+    from rmms_cli.ik.tracking import TrackOptions
+
+    seconds = compiled_track.warm_up(TrackOptions())
+    click.echo(f"rmms: the tracking loop is compiled and cached ({seconds:.1f} s)", err=True)
+    ctx.exit(0)
 
 
 @click.command("track")
 @click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--warm-up", is_flag=True, is_eager=True, expose_value=False, callback=_warm_up,
+              help="Compile the numba tracking loop now (fast extra; once per installation, e.g. in a Docker build) and exit.")
 @click.option("--path", "path_file", type=click.Path(dir_okay=False), help="CSV of waypoints: x,y,z,roll,pitch,yaw (m, deg) or m00..m33, and optionally t (s, increasing).")
 @click.option("--line", "line", nargs=2, metavar='"START" "END"', help='A straight segment between two poses "x y z roll pitch yaw" (m, deg).')
 @click.option("-o", "--output", type=click.Path(dir_okay=False), callback=stdout_dash,
@@ -199,6 +139,9 @@ class _Writer:
 @click.option("--dt", type=float, default=None, help="The waypoints are this far apart in time (s): t = 0, DT, 2·DT, ... (a path without a t column).")
 @click.option("--max-velocity", "max_velocity_text", metavar='"V" | "v1 v2 ..."', help="Joint velocity limits (deg/s, rad/s with --rad | m/s), one for every joint or one each; with the catalog's or URDF's, the smaller counts.")
 @click.option("--strict-limits", is_flag=True, help="A timed sub-step faster than a velocity limit stops the run (exit 3) instead of being slowed down.")
+@click.option("--loop", type=click.Choice(["auto", "numpy", "numba"]), default="auto", show_default=True,
+              help="The loop after the first waypoint: numba's compiled loop (the same rows, ~30 times faster), numpy's, or auto: "
+                   "numba when it is installed, RMMS_IK_BACKEND allows it and its cache can be kept.")
 @click.option("--follow", "follow", type=click.Path(dir_okay=False, allow_dash=True), help="Read target poses one a line from this stream (- for stdin; a header line first, the --path columns) and answer each with one JSON line before reading the next.")
 @config_options
 @user_errors
@@ -206,7 +149,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
           rad: bool, step: float, angle_step: float, max_joint_step: float, null_space: str | None, null_gain: float, method: str,
           eps: float | None, max_iter: int | None, mu: float | None, lambda0: float | None, damping: float | None, task: str, restarts: int | None,
           seed: int | None, plot_path: str | None, compare: bool, dt: float | None, max_velocity_text: str | None,
-          strict_limits: bool, follow: str | None, urdf_base: str | None, urdf_tip: str | None) -> None:
+          strict_limits: bool, loop: str, follow: str | None, urdf_base: str | None, urdf_tip: str | None) -> None:
     """Follow a path with the tool of CONFIG: one closed-loop IK solve per sub-step, warm-started from the last.
 
     Exit status: 0 the path was followed, 3 the run stopped (configuration jump,
@@ -218,6 +161,10 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     that would be faster is slowed down to the limit, every later row's t is
     the actual time and the summary says how much time was added;
     --strict-limits stops there instead (exit 3).
+
+    The loop after the first waypoint is numba's compiled one when numba is
+    installed (--loop auto; the first run compiles it, about a minute, once per
+    installation: --warm-up does it ahead), else numpy's: the same rows.
 
     --follow - reads the poses from stdin, one a line, and answers each with one
     JSON line on stdout: q (SI), status, errors, ω; exit 0 when every pose was
@@ -239,7 +186,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     velocity = velocity_limits(arm, max_velocity_text, rad)
     policy = "strict" if strict_limits else "scale"
     if follow is not None:
-        follow_stream(arm, follow, q0, options, velocity, policy, dt)
+        follow_stream(arm, follow, q0, options, velocity, policy, dt, loop)
         return
     waypoints: Iterable[Waypoint]
     if line is not None:
@@ -256,13 +203,14 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     check_output(output)  # every output name, before any work: not the config, its catalog or the path file
     check_picture_output(plot_path, "--plot")
     tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
-                      velocity_policy=policy)
+                      velocity_policy=policy, loop=loop)
     history, stats, interrupted = _follow(tracker, arm, output, timed, keep_rows=plot_path is not None)
     if plot_path is not None and not interrupted:
         runs = {method: history}
         if compare:
             other = "pinv" if method == "sr" else "sr"
-            again = Tracker(arm.dh, _replay(line, path_file, rad), q0, _with_method(options, other), joint_names=arm.chain.joint_names)
+            again = Tracker(arm.dh, _replay(line, path_file, rad), q0, _with_method(options, other), joint_names=arm.chain.joint_names,
+                            loop=loop)
             runs[other] = PlotSeries.of(again.rows())
         _plot(runs, plot_path, arm)
     if output is not None:
@@ -328,6 +276,7 @@ def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_ro
             ) -> tuple[PlotSeries, _Stats, bool]:
     """Run the tracker, writing each row whole (to -o FILE or stdout); the plot's series (bounded, :class:`PlotSeries`),
     the statistics and whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
+    from rmms_cli.cli.track_rows import RowWriter
     from rmms_cli.process.locked import LockedOutput
 
     out = None
@@ -340,7 +289,7 @@ def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_ro
     signals: list[int] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
     try:
-        writer = _Writer(out, output is not None and output.lower().endswith(".csv"), arm, timed)
+        writer = RowWriter(out, output is not None and output.lower().endswith(".csv"), arm, timed)
         for row in tracker.rows():
             writer.write(row)
             stats.add(row)

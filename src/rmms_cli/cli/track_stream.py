@@ -68,7 +68,7 @@ def every(waypoints: Iterable[Waypoint], dt: float) -> Iterator[Waypoint]:
 
 
 def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOptions, velocity: np.ndarray | None,
-                   policy: str, dt: float | None) -> None:
+                   policy: str, dt: float | None, loop: str = "auto") -> None:
     """``rmms track --follow``: each pose of the stream answered with one flushed JSON line (:func:`follow_answer`) before the next is
     read; a bad row is answered (status ``bad_target``) and ends the run (exit 3); exit 3 when a pose was not reached."""
     from rmms_cli.batch.inputs import Column
@@ -79,7 +79,7 @@ def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOpti
     if present and dt is not None:
         raise UserError(f"--dt: {path} has a t column already")
     follower = Follower(arm.dh, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
-                        velocity_policy=policy, loop="auto")
+                        velocity_policy=policy, loop=loop)
     count = reached = 0
     stopped = False
     signals: list[int] = []

@@ -2,7 +2,7 @@
 
 This module imports numba; :class:`rmms_cli.ik.tracking.Tracker` imports it
 when its loop is ``"auto"`` or ``"numba"`` and numba can be used (its default,
-``"numpy"``, and ``rmms track`` do not). There is no algorithm here: the functions of
+``"numpy"``, does not; ``rmms track`` asks for ``"auto"``). There is no algorithm here: the functions of
 :data:`rmms_cli.ik.builds.TRACK_KERNEL` (the IK kernel and the tracking loop
 written in its subset) are copied with their code objects and compiled as the
 IK kernel is (:mod:`rmms_cli.ik.compiled`: every function inlined but the rare
@@ -96,6 +96,32 @@ _LOAD_LOCK = threading.Lock()
 def is_cached() -> bool:
     """Whether numba's cache holds the compiled loop (an index file of numba's, ``*.nbi``, in :data:`CACHE_DIR`)."""
     return _CACHE_PROBLEM is None and any(CACHE_DIR.rglob("*.nbi"))
+
+
+def cache_problem() -> str | None:
+    """None when numba can keep the compiled loop in :data:`CACHE_DIR`, else why not (one line): then every process
+    would compile it again (about a minute of CPU), and ``loop="auto"`` runs the numpy loop instead."""
+    return _CACHE_PROBLEM
+
+
+def warm_up(options: TrackOptions) -> float:
+    """Compile the loop now (or load it from numba's cache) on a 2-joint arm with ``options`` (any: the compiled code
+    does not depend on them), as :meth:`Runner.usable` does on the first run of a process; the seconds it took.
+
+    Raises
+    ------
+    RmmsInputError
+        If numba cannot compile or load it (the message says why).
+    """
+    import time
+
+    t0 = time.perf_counter()
+    eye = np.eye(4)
+    dh = DHTable(name="warm-up", prismatic=np.array([False, True]), theta=np.zeros(2), d=np.array([0.1, 0.0]),
+                 a=np.array([0.2, 0.0]), alpha=np.array([0.0, 0.5]), base=eye, tool=eye,
+                 limits=np.array([[-np.inf, np.inf], [-0.5, 0.5]]))
+    Runner(dh, options, "none", np.full(2, 0.2), True).usable()
+    return time.perf_counter() - t0
 
 
 class Runner:

@@ -58,8 +58,10 @@ target pose at a time (``step(T)``), for a caller's own control loop.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -349,8 +351,9 @@ class Tracker:
         Backend of the first solve (:func:`rmms_cli.ik.solve`): ``"numpy"`` (default; starts at once) or ``"auto"``.
     loop
         The loop after the first waypoint: ``"numpy"`` (default: :meth:`numpy_block`, the reference), ``"auto"``
-        (the compiled loop of :mod:`rmms_cli.ik.compiled_track` when numba is installed and ``RMMS_IK_BACKEND``
-        allows it, as for :func:`rmms_cli.ik.solve`) or ``"numba"`` (an error without numba). The compiled loop gives
+        (the compiled loop of :mod:`rmms_cli.ik.compiled_track` when numba is installed, ``RMMS_IK_BACKEND``
+        allows it, as for :func:`rmms_cli.ik.solve`, and numba can keep the compiled loop in its cache; the
+        default of ``rmms track``) or ``"numba"`` (an error without numba). The compiled loop gives
         the same rows within 1e-12; it does not run the ``manipulability`` objective of a task with one or two rotation
         rows (whose gradient is a finite difference), which stays on numpy. :attr:`engine` says which one ran.
 
@@ -553,6 +556,9 @@ class Tracker:
             if module is not None and not (self.objective == "manipulability" and euler_task(self.rows_)):
                 from rmms_cli.ik import compiled_track
 
+                if not strict and self.loop == "auto" and not _cache_usable(compiled_track):
+                    self.engine = "numpy"
+                    return self.numpy_block
                 runner = compiled_track.Runner(self.dh, self.options, self.objective, self.bound, strict)
                 if runner.usable():
                     self.engine = "numba"
@@ -855,6 +861,23 @@ def one_substep(T0: FloatArray, T1: FloatArray, step: float, angle_step: float) 
 def first_block(wp: Waypoint, k: int = 0) -> tuple[FloatArray, NDArray[np.intp], list | None, str, NDArray[np.bool_]]:
     """The block of the first waypoint (``wp``, waypoint ``k``) of a loop, as :meth:`Tracker._sub_blocks` gives it."""
     return np.asarray(wp.pose, dtype=float)[None], np.full(1, k, dtype=np.intp), [wp.t], wp.label, np.ones(1, dtype=bool)
+
+
+_CACHE_NOTED: list[str] = []
+
+
+def _cache_usable(compiled_track: Any) -> bool:
+    """Whether numba can keep the compiled loop in its cache (else ``loop="auto"`` runs numpy: compiling it again in
+    every process costs about a minute of CPU); the reason it cannot is said once per process on stderr."""
+    why = compiled_track.cache_problem()
+    if why is None:
+        return True
+    if not _CACHE_NOTED:
+        _CACHE_NOTED.append(why)
+        print(f"note: numba cannot keep the compiled tracking loop in {compiled_track.CACHE_DIR} ({why}); the numpy "
+              "loop runs (NUMBA_CACHE_DIR names another place; loop \"numba\" compiles it in every process)",
+              file=sys.stderr, flush=True)
+    return False
 
 
 class _BadPath(Exception):
