@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -9,6 +10,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rmms_cli.arm import load_arm
 from rmms_cli.errors import RmmsInputError
@@ -34,6 +37,9 @@ REPO = CONFIGS.parent
 def _load(config):
     arm = load_arm(str(CONFIGS / f"{config}.yaml"))
     return arm, parse_experiment(arm.assembly.metadata["experiment"], arm.dh)
+
+
+ARM_6DOF = _load("experiment_6dof")
 
 
 # --------------------------------------------------------------------------- (a) point-to-point, (b) one step per point
@@ -244,3 +250,27 @@ def test_the_table_of_readings_in_the_docs_is_what_the_script_measures():
     assert len(table) == 3 + len(READINGS)
     docs = (REPO / "docs" / "experiments.md").read_text(encoding="utf-8")
     assert "\n".join(table) in docs
+
+
+def test_past_reach_needs_a_singular_toward():
+    arm, spec = _load("experiment_6dof")
+    bent = dataclasses.replace(spec, toward=spec.start)  # the start: nearly singular (ω 1.6e-3), not singular
+    with pytest.raises(RmmsInputError, match="not singular") as info:
+        with_protocol(bent, arm.dh, past_reach=1e-3)
+    assert info.value.source == "past_reach"
+
+
+@settings(max_examples=60, deadline=None)
+@given(f=st.floats(allow_nan=True, allow_infinity=True), points=st.integers(-3, 40), max_iter=st.integers(-3, 40))
+def test_any_settings_give_the_path_asked_for_or_a_bounded_refusal(f, points, max_iter):
+    arm, spec = ARM_6DOF
+    try:
+        s = with_protocol(spec, arm.dh, points=points, max_iter=max_iter, fractions=[f])
+    except RmmsInputError as exc:
+        assert exc.source in {"points", "max_iter", "fractions"}
+        assert not (1e-6 <= f <= 2.0 and 1 <= points and 1 <= max_iter)
+        return
+    assert 1e-6 <= f <= 2.0 and points >= 1 and max_iter >= 1
+    assert s.points == points and s.max_iter == max_iter and s.targets.shape == (points, 4, 4)
+    start, end = modular_fk(arm.chain, spec.start)[:3, 3], modular_fk(arm.chain, spec.toward)[:3, 3]
+    np.testing.assert_allclose(s.targets[-1][:3, 3], start + f * (end - start), atol=1e-12)

@@ -38,6 +38,8 @@ MIN_FRACTION = 1e-6
 MAX_FRACTIONS = 100
 #: Farthest goal past the reach (m, ``past_reach`` of :func:`with_protocol`).
 MAX_PAST_REACH = 0.1
+#: ``toward`` is singular when the smallest singular value of its scaled task Jacobian is at most this times the largest.
+SINGULAR_TOLERANCE = 1e-9
 #: The verdicts of :func:`paper_ordering`.
 ORDERINGS = ("yes", "sr = pinv", "sr deeper", "above ω_i")
 
@@ -143,19 +145,27 @@ def past_reach_goal(dh: DHTable, spec: ExperimentSpec, distance: float) -> Float
     Raises
     ------
     RmmsInputError
-        (source ``past_reach``) when the singular configuration loses no
+        (source ``past_reach``) when ``toward`` is not singular for the task
+        (the smallest singular value of the scaled task Jacobian above
+        :data:`SINGULAR_TOLERANCE` times the largest), when it loses no
         direction of translation (``u`` is a rotation), or when the start does
         not tell inside from outside.
     """
     from rmms_cli.ik import pose_error
-    from rmms_cli.kinematics.jacobian import geometric_jacobian, task_jacobian
+    from rmms_cli.kinematics.jacobian import geometric_jacobian, scaled_jacobian, task_jacobian
 
     if spec.toward is None:
         raise ValueError("past_reach_goal needs a singular configuration `toward`")
     rows = np.asarray(spec.task, dtype=np.intp)
     T1 = fk(dh, spec.toward)
-    J = task_jacobian(geometric_jacobian(dh, spec.toward), T1[:3, :3], rows)
-    u = np.linalg.svd(J)[0][:, -1]
+    Jg = geometric_jacobian(dh, spec.toward)
+    J = task_jacobian(Jg, T1[:3, :3], rows)
+    U = np.linalg.svd(J)[0]
+    scaled = np.linalg.svd(task_jacobian(scaled_jacobian(Jg, dh.prismatic, dh.length_scale()), T1[:3, :3], rows), compute_uv=False)  # dimensionless
+    if scaled.size < len(rows) or scaled[-1] > SINGULAR_TOLERANCE * scaled[0]:
+        raise RmmsInputError(f"the configuration `toward` is not singular for the task (smallest singular value {scaled[-1]:.3g} of the scaled "
+                             "Jacobian): no direction is out of reach there", source="past_reach")
+    u = U[:, -1]
     u_t = np.zeros(3)
     u_t[rows[rows < 3]] = u[rows < 3]
     if np.linalg.norm(u_t) < 1e-6:
