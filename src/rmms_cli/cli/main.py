@@ -33,6 +33,7 @@ _LAZY: dict[str, str] = {
     "search": "rmms_cli.cli.cmd_search:search",
     "track": "rmms_cli.cli.cmd_track:track",
     "torque": "rmms_cli.cli.cmd_torque:torque",
+    "catalog": "rmms_cli.cli.cmd_catalog:catalog",
 }
 
 

@@ -370,8 +370,7 @@ def read_catalog(path: str | os.PathLike) -> Catalog:
     if str(path).lower().endswith(".json"):  # a CoBRA module file (formats/cobra_catalog.py)
         from rmms_cli.formats.cobra_catalog import load_cobra_catalog
 
-        cobra = load_cobra_catalog(path)
-        return Catalog(modules=dict(cobra.modules), rules=cobra.rules, aliases=dict(cobra.aliases))
+        return Catalog(*load_cobra_catalog(path).catalog_parts())
     source = str(path)
     doc = load_yaml_document(path)
     data = doc.data
@@ -423,8 +422,7 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
     ctx = SchemaContext(source, length_scale, angle_scale, doc)
 
     modules: dict[str, CatalogEntry] = {}
-    rules = parse_mates(ctx, None)  # a catalog's rule, or any to any
-    aliases: dict[str, str] = {}
+    rules, aliases = parse_mates(ctx, None), {}  # a catalog's rule (or any to any) and its other names of modules
     if data.get("catalog") is not None:
         rel = ctx.string(data["catalog"], "catalog")
         cat_path = Path(base_dir) / rel
@@ -434,8 +432,7 @@ def parse_assembly(data: Any, source: str, base_dir: str | os.PathLike = ".", do
             raise ctx.error("catalog", f"catalog file {why}: {cat_path}{relative}")
         catalog = read_catalog(cat_path)
         modules.update(catalog.modules)
-        aliases = catalog.aliases
-        rules = catalog.rules
+        rules, aliases = catalog.rules, catalog.aliases
     if data.get("modules") is not None:
         inline = parse_modules(ctx, data["modules"], "modules")
         check_interface_types(ctx, rules, inline)  # inline modules obey the catalog's rule

@@ -1,0 +1,365 @@
+"""CoBRA module files (issue 25): the IMPROV database of timor-python as an rmms catalog, with timor's FK.
+
+Oracles, both independent of rmms's reader:
+
+* ``tests/data/cobra/timor_fk.json``: poses captured from timor-python 1.1.1 itself (pinocchio 2.7.0) by
+  ``tests/data/cobra/capture_timor_fk.py``, run in a throwaway venv (see its docstring) on the JSON files
+  shipped beside it (same SHA-256 as timor's copies, recorded in the capture);
+* :func:`timor_chain_fk`: the chain product straight from the JSON dicts, walking the module graph as
+  timor's ``ModuleAssembly.to_pin_robot`` does (connector to connector ``Rot(x, π)``, body -> connector
+  ``pose``, body -> joint ``poseParent``, joint -> body ``poseChild``, the inverses backwards, ``Z(q)`` at each
+  joint), for any mating sequence (hypothesis).
+
+The JSON files are timor-python's (MIT licence, ``tests/data/cobra/LICENSE.timor-python``).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rmms_cli.errors import RmmsInputError
+from rmms_cli.formats.cobra import parse_cobra
+from rmms_cli.formats.cobra_catalog import catalog_from_cobra, load_cobra_catalog, resolve_module
+from rmms_cli.formats.cobra_yaml import catalog_yaml
+from rmms_cli.formats.load import load_assembly
+from rmms_cli.formats.yaml_schema import read_catalog
+from rmms_cli.modular.assembly import Assembly, JointModule, LinkModule, Stage, modular_fk
+from rmms_cli.modular.interfaces import find_mismatch, modules_mate
+from rmms_cli.modular.multijoint import MultiJointModule
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "cobra"
+IMPROV = DATA / "improv_modules.json"
+GEOMETRIC = DATA / "geometric_primitive_modules.json"
+CAPTURED = json.loads((DATA / "timor_fk.json").read_text())
+RX = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+# ------------------------------------------------------------------------------------------------
+# The independent oracle: timor's graph walk on the raw JSON
+
+
+def _inv(T: np.ndarray) -> np.ndarray:
+    return np.linalg.inv(T)
+
+
+def _z(kind: str, q: float) -> np.ndarray:
+    Z = np.eye(4)
+    if kind == "prismatic":
+        Z[2, 3] = q
+    else:
+        Z[:2, :2] = [[np.cos(q), -np.sin(q)], [np.sin(q), np.cos(q)]]
+    return Z
+
+
+def _ends(module: dict) -> tuple[dict, dict]:
+    """(input connector, output connector) of a raw module: female in, male out."""
+    cons = [c for b in module["bodies"] for c in b["connectors"]]
+    f = next(c for c in cons if c["gender"] in ("f", "female"))
+    m = next(c for c in cons if c["gender"] in ("m", "male"))
+    return f, m
+
+
+def _through(module: dict, T_in: np.ndarray, q: list[float]) -> np.ndarray:
+    """World pose of the output connector, given the world pose of the input connector; consumes q."""
+    body_of = {c["ID"]: b for b in module["bodies"] for c in b["connectors"]}
+    c_in, c_out = _ends(module)
+    body = body_of[c_in["ID"]]
+    T = T_in @ _inv(np.array(c_in["pose"]))
+    seen = {body["ID"]}
+    frames = {body["ID"]: T}
+    todo = [body["ID"]]
+    while todo:  # breadth first, as timor's nx.bfs_successors
+        b = todo.pop(0)
+        for j in module["joints"]:
+            for near, far, pre, post in ((j["parent"], j["child"], np.array(j["poseParent"]), np.array(j["poseChild"])),
+                                          (j["child"], j["parent"], _inv(np.array(j["poseChild"])), _inv(np.array(j["poseParent"])))):
+                if near == b and far not in seen:
+                    seen.add(far)
+                    frames[far] = frames[b] @ pre @ _z(j["type"], q.pop(0)) @ post
+                    todo.append(far)
+    return frames[body_of[c_out["ID"]]["ID"]] @ np.array(c_out["pose"])
+
+
+def timor_chain_fk(db: dict, sequence: list[str], q: np.ndarray) -> np.ndarray:
+    """The world pose of the last module's output connector (base at the identity), from the raw JSON."""
+    by_id = {m["header"]["ID"]: m for m in db["modules"]}
+    values = list(map(float, q))
+    T = RX.copy()  # the world's base connector
+    for k, mid in enumerate(sequence):
+        T = _through(by_id[mid], T if k == 0 else T @ RX, values)
+    assert not values
+    return T
+
+
+def _assembly(catalog, sequence: list[str]) -> Assembly:
+    return Assembly(name="x", stages=tuple(Stage(catalog.modules[m]) for m in sequence))
+
+
+# ------------------------------------------------------------------------------------------------
+# Done when: the IMPROV JSON loads as a catalog, and its assemblies have timor's FK within 1e-12
+
+
+def test_improv_loads_as_a_catalog_of_ids_with_two_joint_powerballs() -> None:
+    catalog = load_cobra_catalog(IMPROV)
+    raw = json.loads(IMPROV.read_text())
+    assert list(catalog.modules) == [m["header"]["ID"] for m in raw["modules"]]
+    for m in raw["modules"]:
+        module = catalog.modules[m["header"]["ID"]]
+        n = len(m["joints"])
+        if n == 0:
+            assert isinstance(module, LinkModule)
+        else:
+            assert isinstance(module, MultiJointModule) and module.dof == n == 2
+            limits = [(j["limits"]["positionLower"], j["limits"]["positionUpper"]) for j in m["joints"]]
+            assert [j.limits for j in module.joints] == limits
+            assert [j.effort for j in module.joints] == [j["limits"]["peakTorque"] for j in m["joints"]]
+        assert module.mass == pytest.approx(sum(b["mass"] for b in m["bodies"]), abs=1e-15)
+    assert resolve_module(catalog, "PB21") == "21" and resolve_module(catalog, "21") == "21"
+    assert resolve_module(catalog, "PB99") is None
+
+
+@pytest.mark.parametrize("case", CAPTURED["assemblies"], ids=lambda c: "-".join(c["modules"]))
+def test_assemblies_have_timors_captured_fk(case: dict) -> None:
+    assert CAPTURED["timor_version"] == "1.1.1"
+    catalog = load_cobra_catalog(DATA / case["file"])
+    chain = _assembly(catalog, case["modules"]).chain()
+    for q, T in zip(case["q"], case["tcp"]):
+        assert np.abs(modular_fk(chain, q) - np.array(T)).max() < 1e-12
+
+
+def test_an_assembly_file_names_the_json_as_its_catalog_by_id_or_name(tmp_path: Path) -> None:
+    case = CAPTURED["assemblies"][0]
+    names = {m["header"]["ID"]: m["header"]["name"] for m in json.loads(IMPROV.read_text())["modules"]}
+    sequence = [names[m] if k % 2 else m for k, m in enumerate(case["modules"])]  # IDs and names mixed
+    path = tmp_path / "arm.yaml"
+    path.write_text(f"catalog: {IMPROV}\nsequence: {json.dumps(sequence)}\n")
+    chain = load_assembly(path).chain()
+    for q, T in zip(case["q"], case["tcp"]):
+        assert np.abs(modular_fk(chain, q) - np.array(T)).max() < 1e-12
+
+
+def _mating_sequences(catalog, db: dict) -> st.SearchStrategy[list[str]]:
+    """Sequences from the base that mate under the catalog's rule, ending at an end link or anywhere."""
+    ids = [m["header"]["ID"] for m in db["modules"]]
+    base = next(i for i in ids if "base" in catalog.modules[i].interfaces.input)
+
+    @st.composite
+    def build(draw: st.DrawFn) -> list[str]:
+        seq = [base]
+        for _ in range(draw(st.integers(1, 7))):
+            options = [i for i in ids if i != base and modules_mate(catalog.rules, catalog.modules[seq[-1]], catalog.modules[i])]
+            if not options:
+                break
+            seq.append(draw(st.sampled_from(options)))
+        return seq
+
+    return build()
+
+
+@pytest.mark.parametrize("path", [IMPROV, GEOMETRIC], ids=lambda p: p.stem)
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_fk_equals_the_chain_product_of_the_json(path: Path, data: st.DataObject) -> None:
+    db = json.loads(path.read_text())
+    catalog = load_cobra_catalog(path)
+    sequence = data.draw(_mating_sequences(catalog, db))
+    assembly = _assembly(catalog, sequence)
+    assert find_mismatch(catalog.rules, [catalog.modules[m] for m in sequence]) is None
+    chain = assembly.chain()
+    q = data.draw(st.lists(st.floats(-3.0, 3.0), min_size=chain.n_joints, max_size=chain.n_joints))
+    q = np.clip(q, chain.limits[:, 0], chain.limits[:, 1])
+    assert np.abs(modular_fk(chain, q) - timor_chain_fk(db, sequence, q)).max() < 1e-12
+
+
+def test_a_joint_met_from_its_child_body_follows_timors_walk() -> None:
+    """A module whose input connector is on a joint's child body: timor places the joint there and turns it by +q."""
+    db = json.loads(GEOMETRIC.read_text())
+    j2 = next(m for m in db["modules"] if m["header"]["ID"] == "J2")
+    joint = j2["joints"][0]
+    joint["parent"], joint["child"] = joint["child"], joint["parent"]  # now the input body is the child
+    joint["poseParent"], joint["poseChild"] = (np.linalg.inv(np.array(joint["poseChild"])).tolist(),
+                                               np.linalg.inv(np.array(joint["poseParent"])).tolist())
+    catalog = catalog_from_cobra(parse_cobra(json.dumps(db), "flipped.json"))
+    sequence = ["base", "J2", "i_30", "J2", "eef"]
+    chain = _assembly(catalog, sequence).chain()
+    for q in np.random.default_rng(1).uniform(-3, 3, (20, chain.n_joints)):
+        assert np.abs(modular_fk(chain, q) - timor_chain_fk(db, sequence, q)).max() < 1e-12
+
+
+# ------------------------------------------------------------------------------------------------
+# The YAML form: rmms catalog import writes what read_catalog reads back, with the same FK and bodies
+
+
+@pytest.mark.parametrize("path", [IMPROV, GEOMETRIC], ids=lambda p: p.stem)
+def test_the_yaml_catalog_reads_back_with_the_same_modules(path: Path, tmp_path: Path) -> None:
+    cobra = load_cobra_catalog(path)
+    out = tmp_path / "catalog.yaml"
+    out.write_text(catalog_yaml(cobra))
+    back = read_catalog(out)
+    assert list(back.modules) == list(cobra.modules)
+    assert back.rules == cobra.rules
+    rng = np.random.default_rng(5)
+    for key, module in cobra.modules.items():
+        other = back.modules[key]
+        assert type(other) is type(module) and other.interfaces == module.interfaces
+        a, b = (_assembly_of(m) for m in (module, other))
+        ca, cb = a.chain(), b.chain()
+        for q in rng.uniform(-1.5, 1.5, (5, ca.n_joints)):
+            assert np.abs(modular_fk(ca, q) - modular_fk(cb, q)).max() < 1e-12
+        for sa, sb in zip(a.stages, b.stages):
+            ia, ib = sa.module.inertial, sb.module.inertial
+            assert (ia is None) == (ib is None)
+            if ia is not None:
+                assert ia.mass == pytest.approx(ib.mass, rel=1e-15)
+                assert np.allclose(ia.com, ib.com, atol=1e-15) and np.allclose(ia.inertia, ib.inertia, atol=1e-15)
+            assert len(sa.module.collision) == len(sb.module.collision)
+            for pa, pb in zip(sa.module.collision, sb.module.collision):
+                assert type(pa) is type(pb) and pa.body == pb.body
+                for name in ("center", "a", "b", "pose", "size"):
+                    if hasattr(pa, name):
+                        assert np.allclose(getattr(pa, name), getattr(pb, name), atol=1e-12)
+
+
+def _assembly_of(module) -> Assembly:
+    """A module alone (a link gets a joint before it, so that the chain has one)."""
+    if isinstance(module, LinkModule):
+        pivot = JointModule(name="pivot", joint="revolute", Jo=np.eye(4), Ju=np.eye(4))
+        return Assembly(name="x", stages=(Stage(pivot), Stage(module)))
+    return Assembly(name="x", stages=(Stage(module),))
+
+
+# ------------------------------------------------------------------------------------------------
+# Bodies and collision primitives: where the JSON puts them
+
+
+def test_collision_primitives_sit_where_the_json_puts_them_at_q0() -> None:
+    """At q = 0 every primitive's centre, from the module frames, equals the body frame (oracle walk) times its pose."""
+    db = json.loads(GEOMETRIC.read_text())
+    catalog = load_cobra_catalog(GEOMETRIC)
+    for m in db["modules"]:
+        module = catalog.modules[m["header"]["ID"]]
+        c_in, _ = _ends(m) if m["header"]["ID"] != "base" else (m["bodies"][0]["connectors"][0], None)
+        body_of = {c["ID"]: b for b in m["bodies"] for c in b["connectors"]}
+        frames = {}  # body frames in the module's input frame at q = 0 (input connector turned by Rot(x, pi))
+        start = body_of[c_in["ID"]]
+        frames[start["ID"]] = RX @ _inv(np.array(c_in["pose"]))
+        for j in m["joints"]:  # the geometric modules: one joint, from the input body outwards
+            frames[j["child"]] = frames[j["parent"]] @ np.array(j["poseParent"]) @ np.array(j["poseChild"])
+        expected = sorted(tuple(np.round((frames[b["ID"]] @ np.array(g["pose"]))[:3, 3], 12)) for b in m["bodies"] for g in b.get("collision", []))
+        parts = module.parts if isinstance(module, MultiJointModule) else (module,)
+        got = sorted(tuple(np.round(_centre(p), 12)) for p in parts for p in p.collision)  # all parts' input frames are the module's at q = 0 here
+        assert got == expected, m["header"]["ID"]
+
+
+def _centre(p) -> np.ndarray:
+    if hasattr(p, "center"):
+        return p.center
+    if hasattr(p, "pose"):
+        return p.pose[:3, 3]
+    return 0.5 * (p.a + p.b)
+
+
+def test_improv_meshes_are_kept_and_the_bad_inertia_of_l5_is_said() -> None:
+    catalog = load_cobra_catalog(IMPROV)
+    raw = json.loads(IMPROV.read_text())
+    meshes = {m["header"]["ID"]: tuple(g["parameters"]["file"] for b in m["bodies"] for g in b.get("collision", []) if g["type"] == "mesh")
+              for m in raw["modules"]}
+    assert dict(catalog.meshes) == {k: v for k, v in meshes.items() if v}
+    assert list(catalog.notes) == ["7"] and "triangle inequality" in catalog.notes["7"][0]
+    body = next(b for m in raw["modules"] if m["header"]["ID"] == "7" for b in m["bodies"])
+    l5 = catalog.modules["7"].inertial
+    assert l5.mass == body["mass"] and not l5.inertia.any()  # mass and CoM kept, the impossible inertia left out
+    assert l5.com[2] == pytest.approx(body["r_com"][2], abs=1e-15)
+
+
+# ------------------------------------------------------------------------------------------------
+# Connectors -> interface types and mating rules (timor's Connector.connects)
+
+
+def test_mates_follow_type_size_and_gender() -> None:
+    catalog = load_cobra_catalog(IMPROV)
+    m = catalog.modules
+    assert modules_mate(catalog.rules, m["1"], m["21"])  # base -> PowerBall (schunk size 1, m -> f)
+    assert modules_mate(catalog.rules, m["21"], m["4"])
+    assert not modules_mate(catalog.rules, m["12"], m["21"])  # nothing after an end link (eef)
+    assert not modules_mate(catalog.rules, m["21"], m["1"])  # the base sits on the world's base connector only
+    db = json.loads(IMPROV.read_text())
+    for mod in db["modules"]:
+        mod["bodies"][0]["connectors"] = [dict(c, size=[2]) if c["type"] == "schunk" and c["gender"] == "m" else c
+                                          for c in mod["bodies"][0]["connectors"]]
+    resized = catalog_from_cobra(parse_cobra(json.dumps(db), "sizes.json"))
+    assert not modules_mate(resized.rules, resized.modules["4"], resized.modules["5"])  # size 2 out, size 1 in
+
+
+def test_an_assembly_after_an_end_link_is_refused_at_the_json_catalog(tmp_path: Path) -> None:
+    path = tmp_path / "arm.yaml"
+    path.write_text(f"catalog: {IMPROV}\nsequence: ['1', '21', L3, '22']\n")
+    with pytest.raises(RmmsInputError, match=r"sequence\[3\].*cannot follow"):
+        load_assembly(path)
+
+
+# ------------------------------------------------------------------------------------------------
+# Bad files: one line naming the JSON key path
+
+
+def _mutated(edit) -> str:
+    db = json.loads(IMPROV.read_text())
+    edit(db)
+    return json.dumps(db)
+
+
+def _pb(db: dict) -> dict:
+    return next(m for m in db["modules"] if m["header"]["ID"] == "21")
+
+
+MISTAKES = [
+    (lambda db: _pb(db)["joints"][0]["limits"].update(positionLower=1e12), r"modules\[7\]\.joints\[0\]\.limits\.positionLower \(module '21'\)"),
+    (lambda db: _pb(db)["joints"][0].update(type="ball"), r"joints\[0\]\.type.*revolute or prismatic"),
+    (lambda db: _pb(db)["joints"][0].update(parent="nowhere"), r"joints\[0\]\.parent.*no body 'nowhere'"),
+    (lambda db: _pb(db)["joints"][0].update(poseParent=[[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), r"poseParent.*not a rigid"),
+    (lambda db: _pb(db)["joints"][1]["limits"].update(positionLower=3.0), r"joints\[1\]\.limits.*below positionUpper"),
+    (lambda db: _pb(db)["joints"][1]["limits"].update(peakTorque=-1), r"peakTorque"),
+    (lambda db: _pb(db)["joints"][1]["limits"].update(positionUpper=float("inf")), r"one side only"),
+    (lambda db: _pb(db)["bodies"][0]["connectors"][0].update(gender="x"), r"bodies\[0\]\.connectors\[0\]\.gender"),
+    (lambda db: _pb(db)["bodies"][0]["connectors"][0].update(ID="21_distal_connector"), r"connector ID '21_distal_connector' is used twice"),
+    (lambda db: _pb(db)["bodies"][1]["connectors"].append(copy.deepcopy(_pb(db)["bodies"][0]["connectors"][0]) | {"ID": "third"}),
+     r"this one has 3"),
+    (lambda db: _pb(db)["bodies"][0].update(mass=-1), r"bodies\[0\]\.mass"),
+    (lambda db: _pb(db)["bodies"][0].update(colour="red"), r"bodies\[0\]\.colour.*unknown key"),
+    (lambda db: _pb(db)["bodies"][0]["collision"][0]["parameters"].update(r=0), r"collision\[0\]\.parameters\.r"),
+    (lambda db: _pb(db)["bodies"][0]["collision"][0].update(type="cone"), r"collision\[0\]\.type"),
+    (lambda db: _pb(db)["joints"].pop(), r"3 bodies and 1 joints"),
+    (lambda db: db["modules"][3]["header"].update(ID="21"), r"module ID '21' is used twice"),
+    (lambda db: db["modules"].clear(), r"no modules"),
+    (lambda db: db.update(ignore_collisions="never"), r"ignore_collisions"),
+]
+
+
+@pytest.mark.parametrize("edit,message", MISTAKES, ids=range(len(MISTAKES)))
+def test_a_mistake_is_one_line_naming_its_key_path(edit, message: str) -> None:
+    with pytest.raises(RmmsInputError) as info:
+        catalog_from_cobra(parse_cobra(_mutated(edit), "db.json"))
+    text = str(info.value)
+    assert text.startswith("db.json: ") and "\n" not in text
+    assert re.search(message, text), text
+
+
+@pytest.mark.parametrize("text,message", [
+    ('{"modules": [}', r"line 1, column 14: invalid JSON"),
+    ('{"modules": [], "modules": []}', r"duplicate key 'modules'"),
+    ('{"modules": [{"header": {"ID": "a"}, "bodies": [{"ID": "b", "mass": NaN}]}]}', r"NaN"),
+    ("[" * 5000 + "]" * 5000, r"nested"),
+    ("[1, 2]", r"not a CoBRA module file"),
+])
+def test_bad_json_is_one_line(text: str, message: str) -> None:
+    with pytest.raises(RmmsInputError, match=message) as info:
+        parse_cobra(text, "db.json")
+    assert "\n" not in str(info.value)
