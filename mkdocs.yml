@@ -43,6 +43,7 @@ nav:
       - URDF: urdf.md
       - HEBI: hebi.md
       - The module catalog: catalog.md
+      - CoBRA module files: cobra.md
       - Batch runs: batch.md
       - Tracking: tracking.md
       - Dynamics: dynamics.md
