@@ -32,8 +32,8 @@ def test_import_writes_a_catalog_whose_assemblies_have_timors_fk(tmp_path: Path)
     out = tmp_path / "improv.yaml"
     r = run_cli("catalog", "import", IMPROV, "-o", out)
     assert r.exit_code == 0, r
-    assert f"wrote {out}: 16 modules (8 joints)" in r.stderr
-    assert "module '7'" in r.stderr and "6 modules have collision meshes" in r.stderr
+    assert f"wrote {out}: 16 modules (8 joints), 4 connector types in mates, 6 meshes as bounding capsules" in r.stderr
+    assert "module '7'" in r.stderr
     catalog = read_catalog(out)
     assert set(catalog.modules) == {m["header"]["ID"] for m in json.loads(IMPROV.read_text())["modules"]}
     for case in (c for c in CAPTURED["assemblies"] if c["file"] == IMPROV.name):
@@ -62,6 +62,9 @@ def test_the_output_never_replaces_the_input(tmp_path: Path) -> None:
         r = run_cli("catalog", "import", copy, "-o", target)
         assert r.exit_code == 2 and "of this run (a CoBRA module file (JSON))" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r
     assert _digest(copy) == before
+    mesh = DATA / "STLfiles" / "convexDecompose" / "L1.stl.wrl"
+    r = run_cli("catalog", "import", IMPROV, "-o", mesh)  # a mesh it reads is an input too
+    assert r.exit_code == 2 and "of this run (a mesh file)" in r.stderr, r
 
 
 @pytest.mark.parametrize("edit,where", [

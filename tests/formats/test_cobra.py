@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import json
 import re
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from hypothesis import strategies as st
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.formats.cobra import parse_cobra
 from rmms_cli.formats.cobra_catalog import catalog_from_cobra, load_cobra_catalog, resolve_module
+from rmms_cli.formats.cobra_mesh import bounding_capsule, mesh_vertices
 from rmms_cli.formats.cobra_yaml import catalog_yaml
 from rmms_cli.formats.load import load_assembly
 from rmms_cli.formats.yaml_schema import read_catalog
@@ -267,17 +269,70 @@ def _centre(p) -> np.ndarray:
     return 0.5 * (p.a + p.b)
 
 
-def test_improv_meshes_are_kept_and_the_bad_inertia_of_l5_is_said() -> None:
+def test_improv_meshes_become_capsules_that_hold_every_vertex_and_l5s_bad_inertia_is_said() -> None:
     catalog = load_cobra_catalog(IMPROV)
     raw = json.loads(IMPROV.read_text())
     meshes = {m["header"]["ID"]: tuple(g["parameters"]["file"] for b in m["bodies"] for g in b.get("collision", []) if g["type"] == "mesh")
               for m in raw["modules"]}
-    assert dict(catalog.meshes) == {k: v for k, v in meshes.items() if v}
+    assert dict(catalog.capsules) == {k: v for k, v in meshes.items() if v} and not catalog.meshes
+    for m in raw["modules"]:
+        for b in m["bodies"]:
+            for g in b.get("collision", []):
+                if g["type"] != "mesh":
+                    continue
+                text = (DATA / g["parameters"]["file"]).read_text()  # VRML: point [ x y z, ... ]
+                block = text[text.index("point") :].split("[", 1)[1].split("]", 1)[0]
+                pts = np.array([float(x) for x in block.replace(",", " ").split()]).reshape(-1, 3) * g["parameters"]["scale"]
+                c_in = _ends(m)[0]
+                T = RX @ _inv(np.array(c_in["pose"])) @ np.array(g["pose"])  # mesh frame -> the link's input frame
+                world = pts @ T[:3, :3].T + T[:3, 3]
+                (cap,) = [p for p in catalog.modules[m["header"]["ID"]].collision]
+                assert max(_segment_distance(world, cap.a, cap.b)) <= cap.radius * (1 + 1e-9)
     assert list(catalog.notes) == ["7"] and "triangle inequality" in catalog.notes["7"][0]
     body = next(b for m in raw["modules"] if m["header"]["ID"] == "7" for b in m["bodies"])
     l5 = catalog.modules["7"].inertial
     assert l5.mass == body["mass"] and not l5.inertia.any()  # mass and CoM kept, the impossible inertia left out
     assert l5.com[2] == pytest.approx(body["r_com"][2], abs=1e-15)
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    t = np.zeros(len(p)) if not ab.any() else np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(*[st.floats(-1.0, 1.0)] * 3), min_size=1, max_size=40), st.tuples(*[st.floats(0.01, 3.0)] * 3))
+def test_the_bounding_capsule_holds_every_point_and_is_no_fatter_than_the_points(points, stretch) -> None:
+    p = np.array(points) * np.array(stretch)
+    a, b, r = bounding_capsule(p)
+    assert max(_segment_distance(p, a, b)) <= r * (1 + 1e-9) + 1e-12
+    assert r <= max(np.linalg.norm(p - p.mean(axis=0), axis=1).max(), 1e-9) * (1 + 1e-9) + 1e-12
+    assert np.linalg.norm(b - a) <= 2 * np.linalg.norm(p - p.mean(axis=0), axis=1).max() + 1e-12
+
+
+def test_stl_files_binary_and_ascii_give_their_vertices(tmp_path: Path) -> None:
+    tri = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.5]])
+    binary = tmp_path / "t.stl"
+    binary.write_bytes(b"\0" * 80 + struct.pack("<I", 1) + struct.pack("<12fH", 0, 0, 1, *tri.ravel(), 0))
+    ascii_ = tmp_path / "a.stl"
+    ascii_.write_text("solid t\nfacet normal 0 0 1\nouter loop\n" + "".join(f"vertex {x} {y} {z}\n" for x, y, z in tri) + "endloop\nendfacet\nendsolid t\n")
+    for path in (binary, ascii_):
+        assert np.array_equal(mesh_vertices(path), tri)
+
+
+@pytest.mark.parametrize("name,why", [
+    ("/etc/hostname", "absolute"), ("../../outside.stl", "leads out"), ("missing.stl", "missing.stl"), ("empty.wrl", "no vertices"),
+])
+def test_a_mesh_that_cannot_be_read_has_no_primitive_and_says_why(tmp_path: Path, name: str, why: str) -> None:
+    db = json.loads(IMPROV.read_text())
+    link = next(m for m in db["modules"] if m["header"]["ID"] == "4")
+    link["bodies"][0]["collision"][0]["parameters"]["file"] = name
+    (tmp_path / "empty.wrl").write_text("#VRML V2.0 utf8\n")
+    src = tmp_path / "db.json"
+    src.write_text(json.dumps(db))
+    catalog = load_cobra_catalog(src)
+    assert catalog.modules["4"].collision == () and why in catalog.meshes["4"][0]
 
 
 # ------------------------------------------------------------------------------------------------

@@ -39,8 +39,10 @@ def import_catalog(json_file: str, output: str | None) -> None:
     for key, notes in cobra.notes.items():
         for line in notes:
             warn(printable(f"module {key!r}: {line}"))
-    if cobra.meshes:
-        warn(printable(f"{len(cobra.meshes)} modules have collision meshes, kept as comments without a primitive: {', '.join(cobra.meshes)}"))
+    for key, meshes in cobra.meshes.items():
+        warn(printable(f"module {key!r}: collision mesh without a primitive, kept as a comment: {'; '.join(meshes)}"))
     if output is not None:
         joints = sum(getattr(m, "dof", 1) if m.kind == "joint" else 0 for m in cobra.modules.values())
-        report_written(output, f"{len(cobra.modules)} modules ({joints} joints), {len(cobra.rules.mates or ())} connector types in mates")
+        capsules = sum(map(len, cobra.capsules.values()))
+        report_written(output, f"{len(cobra.modules)} modules ({joints} joints), {len(cobra.rules.mates or ())} connector types in mates, "
+                               f"{capsules} meshes as bounding capsules")

@@ -33,8 +33,8 @@ Interfaces
 
 Collision
     Boxes, cylinders and spheres become :mod:`rmms_cli.collision.primitives` in the module's frames. A
-    mesh has no primitive: its file name is kept (:attr:`CobraCatalog.meshes`), as timor's JSON gives no
-    primitive beside it.
+    mesh becomes its bounding capsule (:mod:`rmms_cli.formats.cobra_mesh`) when its file can be read
+    beside the JSON; else it has no primitive and its file name is kept (:attr:`CobraCatalog.meshes`).
 """
 
 from __future__ import annotations
@@ -44,11 +44,12 @@ import os
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
-from rmms_cli.collision.primitives import Box, Cylinder, Primitive, Sphere
+from rmms_cli.collision.primitives import Box, Capsule, Cylinder, Primitive, Sphere
 from rmms_cli.dynamics.inertial import Inertial
 from rmms_cli.errors import RmmsInputError, quote
 from rmms_cli.formats.cobra import (
@@ -60,13 +61,14 @@ from rmms_cli.formats.cobra import (
     CobraModule,
     load_cobra,
 )
+from rmms_cli.formats.cobra_mesh import bounding_capsule, mesh_path, mesh_vertices
 from rmms_cli.modular.assembly import CatalogEntry, JointModule, LinkModule
 from rmms_cli.modular.interfaces import MAX_TYPE_CHARS, NO_OUTPUT, Interfaces, MatingRules
 from rmms_cli.modular.multijoint import MAX_MODULE_JOINTS, MultiJointModule
 from rmms_cli.typing import FloatArray
 
 __all__ = ["ROT_X_PI", "CobraCatalog", "catalog_from_cobra", "connector_type", "connects", "load_cobra_catalog", "mating_rules",
-           "module_from_cobra", "primitive", "resolve_module"]
+           "mesh_capsules", "module_from_cobra", "primitive", "resolve_module"]
 
 #: ``Rot(x, π)``, exactly: how CoBRA turns one connector frame onto the other.
 ROT_X_PI = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -90,7 +92,9 @@ class CobraCatalog:
     names
         Module ID -> its CoBRA ``name``.
     meshes
-        Module ID -> the mesh files of its collision geometry (kept, not read).
+        Module ID -> the mesh files of its collision geometry that have no primitive, each with why.
+    capsules
+        Module ID -> the mesh files of its collision geometry written as their bounding capsules.
     notes
         Module ID -> what the import changed (an inertia left out), one line each.
     ignore_collisions
@@ -104,6 +108,7 @@ class CobraCatalog:
     aliases: Mapping[str, str] = field(default_factory=dict)
     names: Mapping[str, str] = field(default_factory=dict)
     meshes: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    capsules: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     notes: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     ignore_collisions: str | None = None
     source: str = ""
@@ -220,9 +225,22 @@ def _inertial(body: CobraBody, T: FloatArray, notes: list[str]) -> Inertial:
     return body_inertial.transformed(T)
 
 
-def primitive(g: CobraGeometry, T: FloatArray, body: str = "input") -> Primitive | None:
-    """A geometry as a primitive in the frame that ``T`` (4, 4) maps its body frame into; ``None`` for a mesh."""
+#: A mesh's bounding capsule in the mesh's own frame (scaled): ``(a, b, radius)``, by ``(file, scale)``.
+Capsules = Mapping[tuple[str, tuple[float, ...]], tuple[FloatArray, FloatArray, float]]
+
+
+def primitive(g: CobraGeometry, T: FloatArray, body: str = "input", capsules: Capsules | None = None) -> Primitive | None:
+    """A geometry as a primitive in the frame that ``T`` (4, 4) maps its body frame into.
+
+    A mesh is its bounding capsule from ``capsules`` (by file and scale), or ``None`` when it has none.
+    """
     pose = T @ g.pose
+    if g.kind == "mesh":
+        found = (capsules or {}).get((g.file or "", g.scale))
+        if found is None:
+            return None
+        a, b, r = found
+        return Capsule(pose[:3, :3] @ a + pose[:3, 3], pose[:3, :3] @ b + pose[:3, 3], r, body)  # type: ignore[arg-type]
     if g.kind == "sphere":
         return Sphere(pose[:3, 3], g.params["r"], body)  # type: ignore[arg-type]  # "input" or "output"
     if g.kind == "cylinder":
@@ -233,8 +251,8 @@ def primitive(g: CobraGeometry, T: FloatArray, body: str = "input") -> Primitive
     return None
 
 
-def _primitives(b: CobraBody, T: FloatArray, body: str = "input") -> tuple[Primitive, ...]:
-    return tuple(p for g in b.collision if (p := primitive(g, T, body)) is not None)
+def _primitives(b: CobraBody, T: FloatArray, capsules: Capsules, body: str = "input") -> tuple[Primitive, ...]:
+    return tuple(p for g in b.collision if (p := primitive(g, T, body, capsules)) is not None)
 
 
 def _interfaces(inp: CobraConnector, out: CobraConnector, where: str) -> Interfaces:
@@ -256,10 +274,11 @@ def _joint_part(j: CobraJoint, Jo: FloatArray, inertial: Inertial, collision: tu
                        inertial=inertial, collision=collision)
 
 
-def module_from_cobra(m: CobraModule, notes: list[str] | None = None) -> CobraEntry:
+def module_from_cobra(m: CobraModule, notes: list[str] | None = None, capsules: Capsules | None = None) -> CobraEntry:
     """One CoBRA module as a catalog module named by its ID (see the module docstring for the frames).
 
-    ``notes`` (when given) gets a line for each body whose inertia is left out (:func:`_inertial`).
+    ``notes`` (when given) gets a line for each body whose inertia is left out (:func:`_inertial`);
+    ``capsules`` are the bounding capsules of its meshes (a mesh without one has no primitive).
 
     Raises
     ------
@@ -270,6 +289,7 @@ def module_from_cobra(m: CobraModule, notes: list[str] | None = None) -> CobraEn
     """
     where = f"{m.path} (module {quote(m.id)})"
     notes = [] if notes is None else notes
+    capsules = {} if capsules is None else capsules
     (c_in, b_in), (c_out, b_out) = _ends(m)
     steps = _path(m, b_in.id, b_out.id)
     faces = _interfaces(c_in, c_out, where)
@@ -277,17 +297,17 @@ def module_from_cobra(m: CobraModule, notes: list[str] | None = None) -> CobraEn
     A0 = ROT_X_PI @ _inv(c_in.pose)
     if not steps:
         return LinkModule(name=m.id, L=A0 @ c_out.pose, inertial=_inertial(b_in, A0, notes), interfaces=faces,
-                          collision=_primitives(b_in, A0))
+                          collision=_primitives(b_in, A0, capsules))
     if len(steps) > MAX_MODULE_JOINTS:
         raise RmmsInputError(f"{len(steps)} joints in one module; at most {MAX_MODULE_JOINTS}", key_path=where)
     parts: list[JointModule] = []
     before, frame = b_in, A0  # the body before the next joint, and its body frame in the frame that joint's Jo starts from
     for j, forward in steps:
-        parts.append(_joint_part(j, frame @ _pre(j, forward), _inertial(before, frame, notes), _primitives(before, frame), where))
+        parts.append(_joint_part(j, frame @ _pre(j, forward), _inertial(before, frame, notes), _primitives(before, frame, capsules), where))
         before, frame = bodies[j.child if forward else j.parent], _post(j, forward)
     Ju = frame @ c_out.pose
     distal = _inertial(before, frame, notes)
-    moved = _primitives(before, parts[-1].Jo @ frame, "output")
+    moved = _primitives(before, parts[-1].Jo @ frame, capsules, "output")
     last = dataclasses.replace(parts[-1], collision=parts[-1].collision + moved)
     if len(parts) == 1 and distal.mass == 0.0:
         return dataclasses.replace(last, name=m.id, Ju=Ju, interfaces=faces)
@@ -306,8 +326,46 @@ def mating_rules(modules: Sequence[CobraModule]) -> MatingRules:
     return MatingRules({k: frozenset(t for t, c in inputs.items() if connects(out, c)) for k, out in keys.items()})
 
 
-def catalog_from_cobra(cobra: CobraFile) -> CobraCatalog:
+def mesh_capsules(cobra: CobraFile, folder: Path | None) -> tuple[dict, dict[str, list[str]], dict[str, list[str]]]:
+    """The bounding capsules of the file's meshes read from ``folder`` (none when ``None``).
+
+    Returns
+    -------
+    capsules, missing, bounded
+        ``(file, scale) -> (a, b, radius)`` in the mesh's frame, m; module ID -> the meshes without a
+        primitive (each with why); module ID -> the meshes written as capsules.
+    """
+    capsules: dict = {}
+    reasons: dict[tuple[str, tuple[float, ...]], str] = {}
+    missing: dict[str, list[str]] = {}
+    bounded: dict[str, list[str]] = {}
+    for m in cobra.modules:
+        for file, scale in ((g.file, g.scale) for b in m.bodies for g in b.collision if g.kind == "mesh" and g.file is not None):
+            key = (file, scale)
+            if key not in capsules and key not in reasons:
+                if folder is None:
+                    reasons[key] = "not read"
+                else:
+                    try:
+                        capsules[key] = bounding_capsule(mesh_vertices(mesh_path(folder, file)) * np.array(scale))
+                    except RmmsInputError as exc:
+                        reasons[key] = exc.message
+            if key in capsules:
+                bounded.setdefault(m.id, []).append(file)
+            else:
+                missing.setdefault(m.id, []).append(f"{file} ({reasons[key]})")
+    return capsules, missing, bounded
+
+
+def catalog_from_cobra(cobra: CobraFile, mesh_folder: Path | None = None) -> CobraCatalog:
     """A CoBRA file as a catalog (see the module docstring).
+
+    Parameters
+    ----------
+    cobra
+        The file as read.
+    mesh_folder
+        Where its mesh files are (the JSON's folder); ``None``: none is read, a mesh has no primitive.
 
     Raises
     ------
@@ -315,8 +373,9 @@ def catalog_from_cobra(cobra: CobraFile) -> CobraCatalog:
         Naming the file and the module's key path, from :func:`module_from_cobra`.
     """
     notes: dict[str, list[str]] = {m.id: [] for m in cobra.modules}
+    capsules, missing, bounded = mesh_capsules(cobra, mesh_folder)
     try:
-        modules = {m.id: module_from_cobra(m, notes[m.id]) for m in cobra.modules}
+        modules = {m.id: module_from_cobra(m, notes[m.id], capsules) for m in cobra.modules}
         rules = mating_rules(cobra.modules)
     except RmmsInputError as exc:
         raise exc.with_context(source=cobra.source) from None
@@ -324,13 +383,12 @@ def catalog_from_cobra(cobra: CobraFile) -> CobraCatalog:
     for m in cobra.modules:
         counts[m.name] = counts.get(m.name, 0) + 1
     aliases = {m.name: m.id for m in cobra.modules if counts[m.name] == 1 and m.name not in modules}
-    meshes = {m.id: files for m in cobra.modules
-              if (files := tuple(g.file for b in m.bodies for g in b.collision if g.kind == "mesh" and g.file is not None))}
     return CobraCatalog(modules=modules, rules=rules, aliases=aliases, names={m.id: m.name for m in cobra.modules},
-                        meshes=meshes, notes={k: tuple(v) for k, v in notes.items() if v},
-                        ignore_collisions=cobra.ignore_collisions, source=cobra.source)
+                        meshes={k: tuple(v) for k, v in missing.items()}, capsules={k: tuple(v) for k, v in bounded.items()},
+                        notes={k: tuple(v) for k, v in notes.items() if v}, ignore_collisions=cobra.ignore_collisions,
+                        source=cobra.source)
 
 
 def load_cobra_catalog(path: str | os.PathLike) -> CobraCatalog:
     """Read a CoBRA module file (:func:`~rmms_cli.formats.cobra.load_cobra`) as a catalog (:func:`catalog_from_cobra`)."""
-    return catalog_from_cobra(load_cobra(path))
+    return catalog_from_cobra(load_cobra(path), Path(path).parent)

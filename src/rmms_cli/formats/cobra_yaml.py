@@ -90,6 +90,8 @@ def _module(key: str, m: CobraEntry, catalog: CobraCatalog) -> list[str]:
         lines.append(f"    description: {_q(name)}")
     for note in catalog.notes.get(key, ()):
         lines.append(f"    # {printable(note)}")
+    for mesh in catalog.capsules.get(key, ()):
+        lines.append(f"    # collision mesh {printable(mesh)}: its bounding capsule")
     for mesh in catalog.meshes.get(key, ()):
         lines.append(f"    # collision mesh, no primitive: {printable(mesh)}")
     if isinstance(m, LinkModule):

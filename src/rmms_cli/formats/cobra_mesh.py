@@ -1,0 +1,119 @@
+"""The bounding capsule of a CoBRA collision mesh: the vertices of an STL or VRML file, and a capsule around them.
+
+A CoBRA geometry of type ``mesh`` names a file relative to the module file's folder (timor-python's
+package directory; a ``package://`` prefix is dropped). rmms checks collisions on primitives only, so a
+mesh becomes the capsule that contains all of its vertices (:func:`bounding_capsule`): its axis is the
+principal direction of the vertices, its radius the largest distance of a vertex from that axis, and its
+two end points as close together as that radius allows. Files read: binary or ASCII STL, and VRML 2.0
+``Coordinate { point [ ... ] }`` lists (the convex decompositions IMPROV names, ``*.stl.wrl``).
+
+The name comes from an untrusted file: it must be relative, stay inside the module file's folder, and
+name a regular file of at most :data:`~rmms_cli.limits.MAX_FILE_BYTES` with at most
+:data:`MAX_MESH_VERTICES` vertices. A mesh that cannot be read has no primitive, and the reason is
+returned for the import's notes: never an error, since timor reads such a file as it is.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from rmms_cli.errors import RmmsInputError, quote
+from rmms_cli.limits import read_input_file
+from rmms_cli.typing import FloatArray
+
+__all__ = ["MAX_MESH_VERTICES", "bounding_capsule", "mesh_path", "mesh_vertices"]
+
+#: Most vertices read from one mesh file.
+MAX_MESH_VERTICES = 200_000
+
+_NUMBER = rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_VRML_POINTS = re.compile(rb"\bpoint\s*\[([^\]]*)\]")
+_ASCII_VERTEX = re.compile(rb"\bvertex\s+(" + _NUMBER + rb")\s+(" + _NUMBER + rb")\s+(" + _NUMBER + rb")")
+
+
+def mesh_path(base: Path, name: str) -> Path:
+    """The file a geometry names, inside the module file's folder ``base``.
+
+    Raises
+    ------
+    RmmsInputError
+        For an absolute name, or one that leads out of ``base`` (``..``, a symbolic link).
+    """
+    rel = name.removeprefix("package://")
+    if os.path.isabs(rel) or rel.startswith("~"):
+        raise RmmsInputError(f"mesh {quote(name)}: an absolute path; a mesh is named relative to the module file's folder")
+    root = base.resolve()
+    path = (root / rel).resolve()
+    if root != path and root not in path.parents:
+        raise RmmsInputError(f"mesh {quote(name)}: leads out of the module file's folder {root}")
+    return path
+
+
+def _stl_binary(raw: bytes) -> FloatArray | None:
+    if len(raw) < 84:
+        return None
+    (n,) = struct.unpack_from("<I", raw, 80)
+    if len(raw) != 84 + 50 * n:
+        return None
+    if 3 * n > MAX_MESH_VERTICES:
+        raise RmmsInputError(f"{3 * n} vertices, more than the limit of {MAX_MESH_VERTICES}")
+    records = np.frombuffer(raw, dtype=np.dtype([("normal", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")]), count=n, offset=84)
+    return records["v"].reshape(-1, 3).astype(float)
+
+
+def mesh_vertices(path: Path) -> FloatArray:
+    """The vertices (n, 3) of an STL (binary or ASCII) or VRML file, in the file's units.
+
+    Raises
+    ------
+    RmmsInputError
+        For a file that cannot be read (missing, not a regular file, over the size limit), that has no
+        vertices, more than :data:`MAX_MESH_VERTICES`, or a value that is not a finite number.
+    """
+    raw = read_input_file(path, "a mesh file")
+    points = _stl_binary(raw)
+    if points is None:
+        blocks = _VRML_POINTS.findall(raw)
+        numbers = [float(x) for block in blocks for x in re.findall(_NUMBER, block)] if blocks else \
+            [float(x) for m in _ASCII_VERTEX.finditer(raw) for x in m.groups()]
+        if len(numbers) % 3:
+            raise RmmsInputError("a point list whose length is not a multiple of 3", source=str(path))
+        if len(numbers) > 3 * MAX_MESH_VERTICES:
+            raise RmmsInputError(f"{len(numbers) // 3} vertices, more than the limit of {MAX_MESH_VERTICES}", source=str(path))
+        points = np.array(numbers, dtype=float).reshape(-1, 3)
+    if points.shape[0] == 0:
+        raise RmmsInputError("no vertices found (expected a binary or ASCII STL, or VRML 'point [ ... ]')", source=str(path))
+    if not np.isfinite(points).all() or np.abs(points).max() > 1e6:
+        raise RmmsInputError("a vertex that is not a finite number of magnitude at most 1e6", source=str(path))
+    return points
+
+
+def bounding_capsule(points: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+    """A capsule ``(a, b, radius)`` that contains every point (n, 3), its axis along their principal direction.
+
+    The radius is the largest distance of a point from the axis line through the centroid; the end points
+    are then the closest along the axis for which every point is within the radius of the segment (a = b,
+    a ball, when the points are no longer than wide). Every point is inside, up to rounding (1e-12 of the
+    size); the radius is at least 1e-9 m.
+    """
+    p = np.asarray(points, dtype=float)
+    centre = p.mean(axis=0)
+    d = p - centre
+    axis = np.linalg.svd(d, full_matrices=False)[2][0] if len(p) > 1 else np.array([0.0, 0.0, 1.0])
+    t = d @ axis
+    radial = np.linalg.norm(d - t[:, None] * axis, axis=1)
+    r = max(float(radial.max()), 1e-9)
+    reach = np.sqrt(np.maximum(r * r - radial * radial, 0.0))
+    lo, hi = float(np.max(t - reach)), float(np.min(t + reach))  # the segment must cover [lo', hi'] = these
+    t0, t1 = hi, lo  # the smallest segment [t0, t1] with every point within r: t0 <= t_p + reach_p, t1 >= t_p - reach_p
+    if t0 > t1:  # no longer than wide: a ball at the middle, large enough
+        mid = 0.5 * (t0 + t1)
+        t0 = t1 = mid
+        r = max(r, float(np.linalg.norm(d - mid * axis, axis=1).max()))
+    r *= 1.0 + 1e-12
+    return centre + t0 * axis, centre + t1 * axis, r
