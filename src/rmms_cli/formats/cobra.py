@@ -45,6 +45,7 @@ __all__ = [
     "MAX_BODIES",
     "MAX_CONNECTORS",
     "MAX_GEOMETRIES",
+    "MAX_GEOMETRY_SIZE",
     "MAX_ID_CHARS",
     "MAX_COBRA_MODULES",
     "CobraBody",
