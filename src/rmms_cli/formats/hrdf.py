@@ -75,6 +75,7 @@ from rmms_cli.modular.assembly import (
     Stage,
 )
 from rmms_cli.modular.interfaces import UNTYPED, Interfaces, MatingRules, Mismatch, interfaces_of, pair_mismatch
+from rmms_cli.modular.multijoint import module_numbers
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -724,9 +725,10 @@ def assembly_elements(assembly: Assembly, catalog: dict[str, CatalogEntry] | Non
     catalog = hebi_catalog() if catalog is None else catalog
     out: list[tuple[str, dict[str, str], str]] = []
     n = len(assembly.stages)
+    numbers = module_numbers(assembly)  # a module of several joints is one module
     for k, stage in enumerate(assembly.stages):
         m = stage.module
-        label = f"module {k + 1} ({m.name})"
+        label = f"module {numbers[k]} ({m.name})"
         if abs(stage.sigma) > 0.0:
             out.append(("rigid-body", {"mass": "0", "output_rot": f"Rz({_num(stage.sigma)})"}, f"{label}: sigma"))
         hebi = _hebi_element(m, catalog)

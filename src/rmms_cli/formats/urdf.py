@@ -67,6 +67,7 @@ from rmms_cli.errors import RmmsInputError, printable, quote, shorten, suggest
 from rmms_cli.formats.xml_reader import parse_untrusted_xml
 from rmms_cli.limits import MAX_FILE_BYTES, MAX_VELOCITY, check_arm_size, read_input_file
 from rmms_cli.modular.assembly import MAX_EFFORT, Assembly, JointModule, LinkModule, Module, Stage
+from rmms_cli.modular.multijoint import module_numbers
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -962,6 +963,7 @@ def assembly_to_urdf(assembly: Assembly) -> str:
     radius = float(np.clip(0.025 * scale, 0.004, 0.05))
     names = _Names(["world", "base_link", "tool0", "base_joint", "tool_joint"])
     stage_names = [_xml_text(s.module.name) for s in assembly.stages]
+    numbers = module_numbers(assembly)  # a module of several joints is one module
     unique = len(set(stage_names)) == len(stage_names)
 
     robot = ET.Element("robot", name=_xml_text(assembly.name))
@@ -1011,7 +1013,7 @@ def assembly_to_urdf(assembly: Assembly) -> str:
     zero = np.zeros(3)
     for k, stage in enumerate(assembly.stages):
         m = stage.module
-        base_name = stage_names[k] if unique else f"m{k + 1}_{stage_names[k]}"
+        base_name = stage_names[k] if unique else f"m{numbers[k]}_{stage_names[k]}"
         jname = names.take(base_name)
         lname = names.take(f"{base_name}_link")
         connector = P @ se3.rot("z", stage.sigma)

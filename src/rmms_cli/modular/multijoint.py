@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
@@ -154,4 +155,9 @@ def module_sequence(assembly: Assembly) -> list[tuple[Module | MultiJointModule,
     return [(s.module if s.unit is None else s.unit, s.sigma) for s in assembly.stages if s.unit is None or s.part == 0]
 
 
-__all__ = ["MAX_MODULE_JOINTS", "MultiJointModule", "module_sequence", "part_name"]
+def module_numbers(assembly: Assembly) -> list[int]:
+    """The number (from 1) of the module each stage belongs to, as sequenced: the parts of a module of several joints share one."""
+    return list(itertools.accumulate(int(s.unit is None or s.part == 0) for s in assembly.stages))
+
+
+__all__ = ["MAX_MODULE_JOINTS", "MultiJointModule", "module_numbers", "module_sequence", "part_name"]
