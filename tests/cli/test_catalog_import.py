@@ -104,12 +104,12 @@ def test_rmms_dh_on_an_assembly_naming_the_json(tmp_path: Path) -> None:
 
 
 def test_a_search_names_the_json_as_its_catalog(tmp_path: Path) -> None:
-    """The search reads the JSON's modules by ID and its mates; a PowerBall stays one module of two joints."""
+    """The search reads the JSON's modules (by ID, or by unique name) and its mates; a PowerBall stays one module of two joints."""
     case = CAPTURED["assemblies"][3]  # ['1', '23', '16']: PB23 and the end link L10
     lines = [",".join(MATRIX_COLUMNS)] + [",".join(repr(float(v)) for v in np.array(T).ravel()) for T in case["tcp"][1:3]]
     (tmp_path / "targets.csv").write_text("\n".join(lines) + "\n")
     doc = {"catalog": str(IMPROV), "task": {"targets": "targets.csv", "task": "position"},
-           "space": {"joints": [2, 2], "max_modules": 3, "modules": ["1", "21", "23", "16", "12"], "first": ["1"]},
+           "space": {"joints": [2, 2], "max_modules": 3, "modules": ["base", "21", "PB23", "16", "L3"], "first": ["1"]},
            "objective": ["reach", "modules"], "ik": {"restarts": 5}}
     search = tmp_path / "search.yaml"
     search.write_text(yaml.safe_dump(doc))

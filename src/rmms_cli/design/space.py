@@ -25,7 +25,7 @@ import itertools
 import math
 import os
 import random
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -484,7 +484,8 @@ def _int(ctx: SchemaContext, value: Any, path: str, lo: int, hi: int, what: str)
     return int(value)
 
 
-def _name_list(ctx: SchemaContext, value: Any, path: str, known: Sequence[str], where: str) -> list[str]:
+def _name_list(ctx: SchemaContext, value: Any, path: str, known: Sequence[str], where: str, aliases: Mapping[str, str] | None = None) -> list[str]:
+    """The module names of a list, each known (a catalog's other name of a module, ``aliases``, is taken as that module)."""
     if not isinstance(value, list) or not value:
         raise ctx.error(path, f"expected a non-empty list of module names, got {describe_value(value)}")
     out: list[str] = []
@@ -492,6 +493,7 @@ def _name_list(ctx: SchemaContext, value: Any, path: str, known: Sequence[str], 
         p = f"{path}[{k}]"
         if not isinstance(name, str) or not name:
             raise ctx.error(p, f"expected a module name (a string), got {describe_value(name)}")
+        name = name if name in known or aliases is None else aliases.get(name, name)  # a CoBRA module's name
         if name not in known:
             raise ctx.error(p, f"unknown module {name!r}{suggest(name, known)} ({where})")
         if name in out:
@@ -741,7 +743,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
     modules: dict[str, CatalogEntry] = {}
     catalog_path = None
     catalog_bytes = ""
-    rules = ANY_TO_ANY
+    rules, aliases = ANY_TO_ANY, {}
     if data.get("catalog") is not None:
         rel = ctx.string(data["catalog"], "catalog")
         cat = base_dir / rel
@@ -750,7 +752,7 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         catalog = read_catalog(cat)
         catalog_bytes = _file_digest(ctx, cat)
         modules.update(catalog.modules)
-        rules = catalog.rules
+        rules, aliases = catalog.rules, catalog.aliases
         catalog_path = str(cat)
     if data.get("modules") is not None:
         inline = parse_modules(ctx, data["modules"], "modules")
@@ -794,11 +796,9 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         max_modules = _int(ctx, space_section["max_modules"], "space.max_modules", 1, MAX_SPACE_MODULES, "most modules in a sequence")
     else:
         max_modules = min(2 * jmax, MAX_SPACE_MODULES)
-    if max_modules < jmin:
-        raise ctx.error("space.max_modules", f"{max_modules} modules cannot hold the {jmin} joints of space.joints")
-    used = _name_list(ctx, space_section["modules"], "space.modules", names, "not in the catalog") if space_section.get("modules") is not None else names
-    first = _name_list(ctx, space_section["first"], "space.first", used, "not in space.modules") if space_section.get("first") is not None else used
-    last = _name_list(ctx, space_section["last"], "space.last", used, "not in space.modules") if space_section.get("last") is not None else used
+    used = _name_list(ctx, space_section["modules"], "space.modules", names, "not in the catalog", aliases) if space_section.get("modules") is not None else names
+    first = _name_list(ctx, space_section["first"], "space.first", used, "not in space.modules", aliases) if space_section.get("first") is not None else used
+    last = _name_list(ctx, space_section["last"], "space.last", used, "not in space.modules", aliases) if space_section.get("last") is not None else used
     sigmas = _read_sigmas(ctx, space_section.get("sigmas"), angle_scale)
     swept = _read_params(ctx, space_section.get("params"), modules, used)
     options = tuple(o for n in used for o in _options(ctx, n, modules[n], swept.get(n)))
@@ -806,6 +806,8 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
         raise ctx.error("space", f"{len(options)} module options (modules and their parameter values) is more than the limit of {MAX_SPACE_OPTIONS}")
     if not any(o.is_joint for o in options):
         raise ctx.error("space.modules", "no joint module: an arm needs at least one joint")
+    if max_modules * max(o.dof for o in options) < jmin:  # a module of several joints holds its joints
+        raise ctx.error("space.max_modules", f"{max_modules} modules cannot hold the {jmin} joints of space.joints")
     mates = mate_matrix(rules, [o.module for o in options])
     space = SearchSpace(
         options=options,
