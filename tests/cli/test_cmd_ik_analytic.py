@@ -22,6 +22,8 @@ SIX = CONFIGS / "rmms_6dof.yaml"
 SEVEN = CONFIGS / "rmms_7dof.yaml"
 STANFORD = DATA / "stanford_arm.yaml"
 IK_KEYS = {"converged", "q", "iterations", "restarts_used", "position_error", "orientation_error", "manipulability", "method"}
+#: What a closed-form answer adds (issue 23): its branch, the 2π copies of it inside the limits, the Newton steps of its polish.
+BRANCH_KEYS = {"branch", "copies", "polished"}
 
 
 def target_of(arm, q) -> tuple[np.ndarray, str]:
@@ -59,7 +61,7 @@ def test_default_method_is_the_closed_form_with_todays_json_keys(config):
         res = run_cli("ik", config, "--target-matrix", text, "--json")
         assert res.exit_code == 0, res
         obj = json.loads(res.stdout)
-        assert set(obj) == IK_KEYS
+        assert set(obj) == IK_KEYS | BRANCH_KEYS
         assert obj["method"] == "analytic" and obj["iterations"] == 0 and obj["restarts_used"] == 0 and obj["converged"]
         assert reaches(arm, obj["q"], T) and in_limits(arm, np.array(obj["q"]))
         # the reported one is the solution inside the limits closest to home: compare with --all
@@ -78,12 +80,12 @@ def test_all_lists_every_solution_sorted_from_q0_and_each_one_reaches_the_target
     res = run_cli("ik", SIX, "--target-matrix", text, "--all", "--json", "--q0", " ".join(map(str, q0_deg)))
     assert res.exit_code == 0, res
     obj = json.loads(res.stdout)
-    assert set(obj) == {"converged", "solutions", "method", "family"}
+    assert set(obj) == {"converged", "solutions", "method", "family", "all_turns", "dropped"}
     assert obj["method"] == "analytic" and obj["family"] == "spherical_456+parallel_23" and obj["converged"]
     sols = obj["solutions"]
     assert len(sols) == 8  # a spherical wrist with two parallel axes: 8 solutions at a generic pose
     for s in sols:
-        assert set(s) == {"q", "position_error", "orientation_error", "in_limits"}
+        assert set(s) == {"q", "position_error", "orientation_error", "in_limits"} | BRANCH_KEYS
         assert reaches(arm, s["q"], T)
         assert s["in_limits"] == in_limits(arm, np.array(s["q"]))
         assert s["position_error"] < 1e-12 and s["orientation_error"] < 1e-12
@@ -165,7 +167,7 @@ def test_fix_locks_a_joint_of_the_seven_joint_arm():
     T, text = target_of(arm, q)
     res = run_cli("ik", SEVEN, "--target-matrix", text, "--fix", f"roll_base={math.degrees(q[0])!r}", "--json")
     obj = json.loads(res.stdout)
-    assert res.exit_code == 0 and set(obj) == IK_KEYS and reaches(arm, obj["q"], T)
+    assert res.exit_code == 0 and set(obj) == IK_KEYS | BRANCH_KEYS and reaches(arm, obj["q"], T)
 
 
 @pytest.mark.parametrize(

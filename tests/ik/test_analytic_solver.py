@@ -158,19 +158,18 @@ def test_solve_all_api():
         solve_all(a.dh, np.ones((4, 4)))
 
 
-def test_wrapped_copies_inside_wide_limits_are_solutions_of_their_own():
+def test_wide_limits_give_each_branch_once_and_every_copy_on_request():
     a = load("ur5")  # five joints with ±360°, the elbow ±180°
     q = np.radians([30.0, -60.0, 70.0, -100.0, 40.0, 10.0])
     sols = solve_all(a.dh, modular_fk(a.chain, q))
     check_solutions(a.chain, a.dh, sols, modular_fk(a.chain, q))
     base = np.remainder(sols + math.pi, 2 * math.pi) - math.pi
-    distinct = []
-    for row in base:
-        if not any(np.allclose(row, d, atol=1e-9) for d in distinct):
-            distinct.append(row)
-    assert len(distinct) == 4  # this pose of the UR5 has 4 solutions modulo 2π
-    assert len(sols) == 4 * 2**5  # each joint with ±360° holds two copies of every angle (none is on a limit)
-    assert len({tuple(np.round(r, 9)) for r in sols}) == len(sols)
+    assert len(sols) == 4  # this pose of the UR5 has 4 solutions modulo 2π, each given once
+    assert len({tuple(np.round(r, 9)) for r in base}) == 4
+    every = solve_all(a.dh, modular_fk(a.chain, q), all_turns=True)
+    check_solutions(a.chain, a.dh, every, modular_fk(a.chain, q))
+    assert len(every) == 4 * 2**5  # each joint with ±360° holds two copies of every angle (none is on a limit)
+    assert len({tuple(np.round(r, 9)) for r in every}) == len(every)
 
 
 def test_solutions_outside_the_limits_are_kept_apart():
@@ -414,7 +413,8 @@ def test_same_solution_sets_as_eaik(name):
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from rmms_cli.ik.analytic.solver import _copy_offsets, _expand  # noqa: E402
+from rmms_cli.ik.analytic.turns import copy_offsets as _copy_offsets  # noqa: E402
+from rmms_cli.ik.analytic.turns import expand as _expand  # noqa: E402
 
 
 def _naive_copies(base, count):
@@ -465,6 +465,9 @@ def test_one_target_copies_equal_the_batch_copies(name, windows, seed):
     T = fk(dh, q)
     one, batch = solver.solve_one(T), solver.solve(T[None])
     assert one.q.shape == batch.q.shape
+    assert np.array_equal(one.branch, batch.branch) and np.array_equal(one.turns, batch.turns)
+    every_one, every = solver.solve_one(T, all_turns=True), solver.solve(T[None], all_turns=True)
+    assert np.array_equal(every_one.q, every.q) and sum(one.copies()) == len(every.q)
     assert np.allclose(one.q, batch.q, rtol=0.0, atol=1e-12)
     assert np.allclose(one.position_error, batch.position_error) and np.allclose(one.orientation_error, batch.orientation_error)
     assert same_sets(one.outside_q, batch.outside_q, dh.prismatic)

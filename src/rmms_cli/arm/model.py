@@ -184,7 +184,7 @@ class Arm:
             results = with_effort(self, check_targets(T), start, opts, results, check)
         return results[0] if one else results
 
-    def ik_all(self, world_T_target: ArrayLike, q0: ArrayLike | None = None, *, fix: tuple[int, float] | None = None) -> list[IKResult]:
+    def ik_all(self, world_T_target: ArrayLike, q0: ArrayLike | None = None, *, fix: tuple[int, float] | None = None, all_turns: bool = False) -> list[IKResult]:
         """Every closed-form solution inside the joint limits, nearest to q0 (home when None) first.
 
         Parameters
@@ -192,15 +192,17 @@ class Arm:
         world_T_target
             (4, 4) desired world_T_tool (m).
         q0
-            (N,) reference for the order (rad / m).
+            (N,) reference (rad / m): each branch at its 2π copy in the limits nearest to it, in order of distance.
         fix
             ``(joint, value)`` for a 7-joint arm (see :meth:`ik`).
+        all_turns
+            Every 2π copy inside the limits, not each branch once (branch ids: ``analytic_solver().solve``).
 
         Returns
         -------
         list of IKResult
-            Each converged, ``method == "analytic"``, verified by forward kinematics; empty when
-            the target is out of reach or reached only outside the limits.
+            Each converged, ``method == "analytic"``, verified by forward kinematics, each branch once
+            (agreeing modulo 2π within 1e-9: one); empty when out of reach or reached only outside the limits.
 
         Raises
         ------
@@ -216,7 +218,7 @@ class Arm:
         if target.shape[0] != 1:
             raise RmmsInputError(f"expected one target pose of shape (4, 4), got {np.shape(world_T_target)}", source="world_T_target")
         start = None if q0 is None else np.asarray(q0, dtype=float)
-        sol = solver.solve(target, start)
+        sol = solver.solve(target, start, all_turns=all_turns)
         out = []
         for row in all_solutions(sol, 0, start, solver.col_scale):
             if not row["in_limits"]:

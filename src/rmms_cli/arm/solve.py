@@ -42,7 +42,7 @@ NUMBA_MIN_TARGETS = 1000
 
 
 def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fix: tuple[int, float] | None,
-                  want_all: bool) -> tuple[str, Any]:
+                  want_all: bool, family_tol: float | None = None) -> tuple[str, Any]:
     """The method to run (``"analytic"``, ``"sr"`` or ``"pinv"``) and the analytic solver (or None).
 
     :func:`closed_form_choice` for the arm's DH table, its messages naming the arm.
@@ -52,12 +52,12 @@ def choose_method(arm: Arm, method: str, task: str, numeric_given: list[str], fi
     RmmsInputError
         ``--method analytic`` (or ``--all`` / ``--fix``) where the closed form cannot be used, saying why.
     """
-    return closed_form_choice(arm.dh, method, task, numeric_given, fix, want_all, arm.assembly.name)
+    return closed_form_choice(arm.dh, method, task, numeric_given, fix, want_all, arm.assembly.name, family_tol)
 
 
 def closed_form_choice(dh: DHTable, method: str, task: str, numeric_given: list[str] | tuple[str, ...] = (),
                        fix: tuple[int, float] | None = None, want_all: bool = False, name: str | None = None,
-                       ) -> tuple[str, Any]:
+                       family_tol: float | None = None) -> tuple[str, Any]:
     """The method choice (see the module docstring) for a DH table.
 
     Parameters
@@ -76,6 +76,8 @@ def closed_form_choice(dh: DHTable, method: str, task: str, numeric_given: list[
         Every solution is asked for (``--all``).
     name
         The arm's name in messages (default: the table's).
+    family_tol
+        How near a family the arm may be (:class:`~rmms_cli.ik.analytic.AnalyticSolver`).
 
     Returns
     -------
@@ -95,7 +97,7 @@ def closed_form_choice(dh: DHTable, method: str, task: str, numeric_given: list[
             if given:
                 raise RmmsInputError(f"goes with the closed form (--method auto or analytic), not --method {method}", source=opt)
         return method, None
-    solver = AnalyticSolver(dh, fix)
+    solver = AnalyticSolver(dh, fix, family_tol)
     why = None
     if task != "full":
         why = f"the closed form solves full 6-D poses; --task {task} needs --method sr or pinv"
@@ -174,15 +176,20 @@ def analytic_result(arm: Arm, solver: Any, sol: Any, b: int, q0: FloatArray | No
 def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, check: EffortCheck | None = None) -> list[dict]:
     """Every exact solution of target b, inside the limits and outside, sorted by distance from q0 (SI).
 
-    With a payload check each also has ``tau``, ``load`` (``None`` for a joint without a limit) and ``within_effort``.
+    Each has ``branch`` (the closed form's branch), ``copies`` (how many 2π copies of its branch fit
+    the limits; 0 outside), ``polished`` (Newton steps on the real arm) and ``in_limits``; with a
+    payload check also ``tau``, ``load`` (``None`` for a joint without a limit) and ``within_effort``.
     """
     rows = []
-    for qs, ps, rs, off, inside in (
-        (sol.q, sol.position_error, sol.orientation_error, sol.offsets, True),
-        (sol.outside_q, sol.outside_position_error, sol.outside_orientation_error, sol.outside_offsets, False),
+    for qs, br, ps, rs, pol, off, inside in (
+        (sol.q, sol.branch, sol.position_error, sol.orientation_error, sol.polished, sol.offsets, True),
+        (sol.outside_q, sol.outside_branch, sol.outside_position_error, sol.outside_orientation_error, sol.outside_polished,
+         sol.outside_offsets, False),
     ):
-        for k in range(off[b], off[b + 1]):
-            rows.append({"q": qs[k], "position_error": float(ps[k]), "orientation_error": float(rs[k]), "in_limits": inside})
+        k0, k1 = int(off[b]), int(off[b + 1])
+        for k, copies in zip(range(k0, k1), sol.copies(slice(k0, k1)) if inside else [0] * (k1 - k0)):
+            rows.append({"q": qs[k], "branch": int(br[k]), "copies": copies, "position_error": float(ps[k]),
+                         "orientation_error": float(rs[k]), "in_limits": inside, "polished": int(pol[k])})
     ref = np.zeros(len(scale)) if q0 is None else np.asarray(q0, dtype=float)
     rows.sort(key=lambda r: float(np.sum(((r["q"] - ref) / scale) ** 2)))
     if check is not None and rows:
@@ -197,18 +204,19 @@ def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, ch
 
 
 def all_json(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, check: EffortCheck | None = None) -> dict:
-    """The ``--all --json`` object of target b; with a payload check converged means a solution inside the limits and within effort."""
+    """The ``--all --json`` object of target b (``dropped``: polished candidates that did not converge, never listed);
+    with a payload check converged means a solution inside the limits and within effort."""
     solutions = all_solutions(sol, b, q0, scale, check)
     converged = bool(sol.offsets[b + 1] > sol.offsets[b])
     if check is not None:
         converged = any(r["in_limits"] and r["within_effort"] for r in solutions)
-    obj = {
-        "converged": converged,
-        "solutions": solutions,
-        "method": "analytic",
-        "family": sol.family,
-    }
-    return obj
+    return {"converged": converged, "solutions": solutions, "method": "analytic", "family": sol.family,
+            "all_turns": bool(sol.all_turns), "dropped": int(sol.dropped[b])}
+
+
+def branch_keys(sol: Any, k: int) -> dict:
+    """The keys of row k of a Solutions in a one-result line: ``branch``, ``copies`` (2π copies inside the limits), ``polished``."""
+    return {"branch": int(sol.branch[k]), "copies": sol.copies(slice(k, k + 1))[0], "polished": int(sol.polished[k])}
 
 def nearest_solutions(dh: DHTable, sol: Any) -> tuple[FloatArray, np.ndarray, FloatArray]:
     """The answer of each target of a batch of closed-form solutions: the solution inside the limits closest to q0.
@@ -240,7 +248,7 @@ def nearest_solutions(dh: DHTable, sol: Any) -> tuple[FloatArray, np.ndarray, Fl
 
 
 def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, options: Any = None, rows: int | None = None,
-                check: EffortCheck | None = None) -> Callable[[FloatArray], list]:
+                check: EffortCheck | None = None, all_turns: bool = False) -> Callable[[FloatArray], list]:
     """``solve_chunk`` of a batch run (:func:`rmms_cli.batch.jobs.run_ik_targets`): (B, 4, 4) SI targets -> B results.
 
     Parameters
@@ -260,6 +268,8 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
     check
         A payload check (:class:`EffortCheck`): results over an effort limit do not count
         (:func:`with_effort`, :func:`analytic_with_effort`), and each has ``tau`` and ``load``.
+    all_turns
+        With ``want_all``: every 2π copy inside the limits, not each branch once.
 
     Returns
     -------
@@ -282,7 +292,7 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
     scale = solver.col_scale
 
     def chunk(world_T_targets: FloatArray) -> list[dict]:
-        sol = solver.solve(world_T_targets, q0, screened=True)
+        sol = solver.solve(world_T_targets, q0, screened=True, all_turns=all_turns)
         B = world_T_targets.shape[0]
         if want_all:
             return [all_json(sol, b, q0, scale, check) for b in range(B)]
@@ -303,6 +313,7 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
                         "orientation_error": float(sol.orientation_error[k]),
                         "manipulability": float(omega[b]),
                         "method": "analytic",
+                        **branch_keys(sol, k),
                     }
                 )
             else:

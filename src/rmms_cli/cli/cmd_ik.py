@@ -178,7 +178,11 @@ def _interrupt_report(params: dict):  # noqa: ANN202
     help="analytic: every solution in closed form (arms whose DH table allows it); sr: singularity-robust Newton "
     "(paper eq. 8-10); pinv: pseudoinverse Newton; auto: analytic when the arm has a closed form, else sr.",
 )
-@click.option("--all", "want_all", is_flag=True, help="Closed form: list every solution (inside the limits and outside), closest to --q0 first.")
+@click.option("--all", "want_all", is_flag=True, help="Closed form: list every solution (each branch once, inside the limits and outside), closest to --q0 first.")
+@click.option("--all-turns", is_flag=True, help="Closed form, with --all implied: list every 2π copy of each branch inside the joint limits.")
+@click.option("--family-tol", type=float, default=None, metavar="TOL",
+              help="Closed form for an arm within TOL of a family (rad, and of the arm's size for distances): solved on the "
+              "nearest exact arm, each solution polished on this one. Default 1e-6; 0: exact families only.")
 @click.option("--fix", "fix_text", metavar="JOINT=VALUE", help="7-joint arm: lock a joint (number or name; deg | m) and solve the other 6 in closed form.")
 @click.option("--eps", type=float, default=None, help="Tolerance on every element of the scaled pose error. Default 5e-7.")
 @click.option("--max-iter", type=int, default=None, help="Newton steps per attempt (an attempt also ends early when it stalls). Default 50.")
@@ -223,6 +227,8 @@ def ik(
     urdf_base: str | None,
     urdf_tip: str | None,
     want_all: bool = False,
+    all_turns: bool = False,
+    family_tol: float | None = None,
     fix_text: str | None = None,
     payload: float | None = None,
     payload_com: str | None = None,
@@ -249,13 +255,15 @@ def ik(
     from rmms_cli.cli import ik_analytic
 
     fix = ik_analytic.parse_fix(arm, fix_text, rad)
-    _, analytic = ik_analytic.choose_method(arm, method, task, numeric_given, fix, want_all)
+    family_tol = ik_analytic.check_family_tol(family_tol, method)
+    want_all = want_all or all_turns
+    _, analytic = ik_analytic.choose_method(arm, method, task, numeric_given, fix, want_all, family_tol)
     if targets_path is not None:
         code = _solve_targets_file(arm, targets_path, output, on_error, resume, chunk_size, q0, options, analytic,
-                                   want_all, check)
+                                   want_all, check, all_turns)
     elif analytic is not None:
         code = ik_analytic.run_one(arm, analytic, _target_from_options(target, target_matrix, rad), q0, as_json,
-                                   want_all, check, payload)
+                                   want_all, check, payload, all_turns)
     else:
         code = _solve_one_target(arm, _target_from_options(target, target_matrix, rad), target is not None, q0,
                                  options, rows, as_json, trace, check, payload)
@@ -310,7 +318,7 @@ def _ik_options(method: str, eps: float | None, max_iter: int | None, mu: float 
 
 def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_error: str, resume: bool,
                         chunk_size: int | None, q0: np.ndarray | None, options: object, analytic: object,
-                        want_all: bool, check: EffortCheck | None = None) -> int:
+                        want_all: bool, check: EffortCheck | None = None, all_turns: bool = False) -> int:
     """--targets: the batch run (numeric or analytic); its exit status.
 
     The file is read once, by the batch job, which counts the rows of a short file as it starts
@@ -323,7 +331,7 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
     def make_solve_chunk(rows: int | None):  # noqa: ANN202 - rows: the file's targets when few, else None
         if analytic is None and batch_backend(rows) == "auto":  # a batch large enough for the compiled backend, or a pipe
             note_numpy_backend()
-        return batch_chunk(arm, analytic, q0, want_all, options, rows, check)  # type: ignore[arg-type]
+        return batch_chunk(arm, analytic, q0, want_all, options, rows, check, all_turns)  # type: ignore[arg-type]
 
     extra: dict[str, Any] = {"all_solutions": True} if want_all else {}
     return run_ik_targets(

@@ -39,7 +39,7 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def family(dh: DHTable, fix: tuple[int, float] | None = None) -> str | None:
+def family(dh: DHTable, fix: tuple[int, float] | None = None, family_tol: float | None = None) -> str | None:
     """The name of the arm's closed-form family (e.g. ``"spherical_456+parallel_23"``), or None.
 
     Parameters
@@ -48,12 +48,15 @@ def family(dh: DHTable, fix: tuple[int, float] | None = None) -> str | None:
         The arm (SI).
     fix
         ``(joint, value)``: for a 7-joint arm, the joint (0-based) locked at value (rad or m).
+    family_tol
+        How near a family the arm may be (:func:`classify`).
     """
-    return classify(dh, fix).name
+    return classify(dh, fix, family_tol).name
 
 
 def solve_all(
-    dh: DHTable, world_T_targets: FloatArray, q0: FloatArray | None = None, *, fix: tuple[int, float] | None = None
+    dh: DHTable, world_T_targets: FloatArray, q0: FloatArray | None = None, *, fix: tuple[int, float] | None = None,
+    all_turns: bool = False, family_tol: float | None = None,
 ) -> FloatArray | list[FloatArray]:
     """Every exact solution inside the joint limits.
 
@@ -64,17 +67,24 @@ def solve_all(
     world_T_targets
         One (4, 4) target pose or a batch (B, 4, 4) (m).
     q0
-        Solutions are sorted by their distance from q0 (N,) (rad / m; prismatic joints scaled
-        by ``dh.length_scale()``); home when None.
+        Each branch comes at its 2π copy inside the limits nearest to q0 (N,) (rad / m), and the
+        solutions are sorted by their distance from it (prismatic joints scaled by
+        ``dh.length_scale()``); home when None.
     fix
         ``(joint, value)`` for a 7-joint arm (see :func:`family`).
+    all_turns
+        Every 2π copy inside the limits instead of each branch once (at most
+        :data:`~rmms_cli.ik.analytic.solver.MAX_ALL_TURNS`).
+    family_tol
+        How near a family the arm may be (:func:`classify`; None: the default
+        :data:`~rmms_cli.ik.analytic.tolerant.FAMILY_TOL`).
 
     Returns
     -------
     (k, N) array for one target, or a list of B such arrays
         k ≥ 0 joint vectors (rad / m), each verified by forward kinematics to
-        :data:`EXACT_TOL` of the arm's scale (position) and in rad (orientation); a revolute
-        joint's every 2π copy inside its window counts as a solution of its own.
+        :data:`EXACT_TOL` of the arm's scale (position) and in rad (orientation): each branch
+        once (two are one when they agree modulo 2π within 1e-9), or every copy with ``all_turns``.
 
     Raises
     ------
@@ -88,10 +98,11 @@ def solve_all(
     from rmms_cli.ik.analytic.solver import AnalyticSolver
 
     T = check_targets(T)
-    solver = _cached_solver(dh, fix, AnalyticSolver)
-    if one:
+    solver = _cached_solver(dh, fix, AnalyticSolver, family_tol)
+    if one and not all_turns:
         return solver.solve_one_q(T[0], q0)
-    return solver.solve(T, q0).per_target()
+    answers = solver.solve(T, q0, all_turns=all_turns).per_target()
+    return answers[0] if one else answers
 
 
 #: Solvers of the arms solved last (classification costs far more than one target's solve).
@@ -99,7 +110,7 @@ _SOLVERS: dict = {}
 _SOLVERS_KEPT = 16
 
 
-def _cached_solver(dh: DHTable, fix: tuple[int, float] | None, cls: Any) -> Any:
+def _cached_solver(dh: DHTable, fix: tuple[int, float] | None, cls: Any, family_tol: float | None = None) -> Any:
     """The :class:`AnalyticSolver` of ``(dh, fix)``, reused while the table's numbers are the same.
 
     Kept on the table (:attr:`~rmms_cli.dh.table.DHTable.derived`: the next call with the same table
@@ -107,11 +118,11 @@ def _cached_solver(dh: DHTable, fix: tuple[int, float] | None, cls: Any) -> Any:
     """
     fix = fix if fix is None else (int(fix[0]), float(fix[1]))
     derived = dh.derived
-    solver = derived.get((_cached_solver, fix))
+    solver = derived.get((_cached_solver, fix, family_tol))
     if solver is not None:
         return solver
     key = (
-        dh.convention, fix,
+        dh.convention, fix, family_tol,
         b"".join(np.ascontiguousarray(v, dtype=float).tobytes()
                  for v in (dh.prismatic, dh.theta, dh.d, dh.a, dh.alpha, dh.base, dh.tool, dh.limits)),
     )
@@ -119,7 +130,7 @@ def _cached_solver(dh: DHTable, fix: tuple[int, float] | None, cls: Any) -> Any:
     if solver is None:
         if len(_SOLVERS) >= _SOLVERS_KEPT:
             _SOLVERS.pop(next(iter(_SOLVERS)))
-        solver = _SOLVERS[key] = cls(dh, fix)
+        solver = _SOLVERS[key] = cls(dh, fix, family_tol)
     if len(derived) < MAX_DERIVED:
-        derived[(_cached_solver, fix)] = solver
+        derived[(_cached_solver, fix, family_tol)] = solver
     return solver

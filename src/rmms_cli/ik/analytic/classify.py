@@ -69,6 +69,12 @@ class Classification:
 
     decomposition: Decomposition | None
     reason: str = ""
+    deviation: float = 0.0
+
+    @property
+    def tolerant(self) -> bool:
+        """True when the arm is only near its family: solved on the nearest exact arm, then polished on itself."""
+        return self.deviation > 0.0
 
     @property
     def name(self) -> str | None:
@@ -76,7 +82,10 @@ class Classification:
 
     @property
     def description(self) -> str:
-        return "" if self.decomposition is None else self.decomposition.description
+        if self.decomposition is None:
+            return ""
+        near = f" within {self.deviation:.1e} (polished on this arm)" if self.tolerant else ""
+        return self.decomposition.description + near
 
     @property
     def max_solutions(self) -> int:
@@ -167,9 +176,9 @@ def _spherical_position(g: _Geometry) -> tuple[str, FloatArray | None] | None:
     return None
 
 
-def _forward(chain: ScrewChain, inverse_target: bool) -> Decomposition | None:
-    """A decomposition of the 6-line chain read from its base, or None."""
-    g = _Geometry(chain)
+def _forward(chain: ScrewChain, inverse_target: bool, tol: float | None = None) -> Decomposition | None:
+    """A decomposition of the 6-line chain read from its base, or None (``tol``: rad and of the arm's size; exact when None)."""
+    g = _Geometry(chain) if tol is None else _Geometry(chain, tol, tol)
     revolute = ~chain.prismatic
     if revolute[3:].all():
         w = g.common_point(3, 4, 5)
@@ -249,13 +258,28 @@ def _full_rank(chain: ScrewChain) -> bool:
     return False
 
 
-def _six(chain: ScrewChain) -> Decomposition | None:
-    d = _forward(chain, inverse_target=False)
+def _six(chain: ScrewChain, tol: float | None = None) -> Decomposition | None:
+    d = _forward(chain, inverse_target=False, tol=tol)
     if d is None:
-        d = _forward(chain.reversed(), inverse_target=True)
+        d = _forward(chain.reversed(), inverse_target=True, tol=tol)
     if d is not None:
         _name(d)
     return d
+
+
+def _near(chain: ScrewChain, family_tol: float) -> tuple[Decomposition, float] | None:
+    """The family of an arm within ``family_tol`` of one, decomposed on the nearest exact arm (:mod:`.tolerant`)."""
+    from rmms_cli.ik.analytic.tolerant import snap
+
+    d = _six(chain, family_tol)
+    if d is None:
+        return None
+    exact, deviation = snap(d)
+    e = _forward(exact, d.inverse_target)
+    if e is None or e.kind != d.kind or e.position != d.position:
+        return None
+    _name(e)
+    return e, deviation
 
 
 def _why_not(chain: ScrewChain) -> str:
@@ -274,7 +298,7 @@ def _why_not(chain: ScrewChain) -> str:
     return f"{' and '.join(special)}, but the other joints fit none of the closed forms"
 
 
-def classify(dh: DHTable, fix: tuple[int, float] | None = None) -> Classification:
+def classify(dh: DHTable, fix: tuple[int, float] | None = None, family_tol: float | None = None) -> Classification:
     """The closed form of an arm's inverse kinematics, if it has one.
 
     Parameters
@@ -284,6 +308,11 @@ def classify(dh: DHTable, fix: tuple[int, float] | None = None) -> Classificatio
     fix
         ``(joint, value)``: lock this joint (0-based) at this value (rad or m) first; for
         7-joint arms.
+    family_tol
+        An arm whose lines are within this of a family's relations (rad for directions, a
+        fraction of the arm's size for distances; :data:`~rmms_cli.ik.analytic.tolerant.FAMILY_TOL`
+        when None, 0: exact only) gets that family, decomposed on the nearest exact arm
+        (``deviation`` says how far it is).
 
     Returns
     -------
@@ -307,9 +336,15 @@ def classify(dh: DHTable, fix: tuple[int, float] | None = None) -> Classificatio
     if not _full_rank(chain):
         return Classification(None, "the arm cannot move its tool in all 6 directions (its Jacobian has rank < 6 everywhere)")
     d = _six(chain)
-    if d is None:
+    if d is not None:
+        return Classification(d)
+    from rmms_cli.ik.analytic.tolerant import FAMILY_TOL
+
+    tol = FAMILY_TOL if family_tol is None else float(family_tol)
+    near = _near(chain, tol) if tol > 0.0 else None
+    if near is None:
         return Classification(None, _why_not(chain))
-    return Classification(d)
+    return Classification(near[0], deviation=max(near[1], 1e-300))
 
 
 def lockable_joints(dh: DHTable) -> list[int]:

@@ -10,17 +10,24 @@ For a target pose the pipeline is
    ``|p − p_d|`` (m) and orientation error, the angle of ``R_dᵀ R`` (rad);
 3. **polish**: a candidate whose scaled error (position / s, s = ``DHTable.length_scale()``,
    and angle) lies between :data:`POLISH_FROM` and :data:`POLISH_UP_TO` gets up to
-   :data:`POLISH_STEPS` Newton steps (pseudoinverse of the geometric Jacobian, kept only while
-   they reduce the error). This is what makes an arm whose axes meet or are parallel only
-   within the classification tolerance, or a target next to a singularity, exact;
+   :data:`POLISH_STEPS` Newton steps on the real arm (the numeric solver's step,
+   :func:`rmms_cli.ik.steps.step`, each kept only while it reduces the error; the solution's
+   ``polished`` counts them). This is what makes an arm that is only near its family (solved on
+   the nearest exact arm, :mod:`rmms_cli.ik.analytic.tolerant`), or a target next to a
+   singularity, exact; a polished candidate that does not converge is dropped and counted
+   (``dropped``), never returned;
 4. **exact** means both scaled errors ≤ :data:`EXACT_TOL`; anything else (in particular the
    least-squares candidates of an unreachable target) is never reported as a solution;
-5. **limits**: every revolute value is shifted by multiples of 2π into the joint's window;
-   each shifted copy that fits is a solution of its own (a joint with a ±360° window usually
-   has two). Joints without limits are wrapped into [-π, π). Values within :data:`LIMIT_SLACK`
-   outside a limit are put on it. Exact solutions with no copy inside the limits are kept
-   apart (``outside``), one representative each;
-6. **order**: per target, by the distance from q0 (home when not given) in joint space,
+5. **branches**: exact candidates of a target that agree modulo 2π within
+   :data:`~rmms_cli.ik.analytic.turns.BRANCH_TOL` are one branch (the lowest leaf of the
+   decomposition keeps it; its index is the branch id);
+6. **limits** (:mod:`rmms_cli.ik.analytic.turns`): each branch once, every revolute value moved
+   by the multiple of 2π that brings it inside its window nearest to q0 (a joint without limits:
+   within π of q0), with the number of its copies inside the limits (``turns``, per joint; the
+   product is the branch's number of copies, an exact Python integer); with ``all_turns`` every
+   copy instead. Values within :data:`LIMIT_SLACK` outside a limit are put on it. Exact solutions
+   with no copy inside the limits are kept apart (``outside``), one representative each;
+7. **order**: per target, by the distance from q0 (home when not given) in joint space,
    prismatic joints divided by s (the paper's scaled arm).
 
 The target's rotation is first projected onto SO(3) when it is not orthonormal to 1e-12 (a
@@ -29,7 +36,6 @@ matrix read with few digits), and every error refers to the projected target.
 
 from __future__ import annotations
 
-import itertools
 import math
 import operator
 from collections.abc import Callable, Sequence
@@ -40,7 +46,7 @@ import numpy as np
 
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError
-from rmms_cli.ik.analytic import subproblems as sp
+from rmms_cli.ik.analytic import turns
 from rmms_cli.ik.analytic.classify import Classification, classify
 from rmms_cli.ik.analytic.decompose import Decomposition, Target
 from rmms_cli.kinematics.fk import column_step, fk
@@ -53,21 +59,19 @@ EXACT_TOL = 1e-10
 POLISH_FROM = 1e-13
 #: Candidates further off than this are least-squares answers of an unreachable target: not polished.
 POLISH_UP_TO = 1e-3
-#: Newton steps of the polish.
-POLISH_STEPS = 4
+#: Newton steps of the polish (each kept only when it reduces the error).
+POLISH_STEPS = 8
 #: A value this far outside a joint limit (rad, or scaled length) is put on the limit.
 LIMIT_SLACK = 1e-12
 #: Targets per block of the vectorized path (keeps the work arrays in the CPU cache).
 BLOCK = 2048
-#: Most solutions (wrapped copies included) reported for one target.
-MAX_SOLUTIONS = 4096
-#: One target with more 2π copies than this has them expanded and sorted by numpy (cheaper than Python lists).
-_PYTHON_COPIES = 16
-_TWO_PI = 2.0 * math.pi
+#: Most rows one call lists with ``all_turns`` (every 2π copy of every branch of its targets).
+MAX_ALL_TURNS = 1 << 20
+_TWO_PI = turns.TWO_PI
 _ORTHO_TOL = 1e-12
 #: (cos α, sin α) of the twists that are quarter or half turns: exact, for the check of candidates (:class:`_Pose`).
 _QUARTER_TURNS = {0.0: (1.0, 0.0), 0.5 * math.pi: (0.0, 1.0), -0.5 * math.pi: (0.0, -1.0), math.pi: (-1.0, 0.0), -math.pi: (-1.0, 0.0)}
-_SCALED_ERROR = operator.itemgetter(3)  # of a candidate [q, pos2, fro2, scaled error] of the one-target path
+_SCALED_ERROR = operator.itemgetter(3)  # of a candidate [q, pos2, fro2, scaled error, leaf, steps] of the one-target path
 
 
 @dataclass
@@ -75,7 +79,8 @@ class Solutions:
     """Solutions of a batch of B targets (SI).
 
     The exact solutions inside the limits of target b are rows ``offsets[b]:offsets[b+1]`` of
-    ``q``, sorted by distance from q0; exact solutions that have no copy inside the limits are
+    ``q``, sorted by distance from q0: each branch once, at its copy nearest to q0 (every copy
+    when solved with ``all_turns``); exact solutions that have no copy inside the limits are
     rows ``outside_offsets[b]:outside_offsets[b+1]`` of ``outside_q`` (one representative each,
     the copy nearest to the limits, also sorted).
 
@@ -92,6 +97,18 @@ class Solutions:
         answer when the target is out of reach), as found, not wrapped.
     family
         The family's name.
+    branch, outside_branch
+        (M,), (M_out,): the branch of each row, the index of the decomposition's leaf that gave
+        it (0 to 7; the same leaf gives the same kind of solution at every target).
+    turns
+        (M, N) int: how many 2π copies of the row's value fit each joint's window (1 for a
+        prismatic joint and a joint without limits); :meth:`copies` multiplies them.
+    polished, outside_polished
+        (M,), (M_out,) int: the Newton steps the row's candidate took on the real arm (0: exact as found).
+    dropped
+        (B,) int: polished candidates of each target that did not converge, never returned.
+    all_turns
+        True when the rows are every copy of every branch.
     """
 
     q: FloatArray
@@ -107,10 +124,17 @@ class Solutions:
     best_orientation_error: FloatArray
     family: str
     extra: dict = field(default_factory=dict)
+    branch: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    outside_branch: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    turns: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    polished: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    outside_polished: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    dropped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    all_turns: bool = False
 
     @property
     def counts(self) -> np.ndarray:
-        """(B,) number of solutions inside the limits per target."""
+        """(B,) number of solutions inside the limits per target (branches; copies with ``all_turns``)."""
         return np.diff(self.offsets)
 
     def per_target(self) -> list[FloatArray]:
@@ -119,6 +143,10 @@ class Solutions:
 
     def of(self, b: int) -> FloatArray:
         return self.q[self.offsets[b] : self.offsets[b + 1]]
+
+    def copies(self, rows: slice | None = None) -> list[int]:
+        """The number of 2π copies inside the limits of each row's branch (exact Python integers)."""
+        return turns.copies(self.turns if rows is None else self.turns[rows])
 
 
 class AnalyticSolver:
@@ -130,6 +158,10 @@ class AnalyticSolver:
         The arm (SI).
     fix
         ``(joint, value)`` (0-based joint, rad or m): lock this joint of a 7-joint arm.
+    family_tol
+        How near a family the arm may be (:func:`~rmms_cli.ik.analytic.classify.classify`; None:
+        :data:`~rmms_cli.ik.analytic.tolerant.FAMILY_TOL`): an arm within it is solved on the
+        nearest exact arm and each solution polished on the real one.
 
     Attributes
     ----------
@@ -137,10 +169,11 @@ class AnalyticSolver:
         The family, or the reason there is none (``decomposition`` None: :meth:`solve` raises).
     """
 
-    def __init__(self, dh: DHTable, fix: tuple[int, float] | None = None):
+    def __init__(self, dh: DHTable, fix: tuple[int, float] | None = None, family_tol: float | None = None):
         self.dh = dh
         self.fix = fix
-        self.classification: Classification = classify(dh, fix)
+        self.family_tol = family_tol
+        self.classification: Classification = classify(dh, fix, family_tol)
         self.n = dh.n_joints
         self.scale = float(dh.length_scale())
         lo, hi = dh.limits[:, 0], dh.limits[:, 1]
@@ -164,7 +197,6 @@ class AnalyticSolver:
         self.col_scale = np.where(dh.prismatic, self.scale, 1.0)
         self._any_prismatic = bool(self.prismatic.any())
         self._col_scale_list = self.col_scale.tolist()
-        self._offset_cache: dict = {}
         free = ~self.prismatic & ~self.bounded
         self._clip_lo = np.where(np.isfinite(self.lo) & ~free, self.lo, -np.inf)
         self._clip_hi = np.where(np.isfinite(self.hi) & ~free, self.hi, np.inf)
@@ -206,7 +238,8 @@ class AnalyticSolver:
 
     # ------------------------------------------------------------------ batch
 
-    def solve(self, world_T_targets: FloatArray, q0: FloatArray | None = None, *, screened: bool = False) -> Solutions:
+    def solve(self, world_T_targets: FloatArray, q0: FloatArray | None = None, *, screened: bool = False,
+              all_turns: bool = False) -> Solutions:
         """Every solution of each of B targets (B, 4, 4), vectorized.
 
         Parameters
@@ -214,10 +247,18 @@ class AnalyticSolver:
         world_T_targets
             (B, 4, 4) rigid poses (m); rotations are projected onto SO(3) when needed.
         q0
-            None (home), (N,) or (B, N): the solutions are sorted by distance from it.
+            None (home), (N,) or (B, N): each branch comes at its copy nearest to it, and the
+            solutions are sorted by distance from it.
         screened
             True when every rotation is known to be orthonormal to rounding (a batch job's targets:
             projected or made from angles): the test for projection is not run again.
+        all_turns
+            Every 2π copy inside the limits instead of each branch once.
+
+        Raises
+        ------
+        RmmsInputError
+            With ``all_turns``, when the copies number more than :data:`MAX_ALL_TURNS`.
         """
         d = self.decomposition
         T = np.asarray(world_T_targets, dtype=float)
@@ -232,23 +273,27 @@ class AnalyticSolver:
         K = Q.shape[1]
         err = self._scaled_error(pos2, fro2)
         polish = (err > POLISH_FROM) & (err <= POLISH_UP_TO) & ~dup
+        steps = np.zeros((B, K), dtype=np.int64)
         if polish.any():
             bi, ki = np.nonzero(polish)
-            q_new, p_new, f_new = self._polish(Q[bi, ki], T[bi], pos2[bi, ki], fro2[bi, ki])
-            Q[bi, ki], pos2[bi, ki], fro2[bi, ki] = q_new, p_new, f_new
+            q_new, p_new, f_new, n_new = self._polish(Q[bi, ki], T[bi], pos2[bi, ki], fro2[bi, ki])
+            Q[bi, ki], pos2[bi, ki], fro2[bi, ki], steps[bi, ki] = q_new, p_new, f_new, n_new
             err[bi, ki] = self._scaled_error(p_new, f_new)
         live_err = np.where(dup, np.inf, err)
         best = np.argmin(live_err, axis=1) if K else np.zeros(B, dtype=np.int64)
         rows = np.arange(B)
         exact = live_err <= EXACT_TOL
-        if polish.any():
-            exact = self._dedupe(Q, exact, bi, ki)
+        dropped = np.count_nonzero(polish & ~exact, axis=1) if K else np.zeros(B, dtype=np.int64)
+        exact = turns.distinct(Q, exact, self.prismatic, self.scale)
         if K:
             best_q, best_p, best_f = Q[rows, best], pos2[rows, best], fro2[rows, best]
         else:
             best_q, best_p, best_f = np.zeros((B, N)), np.full(B, np.inf), np.full(B, np.inf)
         bt, bk = np.nonzero(exact)
-        return self._assemble(Q[bt, bk], bt, pos2[bt, bk], fro2[bt, bk], B, q0, best_q, best_p, best_f)
+        sol = self._assemble(Q[bt, bk], bt, bk, pos2[bt, bk], fro2[bt, bk], B, q0, all_turns, steps[bt, bk])
+        sol.best_q, sol.best_position_error, sol.best_orientation_error = best_q, np.sqrt(best_p), _angle_from_fro2(best_f)
+        sol.dropped = dropped.astype(np.int64)
+        return sol
 
     def reachable(self, world_T_targets: FloatArray) -> np.ndarray:
         """(B,) True where a target has at least one exact solution inside the limits."""
@@ -288,95 +333,73 @@ class AnalyticSolver:
         D *= D
         return D[:, :, 3].sum(axis=1), D[:, :, :3].sum(axis=(1, 2))
 
-    def _polish(self, Q: FloatArray, T: FloatArray, pos2: FloatArray, fro2: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Newton steps ``q += J⁺ e`` on rows of Q, each kept only when it reduces the scaled error."""
-        from rmms_cli.ik.steps import pose_error
+    def _polish(self, Q: FloatArray, T: FloatArray, pos2: FloatArray, fro2: FloatArray
+                ) -> tuple[FloatArray, FloatArray, FloatArray, np.ndarray]:
+        """Newton steps on rows of Q, each kept only when it reduces the scaled error; and how many each kept.
+
+        The step is the numeric solver's (:func:`rmms_cli.ik.steps.step`, the paper's Newton step
+        with λ = 0) on the scaled arm: the position rows of the geometric Jacobian and of the pose
+        error divided by s. A locked joint (``fix``) does not move.
+        """
+        from rmms_cli.ik.steps import pose_error, step
         from rmms_cli.kinematics.jacobian import geometric_jacobian
 
         Q, pos2, fro2 = Q.copy(), pos2.copy(), fro2.copy()
+        taken = np.zeros(Q.shape[0], dtype=np.int64)
         err = self._scaled_error(pos2, fro2)
         locked = self.fix[0] if self.fix is not None else None
+        live = err > POLISH_FROM
         for _ in range(POLISH_STEPS):
-            one = Q.shape[0] == 1
-            F = fk(self.dh, Q[0])[None] if one else fk(self.dh, Q)
-            J = geometric_jacobian(self.dh, Q[0])[None] if one else geometric_jacobian(self.dh, Q)
+            idx = np.flatnonzero(live)
+            if not idx.size:
+                break
+            q = Q[idx]
+            one = idx.size == 1
+            F = fk(self.dh, q[0])[None] if one else fk(self.dh, q)
+            J = geometric_jacobian(self.dh, q[0])[None] if one else geometric_jacobian(self.dh, q)
+            J[:, :3, :] /= self.scale
             if locked is not None:
                 J[:, :, locked] = 0.0
-            dq = np.einsum("bnm,bm->bn", np.linalg.pinv(J, rcond=1e-12), pose_error(F, T))
-            trial = Q + dq
-            p2, f2 = self._errors(trial, T)
+            trial = q + step(J, pose_error(F, T[idx], self.scale))
+            p2, f2 = self._errors(trial, T[idx])
             e2 = self._scaled_error(p2, f2)
-            better = e2 < err
-            if not better.any():
-                break
-            Q[better], pos2[better], fro2[better], err[better] = trial[better], p2[better], f2[better], e2[better]
-        return Q, pos2, fro2
-
-    def _dedupe(self, Q: FloatArray, exact: np.ndarray, bi: np.ndarray, ki: np.ndarray) -> np.ndarray:
-        """Drop polished candidates (bi, ki) that repeat another exact candidate of their target."""
-        exact = exact.copy()
-        for b, k in zip(bi.tolist(), ki.tolist()):
-            if not exact[b, k]:
-                continue
-            others = np.flatnonzero(exact[b])
-            others = others[others != k]
-            if others.size:
-                diff = Q[b, others] - Q[b, k]
-                diff = np.where(self.prismatic, diff / self.scale, np.remainder(diff + math.pi, _TWO_PI) - math.pi)
-                if np.any(np.all(np.abs(diff) <= sp.BRANCH_TOL, axis=1)):
-                    exact[b, k] = False
-        return exact
-
-    def _same(self, a: FloatArray, b: FloatArray) -> bool:
-        diff = np.asarray(a) - np.asarray(b)
-        diff = np.where(self.prismatic, diff / self.scale, np.remainder(diff + math.pi, _TWO_PI) - math.pi)
-        return bool(np.all(np.abs(diff) <= sp.BRANCH_TOL))
+            better = e2 < err[idx]
+            keep = idx[better]
+            Q[keep], pos2[keep], fro2[keep], err[keep] = trial[better], p2[better], f2[better], e2[better]
+            taken[keep] += 1
+            live[idx[~better]] = False
+            live[keep] = err[keep] > POLISH_FROM
+        return Q, pos2, fro2, taken
 
     def _assemble(
-        self, Qe: FloatArray, tidx: np.ndarray, pos2: FloatArray, fro2: FloatArray, B: int, q0: FloatArray | None,
-        best_q: FloatArray, best_p2: FloatArray, best_f2: FloatArray,
+        self, Qe: FloatArray, tidx: np.ndarray, leaf: np.ndarray, pos2: FloatArray, fro2: FloatArray, B: int,
+        q0: FloatArray | None, all_turns: bool, steps: np.ndarray,
     ) -> Solutions:
-        """Wrap the exact candidates (M, N) of targets tidx (M,) into the limits, expand the copies, sort."""
+        """Wrap the exact candidates (M, N) of targets tidx (M,) into the limits (:mod:`.turns`), sort by distance from q0."""
         lo, hi, two_pi = self.lo, self.hi, _TWO_PI
         slack = LIMIT_SLACK * self.col_scale
         revolute = ~self.prismatic
-        base = Qe.copy()
-        free = revolute & ~self.bounded  # revolute without limits: one copy in [-π, π)
-        if free.any():
-            base[:, free] = np.remainder(base[:, free] + math.pi, two_pi) - math.pi
         bnd = revolute & self.bounded
-        kmin = np.zeros((base.shape[0], int(bnd.sum())))
-        count = np.ones(base.shape, dtype=np.int64)
-        if bnd.any():
-            a = base[:, bnd]
-            kmin = np.ceil((lo[bnd] - slack[bnd] - a) / two_pi)
-            kmax = np.floor((hi[bnd] + slack[bnd] - a) / two_pi)
-            count[:, bnd] = np.maximum(kmax - kmin + 1, 0).astype(np.int64)
-            base[:, bnd] = a + two_pi * kmin  # the lowest copy inside (or above) the window
-        pr = self.prismatic
-        if pr.any():
-            a = base[:, pr]
-            count[:, pr] = ((a >= lo[pr] - slack[pr]) & (a <= hi[pr] + slack[pr])).astype(np.int64)
-        total = np.prod(count, axis=1)
-        inside = total > 0
-        per_target = np.bincount(tidx[inside], weights=total[inside], minlength=B).astype(np.int64)
-        if per_target.size and per_target.max(initial=0) > MAX_SOLUTIONS:
-            b = int(np.argmax(per_target))
-            raise RmmsInputError(
-                f"target {b + 1} has {per_target[b]} solutions inside the joint limits (each revolute joint counts every "
-                f"2π copy inside its window); more than {MAX_SOLUTIONS} is refused: narrow the joint limits"
-            )
+        free = revolute & ~self.bounded
+        kmin, kmax, count = turns.windows(Qe, lo, hi, bnd, self.prismatic, slack)
+        inside = np.all(count > 0, axis=1)
         src = np.flatnonzero(inside)
-        if np.all(total[inside] == 1):
-            Q = base[src]
-        else:  # expand every candidate into its copies
-            Q, k = _expand(base[src], count[src])
+        ref = None if q0 is None else np.asarray(q0, dtype=float)
+        ref_in = ref[tidx[src]] if ref is not None and ref.ndim == 2 else ref
+        if all_turns:
+            self._check_all_turns(count[src], tidx[src])
+            lowest = turns.nearest_copies(Qe[src], ref_in, kmin[src], kmin[src], free)  # the first copy of each
+            Q, k = turns.expand(lowest, count[src])
             src = src[k]
+        else:
+            Q = turns.nearest_copies(Qe[src], ref_in, kmin[src], kmax[src], free)
         Q = np.clip(Q, self._clip_lo, self._clip_hi)
         out = np.flatnonzero(~inside)
-        Qo = base[out]
+        Qo = Qe[out].copy()
+        if free.any():
+            Qo[:, free] = np.remainder(Qo[:, free] + math.pi, two_pi) - math.pi
         if bnd.any() and out.size:
-            above = Qo[:, bnd]
+            above = Qo[:, bnd] + two_pi * kmin[out][:, bnd]  # the lowest copy inside (or above) the window
             below = above - two_pi
             Qo[:, bnd] = np.where(lo[bnd] - below <= above - hi[bnd], below, above)
         pe, re = np.sqrt(pos2), _angle_from_fro2(fro2)  # of the M candidates, before they are copied
@@ -384,10 +407,29 @@ class AnalyticSolver:
         q, src = Q[pick], src[pick]
         pick, offo = self._sorted(Qo, tidx[out], B, q0)
         qo, out = Qo[pick], out[pick]
+        N = self.n
         return Solutions(
             q, pe[src], re[src], off, qo, pe[out], re[out], offo,
-            best_q, np.sqrt(best_p2), _angle_from_fro2(best_f2), self.family or "",
+            np.zeros((B, N)), np.zeros(B), np.zeros(B), self.family or "",
+            branch=leaf[src].astype(np.int64), outside_branch=leaf[out].astype(np.int64), turns=count[src],
+            polished=steps[src].astype(np.int64), outside_polished=steps[out].astype(np.int64), dropped=np.zeros(B, dtype=np.int64), all_turns=all_turns,
         )
+
+    @staticmethod
+    def _check_all_turns(count: np.ndarray, t: np.ndarray) -> None:
+        """Refuse to list more than :data:`MAX_ALL_TURNS` copies (counted exactly, before any is made)."""
+        per_target: dict[int, int] = {}
+        for b, c in zip(t.tolist(), turns.copies(count)):
+            per_target[b] = per_target.get(b, 0) + c
+        total = sum(per_target.values())
+        if total > MAX_ALL_TURNS:
+            b = max(per_target, key=per_target.__getitem__)
+            raise RmmsInputError(
+                f"target {b + 1} has {per_target[b]} solutions inside the joint limits counting every 2π copy "
+                f"({total} for the {len(per_target)} targets solved together); --all-turns lists at most {MAX_ALL_TURNS} "
+                "at once: solve without --all-turns (each branch once), fewer targets at once (--chunk-size), or narrow the limits",
+                source="--all-turns",
+            )
 
     def _sorted(self, Q: FloatArray, t: np.ndarray, B: int, q0: FloatArray | None) -> tuple[np.ndarray, np.ndarray]:
         """The order of the rows of Q grouped by target (t is non-decreasing), sorted by distance from q0
@@ -416,19 +458,29 @@ class AnalyticSolver:
 
     # ------------------------------------------------------------------ one target, Python floats
 
-    def solve_one(self, world_T_target: FloatArray, q0: FloatArray | None = None) -> Solutions:
-        """Every solution of one target (4, 4): the same answer as ``solve(T[None], q0)``, on Python floats."""
+    def solve_one(self, world_T_target: FloatArray, q0: FloatArray | None = None, *, all_turns: bool = False) -> Solutions:
+        """Every solution of one target (4, 4): the same answer as ``solve(T[None], q0)``, on Python floats.
+
+        With ``all_turns`` the batch path itself (the copies are made by numpy).
+        """
+        if all_turns:
+            return self.solve(np.asarray(world_T_target, dtype=float)[None], q0, all_turns=True)
         N = self.n
-        inside, outside, best = self._one(world_T_target, q0)
-        q_in, p_in, f_in = inside
-        k, m = len(q_in), len(outside)
+        inside, outside, best, dropped = self._one(world_T_target, q0)
+        k, m = len(inside), len(outside)
+        q_in = np.array([c[0] for c in inside]) if inside else np.empty((0, N))
         q_out = np.array([o[0] for o in outside]) if outside else np.empty((0, N))
         # the errors of the solutions inside, outside, and of the best candidate, in one array each (elementwise)
-        pos = np.sqrt(np.concatenate([p_in, [o[1] for o in outside], [best[1]]]))
-        rot = _angle_from_fro2(np.concatenate([f_in, [o[2] for o in outside], [best[2]]]))
+        pos = np.sqrt(np.array([c[1] for c in inside] + [o[1] for o in outside] + [best[1]]))
+        rot = _angle_from_fro2(np.array([c[2] for c in inside] + [o[2] for o in outside] + [best[2]]))
+        ones = [1] * N
         return Solutions(
             q_in, pos[:k], rot[:k], np.array([0, k]), q_out, pos[k:k + m], rot[k:k + m], np.array([0, m]),
             np.array([best[0]]), pos[k + m:], rot[k + m:], self.family or "",
+            branch=np.array([c[3] for c in inside], dtype=np.int64), outside_branch=np.array([o[3] for o in outside], dtype=np.int64),
+            turns=np.array([c[5] or ones for c in inside], dtype=np.int64).reshape(k, N),
+            polished=np.array([c[4] for c in inside], dtype=np.int64),
+            outside_polished=np.array([o[4] for o in outside], dtype=np.int64), dropped=np.array([dropped], dtype=np.int64),
         )
 
     def solve_one_q(self, world_T_target: FloatArray, q0: FloatArray | None = None, rows: list | None = None) -> FloatArray:
@@ -436,15 +488,19 @@ class AnalyticSolver:
 
         ``rows``: ``T.tolist()`` when the caller has it already.
         """
-        return self._one(world_T_target, q0, rows, inside_only=True)[0][0]
+        inside = self._one(world_T_target, q0, rows, inside_only=True)[0]
+        return np.array([c[0] for c in inside]) if inside else np.empty((0, self.n))
 
     def _one(
         self, world_T_target: FloatArray, q0: FloatArray | None, rows: list | None = None, inside_only: bool = False
-    ) -> tuple[tuple[FloatArray, Any, Any], list, Any]:
-        """The work of :meth:`solve_one`: ``((q (k, N), pos2, fro2), outside [(q, pos2, fro2)], best (q, pos2, fro2))``.
+    ) -> tuple[list, list, Any, int]:
+        """The work of :meth:`solve_one`: ``(inside, outside, best, dropped)``.
 
-        The solutions inside the limits come as an array (k, N) and two sequences of k squared
-        errors, sorted by distance from q0; the outside ones as lists (empty with ``inside_only``).
+        ``inside``: ``[q, pos2, fro2, branch, steps, turns]`` per branch with a copy inside the limits
+        (q at the copy nearest to q0, turns None when every joint has one copy), sorted by distance from
+        q0; ``outside``: ``[q, pos2, fro2, branch, steps]`` (empty with ``inside_only``); ``best``: ``[q, pos2,
+        fro2, ...]`` of the candidate with the smallest error; ``dropped``: polished candidates that
+        did not converge.
         """
         d = self.decomposition
         T = np.asarray(world_T_target, dtype=float)
@@ -456,141 +512,81 @@ class AnalyticSolver:
         target = Target.from_rows(rows)
         scale = self.scale
         joint_values, atan2, sqrt = self._joint_values, math.atan2, math.sqrt
-        joints = [joint_values(values) for values, dflag in d.candidates(target) if not dflag]
-        cands: list[list[Any]] = []  # [q, pos2, fro2, scaled error], updated in place by the polish
-        for joint, (pos2, fro2) in zip(joints, self._pose_errors(joints, target)):
+        leaves = [(leaf, joint_values(values)) for leaf, (values, dflag) in enumerate(d.candidates(target)) if not dflag]
+        joints = [j for _, j in leaves]
+        cands: list[list[Any]] = []  # [q, pos2, fro2, scaled error, leaf, steps], updated in place by the polish
+        for (leaf, joint), (pos2, fro2) in zip(leaves, self._pose_errors(joints, target)):
             q = [v if isinstance(v, float) else atan2(v[1], v[0]) for v in joint]
-            cands.append([q, pos2, fro2, max(sqrt(pos2) / scale, sqrt(0.5 * fro2))])
-        polished = False
+            cands.append([q, pos2, fro2, max(sqrt(pos2) / scale, sqrt(0.5 * fro2)), leaf, 0])
+        dropped = 0
         for c in cands:
             if POLISH_FROM < c[3] <= POLISH_UP_TO:
-                Qp, pp, fp = self._polish(np.array([c[0]]), T[None], np.array([c[1]]), np.array([c[2]]))
-                c[0], c[1], c[2] = Qp[0].tolist(), float(pp[0]), float(fp[0])
+                Qp, pp, fp, n = self._polish(np.array([c[0]]), T[None], np.array([c[1]]), np.array([c[2]]))
+                c[0], c[1], c[2], c[5] = Qp[0].tolist(), float(pp[0]), float(fp[0]), int(n[0])
                 c[3] = max(math.sqrt(c[1]) / scale, math.sqrt(0.5 * c[2]))
-                polished = True
+                dropped += c[3] > EXACT_TOL
         best = min(cands, key=_SCALED_ERROR)
-        exact = [c for c in cands if c[3] <= EXACT_TOL]
-        if polished:
-            kept: list = []
-            for c in exact:
-                if not any(self._same(c[0], k[0]) for k in kept):
-                    kept.append(c)
-            exact = kept
-        windows, outside = [], []
-        total = 0
-        for q, pos2, fro2, _ in exact:
-            w = self._window(q)
-            if w is None:
-                if not inside_only:
-                    outside.append((self._nearest(q), pos2, fro2))
-            else:
-                windows.append((w, pos2, fro2))
-                total += w[2]
-        if total > MAX_SOLUTIONS:
-            raise RmmsInputError(
-                f"target 1 has {total} solutions inside the joint limits (each revolute joint counts every "
-                f"2π copy inside its window); more than {MAX_SOLUTIONS} is refused: narrow the joint limits"
-            )
-        ref = None if q0 is None else [float(v) for v in np.asarray(q0, dtype=float).reshape(-1)]
-        inside: tuple[FloatArray, Any, Any]
-        if total > _PYTHON_COPIES:  # many 2π copies (±360° windows): expand and sort them with numpy
-            inside = self._expand_one(windows, ref)
-        else:
-            items = []
-            for (base, count, n), pos2, fro2 in windows:
-                if n == 1:
-                    items.append((base, pos2, fro2))
-                else:
-                    for c in self._copies_of(base, count):
-                        items.append((c, pos2, fro2))
-            if len(items) > 1:
-                items.sort(key=self._distance_key(ref))
-            if items:
-                inside = (np.array([i[0] for i in items]), [i[1] for i in items], [i[2] for i in items])
-            else:
-                inside = (np.empty((0, self.n)), [], [])
+        kept: list = []
+        for c in cands:  # each branch once: the first of the exact candidates that agree modulo 2π
+            if c[3] <= EXACT_TOL and not any(self._same(c[0], k[0]) for k in kept):
+                kept.append(c)
+        ref = [0.0] * self.n if q0 is None else [float(v) for v in np.asarray(q0, dtype=float).reshape(-1)]
+        inside, outside = [], []
+        for q, pos2, fro2, _, leaf, steps in kept:
+            moved = self._nearest_copy(q, ref)
+            if moved is not None:
+                inside.append([moved[0], pos2, fro2, leaf, steps, moved[1]])
+            elif not inside_only:
+                outside.append([self._nearest(q), pos2, fro2, leaf, steps])
+        if len(inside) > 1:
+            inside.sort(key=self._distance_key(ref))
         if len(outside) > 1:
             outside.sort(key=self._distance_key(ref))
-        return inside, outside, best
+        return inside, outside, best, dropped
 
-    def _distance_key(self, ref: list | None) -> Callable[[Sequence[Any]], float]:
-        """Sort key of ``(q, ...)`` items: squared distance of q from ref (home when None), prismatic scaled."""
+    def _same(self, a: list, b: list) -> bool:
+        """Whether two joint vectors are one branch (:data:`~rmms_cli.ik.analytic.turns.BRANCH_TOL`, revolute modulo 2π)."""
+        remainder, tol, scale = math.remainder, turns.BRANCH_TOL, self.scale
+        for x, y, kind in zip(a, b, self._kinds):
+            diff = (x - y) / scale if kind == 0 else remainder(x - y, _TWO_PI)
+            if abs(diff) > tol:
+                return False
+        return True
+
+    def _distance_key(self, ref: list) -> Callable[[Sequence[Any]], float]:
+        """Sort key of ``(q, ...)`` items: squared distance of q from ref, prismatic scaled."""
         cs = self._col_scale_list  # divided, as the batch does (the same order to the last bit)
-        if ref is None:
-            return lambda item: sum([(a / s) ** 2 for a, s in zip(item[0], cs)])
         return lambda item: sum([((a - b) / s) ** 2 for a, b, s in zip(item[0], ref, cs)])
 
-    def _window(self, q: list) -> tuple | None:
-        """q moved into the limits: ``(base, count, copies)`` or None when no copy fits.
+    def _nearest_copy(self, q: list, ref: list) -> tuple[list, list | None] | None:
+        """q at its copy inside the limits nearest to ref, and the per-joint counts of copies (None: one each).
 
-        ``base[j]`` is joint j's lowest value inside its window, ``count[j]`` how many 2π copies of
-        it fit (1 for prismatic and unlimited joints; those are clamped or wrapped into [-π, π)),
-        ``copies`` the product of the counts. The scalar form of the window step of :meth:`_assemble`.
+        None when no copy fits. The scalar form of :func:`~rmms_cli.ik.analytic.turns.windows` and
+        :func:`~rmms_cli.ik.analytic.turns.nearest_copies` (the same operations, the same numbers).
         """
-        base = []
+        out = []
         count = None
-        copies = 1
-        ceil, floor, two_pi = math.ceil, math.floor, _TWO_PI
-        for j, (v, (kind, lo, hi, lo_slack, hi_slack)) in enumerate(zip(q, self._window_rows)):
+        ceil, floor, rint, two_pi = math.ceil, math.floor, round, _TWO_PI
+        for j, (v, r, (kind, lo, hi, lo_slack, hi_slack)) in enumerate(zip(q, ref, self._window_rows)):
             if kind == 2:  # revolute, bounded
                 kmin = ceil((lo_slack - v) / two_pi)
-                n = floor((hi_slack - v) / two_pi) - kmin + 1
-                if n <= 0:
+                kmax = floor((hi_slack - v) / two_pi)
+                if kmax < kmin:
                     return None
-                v = v + two_pi * kmin
-                if n > 1:
+                k = rint((r - v) / two_pi)
+                v = v + two_pi * float(kmin if k < kmin else (kmax if k > kmax else k))
+                out.append(lo if v < lo else (hi if v > hi else v))
+                if kmax > kmin:
                     if count is None:
                         count = [1] * self.n
-                    count[j] = n
-                    copies *= n
-                    base.append(v)
-                else:
-                    base.append(lo if v < lo else (hi if v > hi else v))
-            elif kind == 1:  # revolute without limits: one copy in [-π, π)
-                w = math.remainder(v, two_pi)
-                base.append(-math.pi if w >= math.pi else w)
+                    count[j] = kmax - kmin + 1
+            elif kind == 1:  # revolute without limits: within π of ref
+                out.append(v + two_pi * float(rint((r - v) / two_pi)))
             else:  # prismatic
                 if not lo_slack <= v <= hi_slack:
                     return None
-                base.append(lo if v < lo else (hi if v > hi else v))
-        return base, count, copies
-
-    def _copies_of(self, base: list, count: list) -> list:
-        """The copies of a window (:meth:`_window`) as lists, each value clamped to its limits."""
-        options: list[Sequence[float]] = []
-        for v, n, lo, hi in zip(base, count, self._lo_list, self._hi_list):
-            if n == 1:
-                options.append((v,))
-            else:
-                options.append([min(max(v + _TWO_PI * k, lo), hi) for k in range(n)])
-        return [list(c) for c in itertools.product(*options)]
-
-    def _expand_one(self, windows: list, ref: list | None) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """The copies of many windows (:meth:`_window`) with numpy, sorted by distance from ref."""
-        N = self.n
-        base = np.array([w[0][0] for w in windows])
-        patterns = [tuple(w[0][1] or (1,) * N) for w in windows]
-        reps = [w[0][2] for w in windows]
-        if all(p == patterns[0] for p in patterns):  # the usual case: one pattern of counts
-            Q = (base[:, None, :] + self._offsets(patterns[0])[None]).reshape(-1, N)
-        else:
-            Q = np.concatenate([base[m] + self._offsets(p) for m, p in enumerate(patterns)])
-        Q = np.clip(Q, self._clip_lo, self._clip_hi)
-        diff = Q if ref is None else Q - np.asarray(ref)
-        if self._any_prismatic:
-            diff = diff / self.col_scale
-        order = np.argsort(np.einsum("ij,ij->i", diff, diff), kind="stable")
-        src = np.repeat(np.arange(len(windows)), reps)[order]
-        return Q[order], np.array([w[1] for w in windows])[src], np.array([w[2] for w in windows])[src]
-
-    def _offsets(self, pattern: tuple) -> FloatArray:
-        """:func:`_copy_offsets` of a pattern of counts, cached per solver."""
-        off = self._offset_cache.get(pattern)
-        if off is None:
-            if len(self._offset_cache) > 64:
-                self._offset_cache.clear()
-            off = self._offset_cache[pattern] = _copy_offsets(pattern)
-        return off
+                out.append(lo if v < lo else (hi if v > hi else v))
+        return out, count
 
     def _nearest(self, q: list) -> list:
         """The copy of q nearest to the limits (for an exact solution with none inside)."""
@@ -609,49 +605,6 @@ class AnalyticSolver:
 
 
 # ---------------------------------------------------------------------------- helpers
-
-
-def _copy_offsets(pattern: tuple) -> FloatArray:
-    """The 2π multiples that make the copies of one joint vector: (Π pattern, N) (rad).
-
-    ``pattern[j]`` copies of joint j fit its window; copy r adds ``2π digit_j(r)`` to joint j, the
-    digits of r in the mixed radix ``pattern`` (the first joint varying fastest).
-    """
-    radix = np.array(pattern, dtype=np.int64)
-    stride = np.cumprod(radix) // radix  # Π_{i<j} pattern_i
-    return np.asarray(_TWO_PI * ((np.arange(int(np.prod(radix)))[:, None] // stride) % radix), dtype=float)
-
-
-def _expand(base: FloatArray, count: np.ndarray) -> tuple[FloatArray, np.ndarray]:
-    """Every 2π copy of joint vectors inside their windows, vectorized over the rows of each pattern.
-
-    Parameters
-    ----------
-    base
-        (M, N) joint vectors, each revolute value the lowest of its copies inside its window (rad).
-    count
-        (M, N) how many copies of each value fit (≥ 1; 1 for prismatic and unlimited joints).
-
-    Returns
-    -------
-    Q, src
-        (C, N) the copies, ``C = Σ_m Π_j count[m, j]``, grouped by row of base (src (C,) says
-        which), the copies of row m being ``base[m] + _copy_offsets(count[m])``.
-    """
-    M, N = base.shape
-    reps = np.prod(count, axis=1)
-    starts = np.cumsum(reps) - reps
-    Q = np.empty((int(reps.sum()), N))
-    src = np.repeat(np.arange(M), reps)
-    radix = int(count.max(initial=1)) + 1
-    keys = count @ (radix ** np.arange(N, dtype=np.int64)) if N else np.zeros(M, dtype=np.int64)
-    uniq, first, which = np.unique(keys, return_index=True, return_inverse=True)
-    for u in range(uniq.size):  # a loop over the distinct patterns of counts (a few), vectorized over rows
-        rows = np.flatnonzero(which == u) if uniq.size > 1 else np.arange(M)
-        off = _copy_offsets(tuple(count[first[u]].tolist()))
-        at = (starts[rows][:, None] + np.arange(off.shape[0])).ravel()
-        Q[at] = (base[rows][:, None, :] + off[None]).reshape(-1, N)
-    return Q, src
 
 
 def _projected(T: FloatArray) -> FloatArray:
