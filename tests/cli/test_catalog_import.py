@@ -122,3 +122,24 @@ def test_a_search_names_the_json_as_its_catalog(tmp_path: Path) -> None:
     # every mating sequence of the space: the base, one PowerBall (two joints), then nothing or an end link
     assert sequences == {("1", pb, *end) for pb in ("21", "23") for end in ((), ("16",), ("12",))}
     assert all(x["joints"] == 2 for x in ranked)
+
+
+@pytest.mark.parametrize("kind", ["symlink", "dangling symlink", "directory", "missing directory"])
+def test_an_output_the_policy_refuses_is_one_line_before_work(tmp_path: Path, kind: str) -> None:
+    """As every writer (docs/security.md, Output files): a symlink, a directory, a missing directory; nothing changes."""
+    outside = tmp_path / "outside.yaml"
+    outside.write_text("keep\n")
+    target = tmp_path / "out.yaml"
+    if kind == "symlink":
+        target.symlink_to(outside)
+    elif kind == "dangling symlink":
+        target.symlink_to(tmp_path / "nowhere.yaml")
+    elif kind == "directory":
+        target.mkdir()
+    else:
+        target = tmp_path / "no" / "out.yaml"
+    r = run_cli("catalog", "import", IMPROV, "-o", target)
+    lines = r.stderr.strip().splitlines()
+    assert r.exit_code == 2 and lines[-1].startswith("Error: ") and str(target) in lines[-1], r
+    assert len(lines) == 1 or kind == "directory"  # a directory: click's usage error, as for every -o FILE
+    assert outside.read_text() == "keep\n" and not (tmp_path / "nowhere.yaml").exists()
