@@ -19,9 +19,10 @@ Frames
 
 Modules
     A module without joints is a :class:`~rmms_cli.modular.assembly.LinkModule`; one with a joint and a
-    massless output body without primitives a :class:`~rmms_cli.modular.assembly.JointModule`; any
-    other a :class:`~rmms_cli.modular.multijoint.MultiJointModule` (a Schunk PowerBall: two joints and three
-    bodies). Each body's inertial goes to the frame :mod:`rmms_cli.modular.multijoint` puts it in. A
+    massless output body a :class:`~rmms_cli.modular.assembly.JointModule` (the output body's primitives
+    with ``body: output``); any other a :class:`~rmms_cli.modular.multijoint.MultiJointModule` (a Schunk
+    PowerBall: two joints and three bodies; a one-joint module whose output body has a mass: one joint
+    and a ``distal`` body). Each body's inertial goes to the frame :mod:`rmms_cli.modular.multijoint` puts it in. A
     module has exactly two connectors: the female one is the input and the male one the output (for
     two of one gender, the one whose ID says ``proximal``/``distal``).
 
