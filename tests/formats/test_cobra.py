@@ -242,10 +242,21 @@ def _assembly_of(module) -> Assembly:
 # Bodies and collision primitives: where the JSON puts them
 
 
-def test_collision_primitives_sit_where_the_json_puts_them_at_q0() -> None:
-    """At q = 0 every primitive's centre, from the module frames, equals the body frame (oracle walk) times its pose."""
+@pytest.mark.parametrize("massless", [False, True], ids=["distal-body", "massless-output-body"])
+def test_collision_primitives_sit_where_the_json_puts_them_at_q0(massless: bool) -> None:
+    """At q = 0 every primitive's centre, from the module frames, equals the body frame (oracle walk) times its pose.
+
+    With a massless body after the joint a one-joint module is a JointModule whose primitives of that body are on its output.
+    """
     db = json.loads(GEOMETRIC.read_text())
-    catalog = load_cobra_catalog(GEOMETRIC)
+    if massless:
+        for m in db["modules"]:
+            for j in m["joints"]:
+                child = next(b for b in m["bodies"] if b["ID"] == j["child"])
+                child.update(mass=0.0, inertia=[[0.0] * 3] * 3)
+    catalog = catalog_from_cobra(parse_cobra(json.dumps(db), str(GEOMETRIC)))
+    assert all(isinstance(catalog.modules[k], JointModule if massless else MultiJointModule) for k in ("J1", "J2"))
+    assert {p.body for k in ("J1", "J2") for p in (catalog.modules[k].collision if massless else catalog.modules[k].joints[0].collision)} == {"input", "output"}
     for m in db["modules"]:
         module = catalog.modules[m["header"]["ID"]]
         c_in, _ = _ends(m) if m["header"]["ID"] != "base" else (m["bodies"][0]["connectors"][0], None)
