@@ -17,8 +17,9 @@ every one (exhaustive) or the ones a seeded evolutionary search proposes.
 Reproducibility. A chunk's result depends only on its arguments. The bar a
 chunk gets is a fixed function of its position: in the exhaustive search, chunk
 i gets the top K over chunks 0 .. i − W (W = :func:`window` chunks may be in
-flight at once); in the evolutionary search, every chunk of a generation gets
-the top K of the generations before it. Results are taken into account (and
+flight at once); in the evolutionary search, every chunk of generation g gets
+the top K of generations 0 .. g − 2 (generation g − 1 may still be out: the
+generations overlap by one). Results are taken into account (and
 written) in chunk order. So the ranking, the statistics and the output file are
 the same whatever the executor, the number of workers (up to 8, the fixed
 window) and the order in which chunks finish. Dropping is safe: an arm is
@@ -190,6 +191,7 @@ class Search:
         self._t0 = 0.0
         self._score_t0 = 0.0
         self._best: Arm | None = None
+        self._stash: dict[Any, Any] = {}  # results of chunks that finished while another step waited
 
     # ------------------------------------------------------------------ running
 
@@ -272,11 +274,23 @@ class Search:
                 fn, args = make(next_i)
                 handles[ex.submit(fn, *args)] = next_i
                 next_i += 1
-            handle, res = ex.next_done()
+            handle, res = self._next_done(handles)
             results[handles.pop(handle)] = res
             while frontier in results:
                 yield frontier, results.pop(frontier)
                 frontier += 1
+
+    def _next_done(self, wanted: dict) -> tuple[Any, Any]:
+        """``(handle, result)`` of a finished chunk among ``wanted``; the chunks of others (a generation
+        still in flight while the next one is folded) are kept until their owner asks for them."""
+        for handle in wanted:
+            if handle in self._stash:
+                return handle, self._stash.pop(handle)
+        while True:
+            handle, res = self.executor.next_done()
+            if handle in wanted:
+                return handle, res
+            self._stash[handle] = res
 
     # ------------------------------------------------------------------ step 1: canonical forms
 
@@ -323,10 +337,13 @@ class Search:
     def evaluate(self, arms: Sequence[Arm], *, fixed_bar: bool) -> Iterator[list[tuple[Arm, ArmResult]]]:
         """Evaluate arms (in order) that have no result yet; arms read back with ``--resume`` are taken as they are.
 
-        Yields the ``[(arm, result), ...]`` of each evaluation chunk, in chunk order.
+        Returns an iterator of the ``[(arm, result), ...]`` of each evaluation chunk, in chunk order.
 
-        ``fixed_bar``: every chunk gets the top K as it is now (a generation of the
-        evolutionary search); else chunk i gets the top K after chunk i − W.
+        ``fixed_bar``: every chunk gets the top K as it is now and is handed out at once, by this call
+        (a generation of the evolutionary search: the next generation can be folded and handed out
+        before this one's results are taken); the bar rises by these arms when the iterator ends.
+        Else chunk i gets the top K after chunk i − W, and chunks are handed out as the iterator is
+        consumed.
         """
         if self._score_t0 == 0.0:
             self._score_t0 = time.perf_counter()
@@ -344,44 +361,65 @@ class Search:
         for arm in kept:
             self._count(arm, self._result(arm))
             self.stats.kept += 1
-        if not fixed_bar:
-            for arm in kept:
+        if fixed_bar:
+            return self._generation(todo, kept)
+        for arm in kept:
+            self._take(arm)
+        return self._moving_bar(todo)
+
+    def _generation(self, todo: list[Arm], kept: list[Arm]) -> Iterator[list[tuple[Arm, ArmResult]]]:
+        """Hand out every chunk of ``todo`` now, with the bar as it is; an iterator that takes their results in order."""
+        chunks = score_chunks(todo, True)
+        bar = self.top.snapshot()
+        handles = [self.executor.submit(score_chunk, [(a.index, a.code) for a in chunk], bar, self.k, self.prune)
+                   for chunk in chunks]
+        t0 = time.perf_counter()
+
+        def results() -> Iterator[list[tuple[Arm, ArmResult]]]:
+            done = 0
+            for chunk, handle in zip(chunks, handles):
+                _, res = self._next_done({handle: None})
+                done += len(chunk)
+                yield self._apply(chunk, res, take=False, done=done, total=len(todo))
+            for arm in kept + todo:
                 self._take(arm)
-        chunks = score_chunks(todo, fixed_bar)
+            self.stats.score_seconds += time.perf_counter() - t0
+
+        return results()
+
+    def _moving_bar(self, todo: list[Arm]) -> Iterator[list[tuple[Arm, ArmResult]]]:
+        """Chunk i gets the top K after chunk i − W (W = :func:`window`); yields their results in order."""
+        chunks = score_chunks(todo, False)
         width = window(self.executor.workers)
         snapshots = {0: self.top.snapshot()}
         t0 = time.perf_counter()
-        done_arms = 0
+        done = 0
 
         def make(i: int) -> tuple:
-            bar = snapshots[0] if fixed_bar else snapshots[max(0, i - width + 1)]
             items = [(a.index, a.code) for a in chunks[i]]
-            return score_chunk, (items, bar, self.k, self.prune)
-
-        def emit(i: int, results: list[ArmResult]) -> list[tuple[Arm, ArmResult]]:
-            nonlocal done_arms
-            pairs = []
-            for arm, res in zip(chunks[i], results):
-                arm.result = res
-                self._count(arm, res)
-                self.stats.dh_seconds += res.dh_seconds
-                self.stats.ik_seconds += res.ik_seconds
-                if not fixed_bar:
-                    self._take(arm)
-                pairs.append((arm, res))
-            if not fixed_bar:
-                snapshots[i + 1] = self.top.snapshot()
-                snapshots.pop(i + 1 - width, None)
-            done_arms += len(chunks[i])
-            self._report("evaluation", done_arms, len(todo))
-            return pairs
+            return score_chunk, (items, snapshots[max(0, i - width + 1)], self.k, self.prune)
 
         for i, res in self._run_ordered(len(chunks), make, width):
-            yield emit(i, res)
-        if fixed_bar:
-            for arm in kept + todo:
-                self._take(arm)
+            done += len(chunks[i])
+            pairs = self._apply(chunks[i], res, take=True, done=done, total=len(todo))
+            snapshots[i + 1] = self.top.snapshot()
+            snapshots.pop(i + 1 - width, None)
+            yield pairs
         self.stats.score_seconds += time.perf_counter() - t0
+
+    def _apply(self, chunk: list[Arm], results: list[ArmResult], *, take: bool, done: int, total: int) -> list[tuple[Arm, ArmResult]]:
+        """Record the results of one evaluation chunk (``take``: let them raise the bar at once)."""
+        pairs = []
+        for arm, res in zip(chunk, results):
+            arm.result = res
+            self._count(arm, res)
+            self.stats.dh_seconds += res.dh_seconds
+            self.stats.ik_seconds += res.ik_seconds
+            if take:
+                self._take(arm)
+            pairs.append((arm, res))
+        self._report("evaluation", done, total)
+        return pairs
 
     def _take(self, arm: Arm) -> None:
         """Let an evaluated arm raise the bar, and keep the best so far for the progress display."""

@@ -11,6 +11,9 @@
   with its neighbours), with random newcomers (10 %, drawn among the mating
   sequences); children that break the rules of the space (the interfaces included)
   or were seen before are drawn again, never evaluated nor counted. The next population is the best μ of parents and children.
+  Generations overlap by one: generation g + 1 is drawn from the population after
+  generation g − 1 and handed out while generation g is evaluated, so that the workers
+  do not wait for a round trip through the coordinator between generations.
   Everything random comes from one ``random.Random(seed)`` and the scores are
   deterministic, so a run is reproducible, locally or on a cluster.
 
@@ -187,30 +190,51 @@ def evolutionary(search: Search, budget: int, stall: int = DEFAULT_STALL) -> Ite
 
     Stops too after ``stall`` generations in a row that bring no new distinct arm, or when no
     new sequence can be drawn; ``search.stats.stop_reason`` says which.
+
+    Generations overlap by one: generation g + 1 is drawn from the population after generation
+    g − 1, folded and handed out while generation g is still being evaluated, and its chunks get the
+    top K after generation g − 1. The workers never wait for the coordinator between two
+    generations (on a Dask cluster a round trip costs far more than through the local pool), and
+    what a generation is drawn from, and the bar its chunks get, are fixed by the generation's
+    number, never by when chunks finish: the same seed gives the same search on every executor.
     """
     rnd = random.Random(search.problem.seed)
     size = max(2, min(POPULATION, budget))
     population: list[Arm] = []
     codes = _children(search, [], size, rnd)
     idle = 0
-    reason = "exhausted"  # the loop ends without a break: no new sequence could be drawn
-    while codes:
-        new = search.canonicalize(codes)
-        idle = 0 if new else idle + 1
-        room = budget - search.stats.evaluated
-        yield from search.evaluate(new[: max(room, 0)], fixed_bar=True)
-        search.stats.generations += 1
-        pool = {a.digest: a for a in population}
-        for code in codes:
-            d = search.digest_of.get(code)
-            if d is not None and search.arms[d].result is not None:
-                pool[d] = search.arms[d]
-        population = sorted(pool.values(), key=lambda arm: _selection_key(search, arm))[:size]
-        if search.stats.evaluated >= budget:
-            reason = "budget"
-            break
-        if idle >= stall:
-            reason = "stall"
-            break
-        codes = _children(search, population, size, rnd)
+    handed_out = 0  # arms given to the evaluation (evaluated, or in flight)
+    flight: tuple[list, Iterator[list]] | None = None  # the generation being evaluated: its codes, its results
+    reason = ""
+    while not reason:
+        current = None
+        if codes:
+            new = search.canonicalize(codes)
+            search.stats.generations += 1
+            idle = 0 if new else idle + 1
+            batch = new[: max(budget - handed_out, 0)]
+            handed_out += len(batch)
+            current = (codes, search.evaluate(batch, fixed_bar=True))
+        else:
+            reason = "exhausted"  # no new sequence could be drawn
+        if flight is not None:
+            yield from flight[1]
+            population = _survivors(search, population, flight[0], size)
+        flight = current
+        if not reason:
+            reason = "budget" if handed_out >= budget else "stall" if idle >= stall else ""
+        if not reason:
+            codes = _children(search, population, size, rnd)
+    if flight is not None:
+        yield from flight[1]
     search.stats.stop_reason = reason
+
+
+def _survivors(search: Search, population: list[Arm], codes: list, size: int) -> list[Arm]:
+    """The next population: the best ``size`` of ``population`` and the evaluated arms of ``codes``."""
+    pool = {a.digest: a for a in population}
+    for code in codes:
+        d = search.digest_of.get(code)
+        if d is not None and search.arms[d].result is not None:
+            pool[d] = search.arms[d]
+    return sorted(pool.values(), key=lambda arm: _selection_key(search, arm))[:size]
