@@ -429,3 +429,64 @@ def test_bad_json_is_one_line(text: str, message: str) -> None:
     with pytest.raises(RmmsInputError, match=message) as info:
         parse_cobra(text, "db.json")
     assert "\n" not in str(info.value)
+
+
+# ------------------------------------------------------------------------------------------------
+# Random CoBRA files: chains of bodies and joints, some joints written from the child, vs the oracle walk
+
+
+def _pose(draw: st.DrawFn) -> list[list[float]]:
+    q = np.array(draw(st.tuples(*[st.floats(-1.0, 1.0)] * 4)))
+    q = q / np.linalg.norm(q) if np.linalg.norm(q) > 1e-3 else np.array([1.0, 0.0, 0.0, 0.0])
+    w, x, y, z = q
+    T = np.eye(4)
+    T[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    T[:3, 3] = draw(st.tuples(*[st.floats(-0.3, 0.3)] * 3))
+    return T.tolist()
+
+
+_POSES = st.composite(_pose)()
+
+
+@st.composite
+def _random_module(draw: st.DrawFn, mid: str) -> dict:
+    n_joints = draw(st.integers(0, 3))
+    bodies = [{"ID": f"{mid}_b{k}", "mass": 1.0, "r_com": [0.0, 0.0, 0.01 * k], "inertia": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]],
+               "connectors": []} for k in range(n_joints + 1)]
+    bodies[0]["connectors"].append({"ID": f"{mid}_in", "pose": _pose(draw), "gender": "f", "type": "t", "size": [1]})
+    bodies[-1]["connectors"].append({"ID": f"{mid}_out", "pose": _pose(draw), "gender": "m", "type": "t", "size": [1]})
+    joints = []
+    for k in range(n_joints):
+        a, b = bodies[k]["ID"], bodies[k + 1]["ID"]
+        backwards = draw(st.booleans())  # written from the far body: the walk meets it from its child
+        kind = draw(st.sampled_from(["revolute", "prismatic"]))
+        joints.append({"ID": f"{mid}_j{k}", "parent": b if backwards else a, "child": a if backwards else b, "type": kind,
+                       "poseParent": _pose(draw), "poseChild": _pose(draw),
+                       "limits": {"positionLower": -2.5 if kind == "revolute" else -0.2, "positionUpper": 2.5 if kind == "revolute" else 0.2}})
+    draw(st.randoms()).shuffle(bodies)  # body order in the file means nothing
+    return {"header": {"ID": mid, "name": f"module {mid}"}, "bodies": bodies, "joints": joints}
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_random_cobra_files_have_the_fk_of_the_oracle_walk_and_read_back_from_yaml(data: st.DataObject, tmp_path_factory) -> None:
+    base = {"header": {"ID": "base"}, "bodies": [{"ID": "base", "connectors": [
+        {"ID": "world", "pose": RX.tolist(), "gender": "f", "type": "base", "size": []},
+        {"ID": "flange", "pose": data.draw(_POSES), "gender": "m", "type": "t", "size": [1]}]}],
+        "joints": []}
+    modules = [data.draw(_random_module(f"m{k}")) for k in range(data.draw(st.integers(1, 3)))]
+    db = {"modules": [base, *modules]}
+    catalog = catalog_from_cobra(parse_cobra(json.dumps(db), "random.json"))
+    sequence = ["base", *data.draw(st.lists(st.sampled_from([m["header"]["ID"] for m in modules]), min_size=1, max_size=4))]
+    assembly = _assembly(catalog, sequence)
+    chain = assembly.chain()
+    if chain.n_joints == 0:
+        return
+    q = np.array(data.draw(st.lists(st.floats(-0.19, 0.19), min_size=chain.n_joints, max_size=chain.n_joints)))
+    assert np.abs(modular_fk(chain, q) - timor_chain_fk(db, sequence, q)).max() < 1e-12
+    out = tmp_path_factory.mktemp("yaml") / "random.yaml"
+    out.write_text(catalog_yaml(catalog))
+    back = read_catalog(out)
+    assert np.abs(modular_fk(_assembly(back, sequence).chain(), q) - modular_fk(chain, q)).max() < 1e-12
