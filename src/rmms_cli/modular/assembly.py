@@ -4,23 +4,20 @@ The modular FK of the paper (section 3) is
 
     world_T_tool(q) = base · Π_k [ Rot(z, σ_k) · G_k ] · tool,
 
-with ``G_k = L`` for a link module and ``G_k = Jo · Rot(z, q_j) · Ju`` (revolute)
-or ``Jo · Trans(0, 0, q_j) · Ju`` (prismatic) for the j-th joint module.
+with ``G_k = L`` for a link module and ``G_k = Jo · Rot(z, q_j) · Ju`` (revolute) or ``Jo · Trans(0, 0, q_j) · Ju``
+(prismatic) for the j-th joint module (a module of several joints: :mod:`rmms_cli.modular.multijoint`).
 :class:`ModularChain` folds the constant parts into ``N + 1`` segments so that
 ``world_T_tool(q) = C_0 · Π_j [ Z_j(q_j) · C_j ]``. Everything here is SI.
 
-A catalog module may take parameters (a link of any length and twist):
-:class:`ParametricModule` holds its compiled transforms, and
-:meth:`ParametricModule.instantiate` builds the :class:`LinkModule` or
-:class:`JointModule` for given parameter values, a pure and cheap function.
+A catalog module may take parameters (a link of any length and twist): :class:`ParametricModule` holds its compiled
+transforms, and :meth:`ParametricModule.instantiate` builds the :class:`LinkModule` or :class:`JointModule` for
+given parameter values, a pure and cheap function.
 
-A module may carry its physics: its rigid body (``inertial``, a
-:class:`rmms_cli.dynamics.inertial.Inertial` in the module's input frame: the
-lower connector, turned by the stage's twist) and, for a joint, its effort and
-velocity limits. They are built by the readers of the formats; this layer only
-holds them (and, for a parametric module, re-evaluates the mass and CoM).
+A module may carry its physics: its rigid body (``inertial``, a :class:`rmms_cli.dynamics.inertial.Inertial` in the
+module's input frame: the lower connector, turned by the stage's twist) and, for a joint, its effort and velocity
+limits. They are built by the readers of the formats; this layer only holds them (and, for a parametric module,
+re-evaluates the mass and CoM).
 """
-
 from __future__ import annotations
 
 import dataclasses
@@ -166,28 +163,25 @@ class ParametricModule:
     defaults
         Parameter name -> default value, SI (metres for a length, radians for an angle).
     kinds
-        Parameter name -> ``"length"`` or ``"angle"`` (from its place in the
-        transforms), or ``"number"`` for one used only in the mass formula.
+        Parameter name -> ``"length"`` or ``"angle"`` (from its place in the transforms), or ``"number"`` for one used
+        only in the mass formula.
     transforms
         ``{"L": ...}`` (link) or ``{"Jo": ..., "Ju": ...}`` (joint), compiled.
     joint, limits
         As in :class:`JointModule` (joint modules only).
     mass
-        kg: a number, a function of the parameters in the catalog's units
-        (see :meth:`mass_of`), or ``None``.
+        kg: a number, a function of the parameters in the catalog's units (see :meth:`mass_of`), or ``None``.
     length_scale, angle_scale
-        The catalog file's units (metres and radians per unit), to read and
-        write parameter values in that file's units.
+        The catalog file's units (metres and radians per unit), to read and write parameter values in that file's units.
     effort
         As in :class:`JointModule` (N·m or N; joint modules only).
     com
-        The centre of mass in the module's input frame: three entries, each metres (a number) or a
-        function of the parameters in the catalog's units giving the catalog's length unit (see
-        :meth:`com_of`); ``None`` when the catalog gives none.
+        The centre of mass in the module's input frame: three entries, each metres (a number) or a function of the
+        parameters in the catalog's units giving the catalog's length unit (see :meth:`com_of`); ``None`` when the
+        catalog gives none.
     inertial
-        The module's rigid body at the default parameters (``None``: no mass given). An instance
-        gets this body with the mass and CoM of its parameters (the inertia about the CoM is the
-        catalog's, whatever the parameters).
+        The module's rigid body at the default parameters (``None``: no mass given). An instance gets this body with the
+        mass and CoM of its parameters (the inertia about the CoM is the catalog's, whatever the parameters).
     interfaces
         The types of its two connectors, given to every instance (``None``: untyped).
     """
