@@ -300,3 +300,19 @@ def test_a_module_of_two_joints_weighs_as_the_same_module_split_in_two(tmp_path,
     np.testing.assert_allclose(whole.torque(Q[0]), arm.gravity(Q[0]), atol=1e-6)
     np.testing.assert_allclose(fk(whole.dh, Q), fk(parts.dh, Q), atol=1e-12)
     assert whole.assembly.mass() == pytest.approx(parts.assembly.mass())
+
+
+@pytest.mark.parametrize("method", ["analytic", "sr"])
+def test_ik_of_an_arm_of_modules_with_two_joints_meets_targets_of_the_modular_fk(tmp_path, method):
+    """Targets from the test's own FK; every answer of rmms's IK (closed form or numeric) put back through it."""
+    arm = Arm(modules={"pb": POWERBALL, "tube": TUBE}, sequence=[("pb", 0.0), ("tube", 0.0), ("pb", 0.0), ("tube", 0.0), ("pb", 0.0)],
+              base=[], tool=[("T", 0.0, 0.0, 0.05)])
+    rmms_arm = load_arm(str(arm.write(tmp_path)))
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        target = arm.fk(np.clip(arm.q(rng), -1.5, 1.5))
+        answers = rmms_arm.ik(target, method=method) if method == "analytic" else rmms_arm.ik(target, method=method, restarts=50, seed=1)
+        answers = answers if isinstance(answers, list) else [answers]
+        assert answers and all(a.converged for a in answers)
+        for a in answers:
+            np.testing.assert_allclose(arm.fk(np.asarray(a.q)), target, atol=1e-6)
