@@ -783,13 +783,13 @@ def load_search(path: str | os.PathLike) -> SearchProblem:
     # space
     space_section = ctx.require(data, "space", "", "the candidate space: {joints: [min, max], max_modules: N, ...}")
     ctx.mapping(space_section, "space", _SPACE_KEYS, "the candidate space")
-    joints_raw = ctx.require(space_section, "joints", "space", "[min, max] number of joint modules")
+    joints_raw = ctx.require(space_section, "joints", "space", "[min, max] number of joints (a module of several joints counts each)")
     if isinstance(joints_raw, int) and not isinstance(joints_raw, bool):
         joints_raw = [joints_raw, joints_raw]
     if not isinstance(joints_raw, list) or len(joints_raw) != 2:
-        raise ctx.error("space.joints", f"expected [min, max] number of joint modules, got {describe_value(joints_raw)}")
-    jmin = _int(ctx, joints_raw[0], "space.joints[0]", 1, MAX_SPACE_JOINTS, "fewest joint modules")
-    jmax = _int(ctx, joints_raw[1], "space.joints[1]", 1, MAX_SPACE_JOINTS, "most joint modules")
+        raise ctx.error("space.joints", f"expected [min, max] number of joints, got {describe_value(joints_raw)}")
+    jmin = _int(ctx, joints_raw[0], "space.joints[0]", 1, MAX_SPACE_JOINTS, "fewest joints")
+    jmax = _int(ctx, joints_raw[1], "space.joints[1]", 1, MAX_SPACE_JOINTS, "most joints")
     if jmin > jmax:
         raise ctx.error("space.joints", f"min {jmin} is greater than max {jmax}")
     if space_section.get("max_modules") is not None:

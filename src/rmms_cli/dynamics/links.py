@@ -13,6 +13,10 @@ Which module rides on which link
     joint module j belongs to link j - 1. Each module's inertial is given in the
     module's input frame: its lower connector, turned by the stage's twist σ
     (the frame its catalog transforms ``L`` or ``Jo`` start from).
+    A module of several joints (:mod:`rmms_cli.modular.multijoint`) is held by the
+    assembly as its parts, one stage per joint: each joint's body rides on the link
+    before that joint, in the frame its ``Jo`` starts from, and the distal body on
+    the link of the last joint, so each joint is a link boundary like any other.
 
 How it is placed
     Every frame involved is rigid with its link, so the pose of a module's input
