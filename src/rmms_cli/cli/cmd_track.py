@@ -138,7 +138,11 @@ def _warm_up(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
 @click.option("--compare", is_flag=True, help="With --plot: run the path with pinv and with sr and draw both.")
 @click.option("--dt", type=float, default=None, help="The waypoints are this far apart in time (s): t = 0, DT, 2·DT, ... (a path without a t column).")
 @click.option("--max-velocity", "max_velocity_text", metavar='"V" | "v1 v2 ..."', help="Joint velocity limits (deg/s, rad/s with --rad | m/s), one for every joint or one each; with the catalog's or URDF's, the smaller counts.")
-@click.option("--strict-limits", is_flag=True, help="A timed sub-step faster than a velocity limit stops the run (exit 3) instead of being slowed down.")
+@click.option("--max-acceleration", "max_acceleration_text", metavar='"A" | "a1 a2 ..."', help="Joint acceleration limits (deg/s^2, rad/s^2 with --rad | m/s^2), one for every joint or one each; with the catalog's, the smaller counts.")
+@click.option("--strict-limits", is_flag=True, help="A timed sub-step faster than a velocity or acceleration limit stops the run (exit 3) instead of being slowed down.")
+@click.option("--payload", type=float, default=None, metavar="KG", help="A payload of this mass held at the tool: every row carries the joint torques (tau, RNEA); a torque over an effort limit stops the run (exit 3).")
+@click.option("--payload-com", metavar='"x y z"', help="The payload's centre of mass in the tool frame, m. Default: the tool point.")
+@click.option("--gravity", "gravity_text", metavar='"gx gy gz"', default=None, help="With --payload: gravity in the world frame, m/s^2. Default: 0 0 -9.81.")
 @click.option("--loop", type=click.Choice(["auto", "numpy", "numba"]), default="auto", show_default=True,
               help="The loop after the first waypoint: numba's compiled loop (the same rows, ~30 times faster), numpy's, or auto: "
                    "numba when it is installed, RMMS_IK_BACKEND allows it and its cache can be kept.")
@@ -149,7 +153,8 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
           rad: bool, step: float, angle_step: float, max_joint_step: float, null_space: str | None, null_gain: float, method: str,
           eps: float | None, max_iter: int | None, mu: float | None, lambda0: float | None, damping: float | None, task: str, restarts: int | None,
           seed: int | None, plot_path: str | None, compare: bool, dt: float | None, max_velocity_text: str | None,
-          strict_limits: bool, loop: str, follow: str | None, urdf_base: str | None, urdf_tip: str | None) -> None:
+          max_acceleration_text: str | None, strict_limits: bool, payload: float | None, payload_com: str | None,
+          gravity_text: str | None, loop: str, follow: str | None, urdf_base: str | None, urdf_tip: str | None) -> None:
     """Follow a path with the tool of CONFIG: one closed-loop IK solve per sub-step, warm-started from the last.
 
     Exit status: 0 the path was followed, 3 the run stopped (configuration jump,
@@ -157,10 +162,15 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     input, 130 interrupted (every row written so far is kept).
 
     A joint's velocity limit (catalog ``velocity``, URDF ``<limit velocity>``,
-    --max-velocity) applies to a timed path (a t column, or --dt): a sub-step
-    that would be faster is slowed down to the limit, every later row's t is
+    --max-velocity) and acceleration limit (catalog ``acceleration``,
+    --max-acceleration) apply to a timed path (a t column, or --dt): a sub-step
+    that would be faster is slowed down to the limits, every later row's t is
     the actual time and the summary says how much time was added;
     --strict-limits stops there instead (exit 3).
+
+    With --payload every row carries the joint torques (tau, by the RNEA with
+    the rows' velocities and accelerations on a timed path, else gravity only);
+    a row over a joint's effort limit stops the run (exit 3).
 
     The loop after the first waypoint is numba's compiled one when numba is
     installed (--loop auto; the first run compiles it, about a minute, once per
@@ -170,7 +180,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     JSON line on stdout: q (SI), status, errors, ω; exit 0 when every pose was
     reached, else 3.
     """
-    from rmms_cli.cli.track_stream import every, follow_stream, velocity_limits
+    from rmms_cli.cli.track_stream import every, follow_stream, loop_limits
     from rmms_cli.ik.tracking import Tracker, Waypoint
 
     if follow is not None and (path_file is not None or line is not None or output is not None or plot_path is not None):
@@ -183,10 +193,10 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
         raise UserError(f"--dt: expected a time in s from {DT_RANGE[0]:g} to {DT_RANGE[1]:g}, got {dt!r}")
     arm = load_arm(config, urdf_base, urdf_tip)
     q0 = start_option(arm, q0_text, rad)
-    velocity = velocity_limits(arm, max_velocity_text, rad)
+    limits = loop_limits(arm, max_velocity_text, max_acceleration_text, rad, payload, payload_com, gravity_text)
     policy = "strict" if strict_limits else "scale"
     if follow is not None:
-        follow_stream(arm, follow, q0, options, velocity, policy, dt, loop)
+        follow_stream(arm, follow, q0, options, limits, policy, dt, loop)
         return
     waypoints: Iterable[Waypoint]
     if line is not None:
@@ -202,9 +212,8 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
             timed, waypoints = True, every(waypoints, dt)
     check_output(output)  # every output name, before any work: not the config, its catalog or the path file
     check_picture_output(plot_path, "--plot")
-    tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
-                      velocity_policy=policy, loop=loop)
-    history, stats, interrupted = _follow(tracker, arm, output, timed, keep_rows=plot_path is not None)
+    tracker = Tracker(arm.dh, waypoints, q0, options, joint_names=arm.chain.joint_names, velocity_policy=policy, loop=loop, **limits)
+    history, stats, interrupted = _follow(tracker, arm, output, timed, keep_rows=plot_path is not None, torques=payload is not None)
     if plot_path is not None and not interrupted:
         runs = {method: history}
         if compare:
@@ -272,7 +281,7 @@ def _track_options(path_file: str | None, line: tuple[str, str] | None, output: 
     return options
 
 
-def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_rows: bool,
+def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_rows: bool, torques: bool = False,
             ) -> tuple[PlotSeries, _Stats, bool]:
     """Run the tracker, writing each row whole (to -o FILE or stdout); the plot's series (bounded, :class:`PlotSeries`),
     the statistics and whether Ctrl-C ended the run (the loop ends after the row it is computing)."""
@@ -289,7 +298,7 @@ def _follow(tracker: Tracker, arm: Arm, output: str | None, timed: bool, keep_ro
     signals: list[int] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: signals.append(signum)) if _main_thread() else None
     try:
-        writer = RowWriter(out, output is not None and output.lower().endswith(".csv"), arm, timed)
+        writer = RowWriter(out, output is not None and output.lower().endswith(".csv"), arm, timed, torques)
         for row in tracker.rows():
             writer.write(row)
             stats.add(row)
@@ -360,7 +369,7 @@ def _summary(arm: Arm, tracker: Tracker, stats: _Stats, interrupted: bool) -> st
         return f"{head}: 0 sub-steps"
     revolute = ~arm.chain.prismatic
     step = f"{math.degrees(stats.largest_step):.3g}°" if revolute.all() else f"{stats.largest_step:.3g} (rad | m)"
-    added = f"; {tracker.time_added:.4g} s added by the velocity limits" if tracker.time_added > 0.0 else ""
+    added = f"; {tracker.time_added:.4g} s added by the {tracker.timing.limited} limits" if tracker.time_added > 0.0 else ""
     return (f"{head}: {stats.count} sub-steps, {stats.converged} converged; smallest ω {stats.smallest_omega:.3g}; "
             f"largest joint step {step}{added}")
 

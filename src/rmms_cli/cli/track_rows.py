@@ -16,13 +16,14 @@ if TYPE_CHECKING:
     from rmms_cli.ik.tracking import TrackRow
     from rmms_cli.process.locked import LockedOutput
 
-#: Keys of one output row, in order (pinned by the issue); ``t`` only when the path has times.
+#: Keys of one output row, in order (pinned by the issue); ``t`` only when the path has times; then ``tau`` (the joint
+#: torques, N·m | N) with ``--payload``.
 ROW_KEYS = ("index", "waypoint", "t", "q", "converged", "iterations", "position_error", "orientation_error", "manipulability",
             "lambda", "max_joint_step")
 
 
 def row_dict(row: TrackRow, timed: bool) -> dict:
-    """The output object of one row (SI units), keys in :data:`ROW_KEYS` order."""
+    """The output object of one row (SI units), keys in :data:`ROW_KEYS` order, then ``tau`` when the row has torques."""
     out = {
         "index": row.index,
         "waypoint": row.waypoint,
@@ -38,13 +39,16 @@ def row_dict(row: TrackRow, timed: bool) -> dict:
     }
     if not timed:
         del out["t"]
+    if row.tau is not None:
+        out["tau"] = [float(v) for v in row.tau]
     return out
 
 
-def csv_columns(arm: Arm, timed: bool) -> list[str]:
+def csv_columns(arm: Arm, timed: bool, torques: bool = False) -> list[str]:
     """The CSV header of the rows: the keys of :data:`ROW_KEYS`, ``q`` as ``q1_rad``/``q3_m`` and the errors with
-    their units, as in the CSV output of ``rmms ik --targets``."""
-    from rmms_cli.batch.jobs import q_csv_names
+    their units, as in the CSV output of ``rmms ik --targets``; with ``torques``, ``tau1_Nm``/``tau3_N`` after them
+    (as ``rmms torque --q-file`` names them)."""
+    from rmms_cli.batch.jobs import q_csv_names, tau_csv_names
 
     names = {"position_error": "position_error_m", "orientation_error": "orientation_error_rad"}
     cols: list[str] = []
@@ -53,6 +57,8 @@ def csv_columns(arm: Arm, timed: bool) -> list[str]:
             cols.extend(q_csv_names(arm))
         elif timed or k != "t":
             cols.append(names.get(k, k))
+    if torques:
+        cols.extend(tau_csv_names(arm))
     return cols
 
 
@@ -63,10 +69,10 @@ class RowWriter:
     leaves the file cut back to its last whole row), or None for stdout.
     """
 
-    def __init__(self, out: LockedOutput | None, csv: bool, arm: Arm, timed: bool):
+    def __init__(self, out: LockedOutput | None, csv: bool, arm: Arm, timed: bool, torques: bool = False):
         self.out, self.csv, self.timed = out, csv, timed
         if csv:
-            self._put(",".join(csv_columns(arm, timed)) + "\n")
+            self._put(",".join(csv_columns(arm, timed, torques)) + "\n")
 
     def _put(self, text: str) -> None:
         if self.out is not None:
@@ -80,7 +86,7 @@ class RowWriter:
         if self.csv:
             cells: list[str] = []
             for k, v in d.items():
-                if k == "q":
+                if k in ("q", "tau"):
                     cells.extend(repr(x) for x in v)
                 elif isinstance(v, bool):
                     cells.append("true" if v else "false")

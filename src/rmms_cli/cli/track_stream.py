@@ -1,10 +1,14 @@
-"""``rmms track --follow`` and the velocity options of ``rmms track``: a stream of poses answered one at a time.
+"""``rmms track --follow`` and the joint-limit options of ``rmms track``: a stream of poses answered one at a time.
 
 The loop is :class:`rmms_cli.ik.follow.Follower`; this module reads the
 poses (:func:`rmms_cli.batch.jobs.read_targets`, streamed: a pose is read only
 after the answer to the one before is written), writes one flushed JSON line
 per pose on stdout (:func:`follow_answer`), and sets the exit status (0 every
 pose reached, 3 one was not or a line could not be read, 130 interrupted).
+
+:func:`loop_limits` reads the options of the joints' limits (``--max-velocity``, ``--max-acceleration``) and
+of the torque rows (``--payload``, ``--payload-com``, ``--gravity``: :func:`rmms_cli.cli.ik_effort.payload_check`,
+as for ``rmms ik``) into the keyword arguments of :class:`rmms_cli.ik.tracking.Tracker`.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ if TYPE_CHECKING:
 
 #: Bounds of --max-velocity (rad/s | m/s).
 MAX_VELOCITY_RANGE = (1e-9, 1e6)
+#: Bounds of --max-acceleration (rad/s² | m/s²).
+MAX_ACCELERATION_RANGE = (1e-9, 1e8)
 _TIME_COLUMN = "t"
 
 
@@ -46,17 +52,48 @@ def _main_thread() -> bool:
 
 def velocity_limits(arm: Arm, text: str | None, rad: bool) -> np.ndarray | None:
     """(N,) the joint velocity limits (rad/s | m/s; inf: none): the arm's and --max-velocity's, the smaller; None: none."""
-    limits = arm.chain.velocity
+    return _per_joint(arm, arm.chain.velocity, text, rad, "--max-velocity", "velocities", "/s", MAX_VELOCITY_RANGE)
+
+
+def acceleration_limits(arm: Arm, text: str | None, rad: bool) -> np.ndarray | None:
+    """(N,) the joint acceleration limits (rad/s² | m/s²; inf: none): the arm's (a catalog's ``acceleration``) and
+    --max-acceleration's, the smaller; None: none."""
+    return _per_joint(arm, getattr(arm.chain, "acceleration", None), text, rad, "--max-acceleration", "accelerations", "/s^2",
+                      MAX_ACCELERATION_RANGE)
+
+
+def _per_joint(arm: Arm, limits: np.ndarray | None, text: str | None, rad: bool, option: str, what: str, per: str,
+               bounds: tuple[float, float]) -> np.ndarray | None:
+    """The arm's limits and the option's (one value for every joint, or one each; deg or rad, m), the smaller."""
     if text is None:
         return limits
-    values = parse_numbers(text, "--max-velocity", None, "velocities")
+    values = parse_numbers(text, option, None, what)
     if values.shape[0] not in (1, arm.n):
-        raise UserError(f"--max-velocity: expected 1 or {arm.n} velocities (deg/s | m/s), got {values.shape[0]}")
+        raise UserError(f"{option}: expected 1 or {arm.n} {what} (deg{per} | m{per}), got {values.shape[0]}")
     given = joint_values_from_user(arm, np.broadcast_to(values, (arm.n,)).copy(), rad)
-    lo, hi = MAX_VELOCITY_RANGE
+    lo, hi = bounds
     if not np.all((given >= lo) & (given <= hi)):
-        raise UserError(f"--max-velocity: expected velocities from {lo:g} to {hi:g} rad/s | m/s, got {text!r}")
+        raise UserError(f"{option}: expected {what} from {lo:g} to {hi:g} rad{per} | m{per}, got {text!r}")
     return given if limits is None else np.minimum(limits, given)
+
+
+def loop_limits(arm: Arm, max_velocity: str | None, max_acceleration: str | None, rad: bool, payload: float | None,
+                payload_com: str | None, gravity: str | None) -> dict[str, Any]:
+    """The keyword arguments ``velocity``, ``acceleration``, ``torque`` and ``effort`` of
+    :class:`rmms_cli.ik.tracking.Tracker` from the options (every one checked here: exit 2 naming it).
+
+    With ``--payload``, ``torque(q, qd, qdd)`` is :meth:`rmms_cli.arm.Arm.torque` with the payload and gravity
+    (the RNEA; gravity only where the rates are None) and ``effort`` the arm's effort limits.
+    """
+    from rmms_cli.cli.ik_effort import payload_check
+
+    check = payload_check(arm, payload, payload_com, gravity)
+    torque = None
+    if check is not None:
+        def torque(q: np.ndarray, qd: np.ndarray | None, qdd: np.ndarray | None) -> np.ndarray:
+            return check.arm.torque(q, qd, qdd, check.payload, check.gravity)
+    return {"velocity": velocity_limits(arm, max_velocity, rad), "acceleration": acceleration_limits(arm, max_acceleration, rad),
+            "torque": torque, "effort": None if check is None else arm.effort}
 
 
 def every(waypoints: Iterable[Waypoint], dt: float) -> Iterator[Waypoint]:
@@ -67,7 +104,7 @@ def every(waypoints: Iterable[Waypoint], dt: float) -> Iterator[Waypoint]:
         yield replace(wp, t=k * dt)
 
 
-def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOptions, velocity: np.ndarray | None,
+def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOptions, limits: dict[str, Any],
                    policy: str, dt: float | None, loop: str = "auto") -> None:
     """``rmms track --follow``: each pose of the stream answered with one flushed JSON line (:func:`follow_answer`) before the next is
     read; a bad row is answered (status ``bad_target``) and ends the run (exit 3); exit 3 when a pose was not reached."""
@@ -78,8 +115,7 @@ def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOpti
     present, rows = read_targets(path, optional=(Column(_TIME_COLUMN, "number", "s"),), stream=True)
     if present and dt is not None:
         raise UserError(f"--dt: {path} has a t column already")
-    follower = Follower(arm.dh, q0, options, joint_names=arm.chain.joint_names, velocity=velocity,
-                        velocity_policy=policy, loop=loop)
+    follower = Follower(arm.dh, q0, options, joint_names=arm.chain.joint_names, velocity_policy=policy, loop=loop, **limits)
     count = reached = 0
     stopped = False
     signals: list[int] = []
@@ -111,7 +147,7 @@ def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOpti
             signal.signal(signal.SIGINT, previous)
         if isinstance(rows, Generator):
             rows.close()  # the stream's file
-    added = f"; {follower.time_added:.4g} s added by the velocity limits" if follower.time_added > 0.0 else ""
+    added = f"; {follower.time_added:.4g} s added by the {follower.tracker.timing.limited} limits" if follower.time_added > 0.0 else ""
     head = "Interrupted by SIGINT" if signals else ("Before the stop" if stopped else "Done")
     note(f"{head}: {count} poses, {reached} reached ({follower.engine} loop){added}")
     if signals:
@@ -121,7 +157,8 @@ def follow_stream(arm: Arm, path: str, q0: np.ndarray | None, options: TrackOpti
 
 
 def follow_answer(result: FollowResult, lineno: int, timed: bool) -> dict:
-    """The answer line of --follow to one pose (SI units): its line, q, status, errors, ω, sub-steps, t, message."""
+    """The answer line of --follow to one pose (SI units): its line, q, status, errors, ω, sub-steps, t, the joint torques of
+    its last row (``tau``, with --payload), message."""
     out: dict[str, Any] = {
         "line": lineno,
         "q": [float(v) for v in result.q],
@@ -133,6 +170,8 @@ def follow_answer(result: FollowResult, lineno: int, timed: bool) -> dict:
     }
     if timed:
         out["t"] = result.t
+    if result.rows and result.rows[-1].tau is not None:
+        out["tau"] = [float(v) for v in result.rows[-1].tau]
     if result.stop is not None:
         out["message"] = result.stop.message
     return out

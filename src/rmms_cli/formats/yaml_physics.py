@@ -1,9 +1,10 @@
-"""The physics keys of a catalog module (``mass``, ``com``, ``inertia``; ``effort`` of a joint), read into SI.
+"""The physics keys of a catalog module (``mass``, ``com``, ``inertia``; ``effort`` and ``acceleration`` of a joint), read into SI.
 
 Called by :mod:`rmms_cli.formats.yaml_schema` with its :class:`~rmms_cli.formats.yaml_schema.SchemaContext`
 (the file, its units and located errors). A ``com`` is in the file's length unit and a parametric
 module's ``mass`` and ``com`` may be formulas of its parameters (:mod:`rmms_cli.formats.formula`);
-``mass``, ``inertia`` and ``effort`` are SI in every file. Every mistake raises an error naming the key path.
+``mass``, ``inertia`` and ``effort`` are SI in every file; a joint's ``acceleration`` is in the file's angle unit
+(revolute) or length unit (prismatic) per second squared. Every mistake raises an error naming the key path.
 """
 
 from __future__ import annotations
@@ -19,8 +20,10 @@ from rmms_cli.modular.assembly import MAX_EFFORT, MAX_MASS
 if TYPE_CHECKING:
     from rmms_cli.formats.yaml_schema import SchemaContext
 
-#: The physics keys of every module (a joint also has ``effort`` and ``velocity``).
+#: The physics keys of every module (a joint also has ``effort``, ``velocity`` and ``acceleration``).
 PHYSICS_KEYS = {"mass", "com", "inertia"}
+#: Largest joint acceleration limit (a joint module's ``acceleration``), in SI: rad/s² or m/s².
+MAX_ACCELERATION = 1e8
 #: The six numbers of ``inertia``, in the order of its list form.
 INERTIA_KEYS = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
 
@@ -115,6 +118,25 @@ def parse_effort(ctx: SchemaContext, spec: dict, path: str) -> float | None:
     return effort
 
 
+def parse_acceleration(ctx: SchemaContext, spec: dict, path: str, joint: str) -> float | None:
+    """``acceleration``: the joint's largest acceleration, in the file's angle unit per s² (revolute; deg/s² under
+    ``angle: deg``) or length unit per s² (prismatic) -> rad/s² or m/s²; None when absent."""
+    if spec.get("acceleration") is None:
+        return None
+    apath = ctx.join(path, "acceleration")
+    value = ctx.number(spec["acceleration"], apath) * (ctx.length_scale if joint == "prismatic" else ctx.angle_scale)
+    if not 0 < value <= MAX_ACCELERATION:
+        raise ctx.error(apath, f"expected an acceleration limit > 0 (per second squared) of at most {MAX_ACCELERATION:g} in SI, "
+                               f"got {spec['acceleration']!r}")
+    return value
+
+
+def joint_physics(ctx: SchemaContext, spec: dict, path: str, joint: str) -> dict[str, Any]:
+    """A joint's ``effort`` (:func:`parse_effort`) and ``acceleration`` (:func:`parse_acceleration`), as the keyword
+    arguments of :class:`~rmms_cli.modular.assembly.JointModule`."""
+    return {"effort": parse_effort(ctx, spec, path), "acceleration": parse_acceleration(ctx, spec, path, joint)}
+
+
 def physics_items(module: Any, length_scale: float = 1.0, angle_scale: float = 1.0) -> list[str]:
     """The physics keys of a module as YAML ``key: value`` texts, in a file of those units (the inverse of the readers here).
 
@@ -125,14 +147,15 @@ def physics_items(module: Any, length_scale: float = 1.0, angle_scale: float = 1
     length_scale, angle_scale
         Metres and radians per unit of the file written: ``com`` is in its length unit and a
         revolute joint's ``velocity`` in its angle unit per second (a prismatic one's in its length
-        unit per second); ``mass``, ``inertia`` and ``effort`` are SI in every file.
+        unit per second), its ``acceleration`` per second squared; ``mass``, ``inertia`` and ``effort`` are SI
+        in every file.
 
     Returns
     -------
     list of str
         ``mass``, ``com`` and ``inertia`` (about the CoM, input-frame axes) of the module's body, those
         of its parts it has (``mass`` alone for a point mass at the input origin), then ``effort`` and
-        ``velocity`` of a joint that has them; numbers as the shortest text that reads back.
+        ``velocity`` and ``acceleration`` of a joint that has them; numbers as the shortest text that reads back.
     """
     from rmms_cli.formats.urdf import fmt_float
 
@@ -153,6 +176,9 @@ def physics_items(module: Any, length_scale: float = 1.0, angle_scale: float = 1
     if getattr(module, "velocity", None) is not None:
         scale = length_scale if module.joint == "prismatic" else angle_scale
         out.append(f"velocity: {fmt_float(module.velocity / scale)}")
+    if getattr(module, "acceleration", None) is not None:
+        scale = length_scale if module.joint == "prismatic" else angle_scale
+        out.append(f"acceleration: {fmt_float(module.acceleration / scale)}")
     return out
 
 

@@ -22,8 +22,8 @@ from rmms_cli.formats.yaml_interfaces import INTERFACE_KEYS, check_interface_typ
 from rmms_cli.formats.yaml_multijoint import parse_multi_joint
 from rmms_cli.formats.yaml_physics import (
     PHYSICS_KEYS,
+    joint_physics,
     parse_com,
-    parse_effort,
     parse_inertia,
     parse_inertial,
     parse_mass,
@@ -51,7 +51,7 @@ _CATALOG_KEYS = {"units", "modules", "name", "description", "mates"}
 _ASSEMBLY_KEYS = {"name", "description", "catalog", "modules", "units", "base", "sequence", "tool", "experiment"}
 _STAGE_KEYS = {"module", "sigma", "params"}
 _LINK_KEYS = {"kind", "L", "description", "params", "collision", *PHYSICS_KEYS, *INTERFACE_KEYS}
-_JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "effort", "description", "params", "collision", *PHYSICS_KEYS, *INTERFACE_KEYS}
+_JOINT_KEYS = {"kind", "joint", "Jo", "Ju", "limits", "velocity", "acceleration", "effort", "description", "params", "collision", *PHYSICS_KEYS, *INTERFACE_KEYS}
 
 
 _SEQUENCE_ITEM = re.compile(r"sequence\[(\d+)\]")
@@ -243,7 +243,7 @@ def _parse_parametric(ctx: SchemaContext, name: str, spec: dict, path: str, kind
         transforms=transforms,
         joint=getattr(plain, "joint", None),
         limits=getattr(plain, "limits", None),
-        velocity=getattr(plain, "velocity", None),
+        velocity=getattr(plain, "velocity", None), acceleration=getattr(plain, "acceleration", None),
         length_scale=ctx.length_scale,
         angle_scale=ctx.angle_scale,
         interfaces=plain.interfaces,
@@ -312,7 +312,7 @@ def _parse_module(ctx: SchemaContext, name: str, spec: Any, path: str) -> Catalo
         if not 0 < velocity <= MAX_VELOCITY:
             raise ctx.error(vpath, f"expected a velocity limit > 0 (per second) of at most {MAX_VELOCITY:g} in SI, got {spec['velocity']!r}")
     return JointModule(name=name, joint=joint, Jo=Jo, Ju=Ju, limits=limits, velocity=velocity,
-                       effort=parse_effort(ctx, spec, path), inertial=plain_inertial(ctx, spec, path),
+                       **joint_physics(ctx, spec, path, joint), inertial=plain_inertial(ctx, spec, path),
                        interfaces=parse_interfaces(ctx, spec, path), collision=parse_collision(ctx, spec, path, joint=True))
 
 

@@ -10,6 +10,7 @@ SI units; poses are (4, 4) in the world frame of the DH table.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +24,7 @@ from rmms_cli.typing import FloatArray
 
 #: The statuses of :class:`FollowResult`: the pose reached; a pose not reached within ``max_iter`` but the loop went on
 #: (``follow_through``); then the stops of :class:`TrackStop` (``not_reached`` is its ``not_converged``).
-FOLLOW_STATUSES = ("ok", "not_converged", "not_reached", "jump", "velocity", "bad_target")
+FOLLOW_STATUSES = ("ok", "not_converged", "not_reached", "jump", "velocity", "acceleration", "effort", "bad_target")
 
 
 @dataclass
@@ -37,7 +38,8 @@ class FollowResult:
         its first row, where the loop was.
     status
         One of :data:`FOLLOW_STATUSES`: ``"ok"`` (the pose is reached within ε), ``"not_converged"`` (not reached, and
-        the loop goes on: ``follow_through``), ``"not_reached"``, ``"jump"``, ``"velocity"`` or ``"bad_target"``
+        the loop goes on: ``follow_through``), ``"not_reached"``, ``"jump"``, ``"velocity"``, ``"acceleration"``,
+        ``"effort"`` or ``"bad_target"``
         (:attr:`stop` says where and why).
     position_error, orientation_error
         How far the tool at ``q`` is from the target pose (m, rad): those of the pose's row when it is reached
@@ -83,7 +85,7 @@ class Follower:
 
     Parameters
     ----------
-    dh, q0, options, joint_names, velocity, velocity_policy, backend, loop
+    dh, q0, options, joint_names, velocity, velocity_policy, backend, loop, acceleration, torque, effort
         As for :class:`Tracker`.
     """
 
@@ -98,9 +100,13 @@ class Follower:
         velocity_policy: str = "scale",
         backend: str = "numpy",
         loop: str = "numpy",
+        acceleration: FloatArray | None = None,
+        torque: Callable[[FloatArray, FloatArray | None, FloatArray | None], FloatArray] | None = None,
+        effort: FloatArray | None = None,
     ):
         self.tracker = Tracker(dh, (), q0, options, joint_names=joint_names, velocity=velocity,
-                               velocity_policy=velocity_policy, backend=backend, loop=loop)
+                               velocity_policy=velocity_policy, backend=backend, loop=loop, acceleration=acceleration,
+                               torque=torque, effort=effort)
         self.tracker.start()
         self._prev: Waypoint | None = None
         self._k = 0
@@ -117,7 +123,7 @@ class Follower:
 
     @property
     def time_added(self) -> float:
-        """The time (s) the velocity limits added to the poses' times so far (:attr:`Tracker.time_added`)."""
+        """The time (s) the velocity and acceleration limits added to the poses' times so far (:attr:`Tracker.time_added`)."""
         return self.tracker.time_added
 
     def step(self, target: FloatArray, t: float | None = None, label: str = "") -> FollowResult:

@@ -43,10 +43,11 @@ loop:
    manipulability ω (:mod:`rmms_cli.kinematics.objectives`): the tool does not
    move (to first order), the joints climb H.
 
-5. With joint velocity limits and a timed path, a sub-step that would move a
-   joint faster than its limit is slowed down to the limit (its duration
-   ``max(path's, max_j |Δq_j| / v_j)``, the later rows' times moved by as much),
-   or, with ``velocity_policy="strict"``, stops the loop (see :class:`Tracker`).
+5. With joint velocity (and acceleration) limits and a timed path, a sub-step that would move a
+   joint faster than its limit (or change its speed faster) is slowed down to the limits
+   (:mod:`rmms_cli.ik.track_limits`; the later rows' times moved by as much),
+   or, with ``velocity_policy="strict"``, stops the loop (see :class:`Tracker`). With a ``torque``
+   function, each row carries the joint torques, and a torque over an effort limit stops the loop.
 
 The first solve (:func:`rmms_cli.ik.solve`) may wrap a joint without limits;
 it is taken modulo 2π nearest to ``q0``.
@@ -71,6 +72,7 @@ from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik.kernel_track import N_ROW, STOP_JUMP, STOP_JUMP_LOST, STOP_LOST, STOP_NONE
 from rmms_cli.ik.options import DEFAULT_MAX_ITER, RCOND, IKOptions, IKResult, check_options
 from rmms_cli.ik.steps import pose_error, sr_lambda, svd_step
+from rmms_cli.ik.track_limits import Timing, VelocityViolation, effort_words, limit_words, over_effort
 from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.kinematics.jacobian import euler_task, jacobian_from_frames, task_rows
 from rmms_cli.kinematics.objectives import (
@@ -100,11 +102,6 @@ NULL_SPACE_CHOICES = ("none", *OBJECTIVES)
 SINGULAR_ALIGNMENT = 1.0 / math.sqrt(2.0)
 #: A joint within this of a limit (rad / m) counts as held by it in the messages.
 AT_LIMIT_TOL = 1e-6
-#: A sub-step slowed to a velocity limit takes this much longer than the limit allows (a rounding margin of the
-#: times written; the run is slower than the limits require by this factor at most).
-VELOCITY_MARGIN = 1.0 + 1e-9
-#: What a velocity limit does (:class:`Tracker`): slow the sub-step down, stop the loop, or only record it.
-VELOCITY_POLICIES = ("scale", "strict", "check")
 #: Sub-steps per call of the compiled loop (a call costs ~10 µs; a piece is ~5 ms, so Ctrl-C is seen soon).
 COMPILED_PIECE = 256
 
@@ -266,7 +263,8 @@ class TrackRow:
     (the row that reaches waypoint k has ``waypoint == k``); ``t`` is interpolated
     linearly between the waypoints' times (None without times); ``lam`` is λ of
     the solve (0 for pinv); ``max_joint_step`` the largest |Δq_j| from the previous
-    row (rad / m; for the first row, from the start q0).
+    row (rad / m; for the first row, from the start q0); ``tau`` the joint torques (N·m / N) when the tracker
+    has a ``torque`` function (else None).
     """
 
     index: int
@@ -280,6 +278,7 @@ class TrackRow:
     manipulability: float
     lam: float
     max_joint_step: float
+    tau: FloatArray | None = None
 
 
 @dataclass
@@ -290,9 +289,9 @@ class TrackStop:
     ----------
     kind
         ``"jump"`` (a configuration jump), ``"not_converged"`` (a sub-step was
-        not reached), ``"velocity"`` (a sub-step faster than a joint's velocity
-        limit, ``velocity_policy="strict"``) or ``"bad_path"`` (a waypoint could
-        not be read, or its time does not increase).
+        not reached), ``"velocity"`` or ``"acceleration"`` (a sub-step faster than a joint's
+        limit, ``velocity_policy="strict"``), ``"effort"`` (a row's torque over a joint's effort
+        limit) or ``"bad_path"`` (a waypoint could not be read, or its time does not increase).
     index, waypoint
         The sub-step (its would-be row index) and the waypoint before it.
     message
@@ -300,7 +299,7 @@ class TrackStop:
     joints
         The joints concerned (0-based): those that jumped, or those held at a limit.
     cause
-        ``"singularity"``, ``"limit"``, ``"reach"``, ``"velocity"`` or ``"input"``.
+        ``"singularity"``, ``"limit"``, ``"reach"``, ``"velocity"``, ``"acceleration"``, ``"effort"`` or ``"input"``.
     """
 
     kind: str
@@ -309,16 +308,6 @@ class TrackStop:
     message: str
     joints: tuple[int, ...] = ()
     cause: str = ""
-
-
-@dataclass
-class VelocityViolation:
-    """A joint faster than its velocity limit between two rows (SI: rad/s or m/s)."""
-
-    index: int
-    joint: int
-    speed: float
-    limit: float
 
 
 class Tracker:
@@ -341,12 +330,24 @@ class Tracker:
     velocity
         (N,) joint velocity limits (rad/s, m/s; inf: none), positive. They apply when the waypoints have times
         (from the path's times, a sub-step lasts its share of its segment's duration).
+    acceleration
+        (N,) joint acceleration limits (rad/s², m/s²; inf: none), positive: the change of a joint's velocity from
+        one row to the next at most the limit times the row's duration (:mod:`rmms_cli.ik.track_limits`; the arm
+        is at rest on the first row). They apply when the waypoints have times.
     velocity_policy
-        What a sub-step that would move a joint faster than its limit does: ``"scale"`` (default) slows it down
-        to the limit, its duration ``max(path's, max_j |Δq_j| / v_j)``, and every later row's time moves by as much
+        What a sub-step that would move a joint faster than its limit (or change its velocity faster) does:
+        ``"scale"`` (default) slows it down to the limits, its duration the shortest from the path's within them
+        (``max(path's, max_j |Δq_j| / v_j)`` for the velocity), and every later row's time moves by as much
         (a row's ``t`` is the actual time; :attr:`time_added` is the sum); ``"strict"`` stops the loop there,
-        without that row (a ``velocity`` stop); ``"check"`` keeps the path's times and lists the sub-step's joints in
-        :attr:`violations`.
+        without that row (a ``velocity`` or ``acceleration`` stop); ``"check"`` keeps the path's times and lists the
+        sub-step's joints over a velocity limit in :attr:`violations`.
+    torque, effort
+        ``torque(q, qd, qdd) -> tau`` (N,), the joint torques (N·m / N) at q (N,) with the rates (N,) or None
+        (gravity only), e.g. ``lambda q, qd, qdd: arm.torque(q, qd, qdd, payload=1.0)``
+        (:meth:`rmms_cli.arm.Arm.torque`), and the effort limits (N,) (inf: none). With ``torque``, each row
+        carries τ (:attr:`TrackRow.tau`): with the row's velocity and its change (:meth:`Timing.rates
+        <rmms_cli.ik.track_limits.Timing.rates>`) on a timed path, else gravity only (the first row: at rest); a
+        row over an effort limit stops the loop, without that row (an ``effort`` stop).
     backend
         Backend of the first solve (:func:`rmms_cli.ik.solve`): ``"numpy"`` (default; starts at once) or ``"auto"``.
     loop
@@ -376,6 +377,9 @@ class Tracker:
         velocity_policy: str = "scale",
         backend: str = "numpy",
         loop: str = "numpy",
+        acceleration: FloatArray | None = None,
+        torque: Callable[[FloatArray, FloatArray | None, FloatArray | None], FloatArray] | None = None,
+        effort: FloatArray | None = None,
     ):
         check_track_options(options)
         self.dh = dh
@@ -386,13 +390,12 @@ class Tracker:
         if self.q0.shape != (n,) or not np.all(np.isfinite(self.q0)):
             raise RmmsInputError(f"expected {n} finite joint values", source="q0")
         self.names = joint_names or tuple(f"joint {j + 1}" for j in range(n))
-        self.velocity = None if velocity is None else np.asarray(velocity, dtype=float).copy()
-        if self.velocity is not None and (self.velocity.shape != (n,) or not np.all(self.velocity > 0.0)):
-            raise RmmsInputError(f"expected {n} positive joint velocity limits (inf: none)", source="velocity")
-        if velocity_policy not in VELOCITY_POLICIES:
-            raise RmmsInputError(f"expected one of {', '.join(VELOCITY_POLICIES)}, got {velocity_policy!r}", source="velocity_policy")
-        self.velocity_policy = velocity_policy
-        self.time_added = 0.0
+        self.timing = Timing(n, velocity, acceleration, velocity_policy)
+        self.velocity, self.velocity_policy = self.timing.velocity, velocity_policy
+        self.torque = torque
+        self.effort = None if effort is None else np.asarray(effort, dtype=float).copy()
+        if self.effort is not None and (self.effort.shape != (n,) or not np.all(self.effort > 0.0)):
+            raise RmmsInputError(f"expected {n} positive effort limits (inf: none)", source="effort")
         self.backend = backend
         self.loop = loop
         self.engine = "numpy"
@@ -408,7 +411,6 @@ class Tracker:
         self.lo = np.where(np.isfinite(lo), lo, -np.inf)
         self.hi = np.where(np.isfinite(hi), hi, np.inf)
         self.stop: TrackStop | None = None
-        self.violations: list[VelocityViolation] = []
         self.count = 0
         self.converged = 0
         self.smallest_omega = math.inf
@@ -637,6 +639,7 @@ class Tracker:
         self._t_prev: float | None = None  # the actual time of the last row (later than the path's when slowed)
         self._omega_prev = math.nan  # the ω history of equation (10)
         self._index = 0
+        self.timing.advance(None)  # at rest on the first row
 
     def _bad_path(self, exc: _BadPath) -> TrackStop:
         return TrackStop("bad_path", self._index, max(exc.waypoint - 1, 0), f"the path stops at waypoint {exc.waypoint}: {exc.message}", cause="input")
@@ -655,8 +658,12 @@ class Tracker:
             step = self._first(poses[0])
             q = step.q
             dq = np.abs(q - self._q_prev)
+            tau = None if self.torque is None else np.asarray(self.torque(q, None, None), dtype=float)
+            if tau is not None and over_effort(tau, self.effort):
+                self.stop = self._over_effort(0, int(waypoints[0]), label, tau)
+                return
             row = TrackRow(0, int(waypoints[0]), times[0] if times else None, q, step.converged, step.iterations, step.position_error,
-                           step.orientation_error, step.omega, step.lam, float(np.max(dq)) if dq.size else 0.0)
+                           step.orientation_error, step.omega, step.lam, float(np.max(dq)) if dq.size else 0.0, tau)
             self._count(row, step.sigma_min)
             yield row
             if not step.converged:  # its best attempt is the last row
@@ -674,17 +681,19 @@ class Tracker:
                 conv, its, pos, rot, omega, lam, history, big = values[r]
                 q = out[r, :n].copy()
                 t_path = times[a + r] if times is not None else None
-                t = t_path
-                if t_path is not None and self._t_path_prev is not None and self._t_prev is not None:
-                    dt = self._timed(self._index, np.abs(q - self._q_prev), t_path - self._t_path_prev)
-                    if dt is None:  # strict: a velocity limit stops the loop before this row
-                        self.stop = self._too_fast(self._index, int(waypoints[a + r]), label, np.abs(q - self._q_prev),
-                                                   t_path - self._t_path_prev)
+                t, rates = self._time(q, t_path, int(waypoints[a + r]), label)
+                if self.stop is not None:  # strict: a limit stops the loop before this row
+                    return
+                tau = None
+                if self.torque is not None:
+                    tau = np.asarray(self.torque(q, *(rates or (None, None))), dtype=float)
+                    if over_effort(tau, self.effort):
+                        self.stop = self._over_effort(self._index, int(waypoints[a + r]), label, tau)
                         return
-                    t = self._t_prev + dt
-                row = TrackRow(self._index, int(waypoints[a + r]), t, q, conv != 0.0, int(its), pos, rot, omega, lam, big)
+                row = TrackRow(self._index, int(waypoints[a + r]), t, q, conv != 0.0, int(its), pos, rot, omega, lam, big, tau)
                 self._count(row)
                 yield row
+                self.timing.advance(None if rates is None else rates[0])
                 self._q_prev, self._t_path_prev, self._t_prev, self._omega_prev = q, t_path, t, history
                 self._index += 1
             if stop != STOP_NONE:
@@ -692,41 +701,41 @@ class Tracker:
                                           bool(at_waypoint[a + count - (stop == STOP_LOST)]), self._q_prev)
                 return
 
-    def _timed(self, index: int, dq: FloatArray, dt_path: float) -> float | None:
-        """The duration (s) of the sub-step ``index`` moving the joints by ``dq`` (N,) where the path gives ``dt_path``.
+    def _time(self, q: FloatArray, t_path: float | None, waypoint: int, label: str,
+              ) -> tuple[float | None, tuple[FloatArray, FloatArray] | None]:
+        """(the actual time of the sub-step ending at q (N,), (q̇, q̈) of its row) where the path's time is ``t_path``;
+        (t_path, None) without times (or on the first row). A sub-step (toward ``label``, after waypoint ``waypoint``)
+        whose path duration breaks a limit under ``velocity_policy="strict"`` sets :attr:`stop`."""
+        if t_path is None or self._t_path_prev is None or self._t_prev is None:
+            return t_path, None
+        dq = q - self._q_prev
+        dt_path = t_path - self._t_path_prev
+        dt, broken = self.timing.duration(self._index, dq, dt_path)
+        if broken:
+            words, joints = limit_words(broken, self.timing, dq, dt_path, self.names, self.dh.prismatic)
+            where = f"sub-step {self._index} (toward {label})".replace(" (toward )", "")
+            self.stop = TrackStop(broken, self._index, waypoint, f"{broken} limit at {where}: {words}", joints, broken)
+            return None, None
+        return self._t_prev + dt, self.timing.rates(dq, dt)
 
-        Without velocity limits, ``dt_path``. With them (:attr:`velocity_policy`): ``"scale"``, the sub-step is slowed
-        to the limit, ``max(dt_path, max_j |Δq_j| / v_j)`` (the shortest duration within the limits; the difference
-        is added to :attr:`time_added`); ``"strict"``, None when the sub-step would be faster than a limit;
-        ``"check"``, ``dt_path``, and each joint over its limit is recorded in :attr:`violations`.
-        """
-        velocity = self.velocity
-        if velocity is None:
-            return dt_path
-        need = float(np.max(dq / velocity)) * VELOCITY_MARGIN if dq.size else 0.0
-        if need <= dt_path:
-            return dt_path
-        if self.velocity_policy == "strict":
-            return None
-        if self.velocity_policy == "check":
-            self._check_velocity(index, dq, dt_path)
-            return dt_path
-        self.time_added += need - dt_path
-        return need
+    def _over_effort(self, index: int, waypoint: int, label: str, tau: FloatArray) -> TrackStop:
+        """The stop of a row whose torques τ (N,) are over an effort limit (the row is not handed out)."""
+        assert self.effort is not None  # over_effort found a joint over its limit
+        over = over_effort(tau, self.effort)
+        where = ("the first waypoint" if index == 0 else f"sub-step {index}") + (f" ({label})" if index == 0 else f" (toward {label})")
+        words = effort_words(tau, self.effort, over, self.names, self.dh.prismatic)
+        return TrackStop("effort", index, waypoint, f"effort limit at {where.replace(' ()', '').replace(' (toward )', '')}: {words}",
+                         tuple(over), "effort")
 
-    def _too_fast(self, index: int, waypoint: int, label: str, dq: FloatArray, dt: float) -> TrackStop:
-        """The stop of ``velocity_policy="strict"``: the sub-step ``index`` would move a joint faster than its limit."""
-        assert self.velocity is not None  # called only with velocity limits
-        speed = dq / dt
-        over = [int(j) for j in np.flatnonzero(speed * VELOCITY_MARGIN > self.velocity)]
-        words = "; ".join(f"joint {j + 1} ({self.names[j]}) at {self._fmt_speed(j, speed[j])}, over its limit of "
-                          f"{self._fmt_speed(j, self.velocity[j])}" for j in over)
-        where = f"sub-step {index} (toward {label})".replace(" (toward )", "")
-        message = f"velocity limit at {where}: in the path's {dt:.4g} s the sub-step would move {words}"
-        return TrackStop("velocity", index, waypoint, message, tuple(over), "velocity")
+    @property
+    def time_added(self) -> float:
+        """The time (s) the velocity and acceleration limits added to the path's so far."""
+        return self.timing.time_added
 
-    def _fmt_speed(self, j: int, v: float) -> str:
-        return f"{v:.4g} m/s" if self.dh.prismatic[j] else f"{math.degrees(v):.4g}°/s"
+    @property
+    def violations(self) -> list[VelocityViolation]:
+        """The velocity violations (``velocity_policy="check"`` only)."""
+        return self.timing.violations
 
     def _count(self, row: TrackRow, sigma: float = math.nan) -> None:
         """Add a row to the run's statistics (:attr:`count`, :attr:`smallest_omega`, ...)."""
@@ -760,13 +769,6 @@ class Tracker:
                           sigma_prev, v_prev, step)
 
     # ------------------------------------------------------------------ checks and messages
-
-    def _check_velocity(self, index: int, dq: FloatArray, dt: float) -> None:
-        velocity = self.velocity
-        assert velocity is not None  # called only when the arm has velocity limits
-        speed = dq / dt
-        for j in np.flatnonzero(speed > velocity * (1.0 + 1e-12)):
-            self.violations.append(VelocityViolation(index, int(j), float(speed[j]), float(velocity[j])))
 
     def _fmt_joint_value(self, j: int, v: float) -> str:
         return f"{v:.4g} m" if self.dh.prismatic[j] else f"{math.degrees(v):.4g}°"

@@ -110,8 +110,8 @@ class JointModule(FrozenArrays):
     limits
         ``(lower, upper)`` in radians or metres, or ``None`` for no limit
         (allowed for revolute joints only).
-    velocity
-        Largest joint speed in rad/s or m/s, or ``None`` for none (checked by ``rmms track``).
+    velocity, acceleration
+        Largest joint speed (rad/s, m/s) and acceleration (rad/s², m/s²), or ``None`` for none (checked by ``rmms track``).
     mass
         kg, or ``None`` when not given.
     params
@@ -138,6 +138,7 @@ class JointModule(FrozenArrays):
     inertial: Inertial | None = None
     interfaces: Interfaces | None = None
     collision: tuple[Primitive, ...] = ()  # collision primitives in the input frame at q = 0 (rmms_cli.collision)
+    acceleration: float | None = None
     kind: Literal["joint"] = field(default="joint", init=False)
 
     _ARRAYS = (("Jo", float), ("Ju", float))
@@ -201,6 +202,7 @@ class ParametricModule:
     com: tuple[float | _Formula, float | _Formula, float | _Formula] | None = None
     inertial: Inertial | None = None
     interfaces: Interfaces | None = None
+    acceleration: float | None = None
 
     def scale(self, param: str, length_scale: float | None = None, angle_scale: float | None = None) -> float:
         """SI units per file unit of parameter ``param`` (the catalog's units unless given)."""
@@ -300,7 +302,7 @@ class ParametricModule:
             Jo=self.transforms["Jo"].evaluate(values),
             Ju=self.transforms["Ju"].evaluate(values),
             limits=self.limits,
-            velocity=self.velocity,
+            velocity=self.velocity, acceleration=self.acceleration,
             mass=mass,
             params=values,
             effort=self.effort,
@@ -338,8 +340,8 @@ class ModularChain(FrozenArrays):
         (N, 2) lower and upper limits (rad or m); ``-inf``/``inf`` for none.
     joint_names
         (N,) names of the joint modules.
-    velocity
-        (N,) velocity limits (rad/s or m/s; ``inf`` for none), or None when no joint has one.
+    velocity, acceleration
+        (N,) velocity and acceleration limits (rad/s, m/s; rad/s², m/s²; ``inf`` for none), or None when no joint has one.
     """
 
     segments: NDArray[np.float64]
@@ -347,8 +349,9 @@ class ModularChain(FrozenArrays):
     limits: NDArray[np.float64]
     joint_names: tuple[str, ...]
     velocity: NDArray[np.float64] | None = None
+    acceleration: NDArray[np.float64] | None = None
 
-    _ARRAYS = (("segments", float), ("prismatic", bool), ("limits", float), ("velocity", float))
+    _ARRAYS = (("segments", float), ("prismatic", bool), ("limits", float), ("velocity", float), ("acceleration", float))
 
     @property
     def n_joints(self) -> int:
@@ -426,7 +429,7 @@ class Assembly(FrozenArrays):
         prismatic = []
         limits = []
         names = []
-        velocity = []
+        velocity, acceleration = [], []
         T = self.base.copy()
         for stage in self.stages:
             T = T @ _twist(stage.sigma)
@@ -440,6 +443,7 @@ class Assembly(FrozenArrays):
                 limits.append(m.limits if m.limits is not None else (-np.inf, np.inf))
                 names.append(m.name)
                 velocity.append(np.inf if m.velocity is None else m.velocity)
+                acceleration.append(np.inf if m.acceleration is None else m.acceleration)
         segments.append(T @ self.tool)
         return ModularChain(  # new arrays (from lists), frozen without another copy
             segments=frozen_array(segments),
@@ -447,6 +451,7 @@ class Assembly(FrozenArrays):
             limits=frozen_array(limits).reshape(-1, 2),
             joint_names=tuple(names),
             velocity=frozen_array(velocity) if np.isfinite(velocity).any() else None,
+            acceleration=frozen_array(acceleration) if np.isfinite(acceleration).any() else None,
         )
 
 
