@@ -133,6 +133,9 @@ def hull_hull(RA: FloatArray, cA: FloatArray, hA: FloatArray, RB: FloatArray, cB
     zero extent along its first axis, a segment along its second and third): the same result as
     ``"box"``, with fewer edge pairs.
     """
+    lead = np.broadcast_shapes(RA.shape[:-2], cA.shape[:-1], hA.shape[:-1], RB.shape[:-2], cB.shape[:-1], hB.shape[:-1])
+    RA, RB = np.broadcast_to(RA, lead + (3, 3)), np.broadcast_to(RB, lead + (3, 3))
+    cA, hA, cB, hB = (np.broadcast_to(x, lead + (3,)) for x in (cA, hA, cB, hB))
     overlap = sat_overlap(RA, cA, hA, RB, cB, hB)
     (ia, EA), (ib, EB) = SHAPES[shape_a], SHAPES[shape_b]
     VA, VB = hull_corners(RA, cA, hA)[..., ia, :], hull_corners(RB, cB, hB)[..., ib, :]
