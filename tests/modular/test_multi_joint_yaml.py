@@ -193,3 +193,23 @@ def test_a_module_that_does_not_mate_is_named_as_the_module(tmp_path):
     result = run_cli("dh", arm)
     assert result.exit_code == 2
     assert "sequence[1] (module 2, line 2): module 2 (tube, input G) cannot follow module 1 (pb, output F)" in (result.stdout + result.stderr)
+
+
+def test_an_assembly_of_parts_pickles_and_replaces_as_itself(tmp_path):
+    import dataclasses
+    import pickle
+
+    from rmms_cli.modular.assembly import Assembly, Stage, modular_fk
+
+    pb = load_catalog(_write(tmp_path, POWERBALL))["pb"]
+    assembly = Assembly(name="a", stages=(Stage(pb, 0.5), Stage(pb)))  # a library user gives the module, the assembly holds its parts
+    assert len(assembly.stages) == 6 and [s.part for s in assembly.stages] == [0, 1, 2, 0, 1, 2]
+    assert assembly.stages[0].sigma == 0.5 and assembly.stages[1].sigma == 0.0
+    q = np.array([0.3, 0.1, -0.7, 0.05])
+    again = pickle.loads(pickle.dumps(assembly))
+    moved = dataclasses.replace(assembly, base=se3.trans(0, 0, 1))
+    assert [(m.name, s) for m, s in module_sequence(again)] == [("pb", 0.5), ("pb", 0.0)]
+    assert len(moved.stages) == 6 and len(module_sequence(moved)) == 2
+    np.testing.assert_array_equal(modular_fk(again.chain(), q), modular_fk(assembly.chain(), q))
+    np.testing.assert_allclose(modular_fk(moved.chain(), q), se3.trans(0, 0, 1) @ modular_fk(assembly.chain(), q), atol=1e-15)
+    np.testing.assert_allclose(modular_fk(assembly.chain(), q)[:3, :3], (se3.rot("z", 0.5) @ pb.transform(q[:2]) @ pb.transform(q[2:]))[:3, :3], atol=1e-15)
