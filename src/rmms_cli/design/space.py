@@ -183,7 +183,9 @@ class SearchSpace:
     @property
     def multi_joint(self) -> bool:
         """Whether a module of the space has several joints (its elements are not one stage each)."""
-        return any(isinstance(o.module, MultiJointModule) for o in self.options)
+        if "multi_joint" not in self._tables:  # asked for every candidate weighed: computed once
+            self._tables["multi_joint"] = any(isinstance(o.module, MultiJointModule) for o in self.options)
+        return bool(self._tables["multi_joint"])
 
     def assembly(self, code: Sequence[int], base: FloatArray, tool: FloatArray, name: str = "candidate") -> Assembly:
         return Assembly(name=name, stages=self.stages(code), base=base, tool=tool)
