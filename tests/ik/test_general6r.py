@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.ik import IKOptions, solve_batch
+from rmms_cli.ik.analytic import family
 from rmms_cli.ik.analytic import general6r_pencil as rr
 from rmms_cli.ik.analytic.general6r import MAX_SOLUTIONS, solve_general_6r
 from rmms_cli.kinematics.fk import fk
@@ -69,7 +70,7 @@ def numeric_solutions(dh: DHTable, T: np.ndarray, seed: int) -> np.ndarray:
     return np.array([r.q for r in results if r.converged]).reshape(-1, 6)
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**32 - 1))
 def test_every_numeric_solution_from_200_starts_is_returned(seed):
     dh, chain = random_arm(seed)
@@ -83,6 +84,44 @@ def test_every_numeric_solution_from_200_starts_is_returned(seed):
     numeric = numeric_solutions(dh, T, seed)
     assert len(numeric) > 0
     missed = [n for n in numeric if not contains(Q, n)]
+    assert not missed, f"the numeric solver found {len(missed)} solutions not returned, e.g. {missed[0]}"
+
+
+#: Special geometry that no closed form covers (parallel "p" or meeting "i" axes, 1-based joints).
+STRUCTURES = (("p12",), ("p23",), ("i12",), ("i12", "i34", "i56"), ("p23", "i12"), ("p23", "p45"), ("i45", "i56"))
+
+
+def structured_arm(structure: tuple[str, ...], seed: int):
+    """(DH table, chain) of random joint lines with the parallel or meeting pairs of ``structure``."""
+    rng = np.random.default_rng(seed)
+    h = [v / np.linalg.norm(v) for v in rng.normal(size=(6, 3))]
+    o = list(rng.uniform(-0.4, 0.4, (6, 3)))
+    for rel in structure:
+        i, j = int(rel[1]) - 1, int(rel[2]) - 1
+        if rel[0] == "p":
+            h[j] = h[i].copy()
+        else:
+            c = rng.uniform(-0.4, 0.4, 3)
+            o[i], o[j] = c + rng.uniform(-0.3, 0.3) * h[i], c + rng.uniform(-0.3, 0.3) * h[j]
+    chain = chain_from_lines(h, o, [False] * 6, rng)
+    from rmms_cli.dh.generation import generate_dh
+
+    return generate_dh(chain, "+".join(structure)), chain
+
+
+@pytest.mark.parametrize("structure", STRUCTURES, ids="+".join)
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1))
+def test_arms_with_special_geometry_but_no_closed_form(structure, seed):
+    """Parallel or meeting axes make some readings of the loop degenerate: the others find every solution."""
+    dh, chain = structured_arm(structure, seed)
+    assert family(dh) is None
+    q = np.random.default_rng(seed).uniform(-np.pi, np.pi, 6)
+    T = modular_fk(chain, q[None])[0]
+    Q = solve_general_6r(dh, T)
+    assert len(Q) <= MAX_SOLUTIONS and contains(Q, q, 1e-8)
+    check_by_modular_fk(chain, Q, T, dh.length_scale())
+    missed = [n for n in numeric_solutions(dh, T, seed) if not contains(Q, n)]
     assert not missed, f"the numeric solver found {len(missed)} solutions not returned, e.g. {missed[0]}"
 
 

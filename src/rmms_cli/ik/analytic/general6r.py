@@ -19,10 +19,11 @@ The method (Raghavan & Roth 1993, Manocha & Canny 1994; the algebra is in
 
 The elimination can fail on a particular loop: a rank-deficient 14 × 8 matrix (special link
 geometry), or a root whose eigenvector is ill-conditioned. A generic 6R target has an even number
-of real solutions (the complex ones come in conjugate pairs), so the first loop's answer is kept
-when it is well-conditioned and even; otherwise the same loop is read from other joints (the
-loop cycled, or reversed, so that another joint takes the role of joint 3), and the answers are
-merged until two loops agree. Every returned solution passed the FK check whichever loop found it.
+of real solutions (the complex ones come in conjugate pairs), each a real root of its own, so
+the first loop's answer is kept when it is *clean*: well-conditioned, every real root verified as
+a distinct solution, an even number of them. Otherwise the same loop is read from other joints
+(the loop cycled, or reversed, so that another joint takes the role of joint 3) and the answers
+are merged, until a clean reading holds all that was found (else all 12 readings are merged). Every returned solution passed the FK check whichever loop found it.
 """
 
 from __future__ import annotations
@@ -137,7 +138,7 @@ def _loops(arm: Arm6R, closure: FloatArray) -> Iterator[tuple[FloatArray, _IntAr
 def _candidates(loop: FloatArray, left: FloatArray) -> tuple[FloatArray, bool]:
     """(k, 6) candidate loop joint values and whether the elimination was well-conditioned."""
     p = rr.pencil(left, rr.right_coefficients(loop))
-    if p.rank_ratio < rr.RANK_TOL:
+    if p.rank_ratio < rr.RANK_TOL or not rr.regular(p.sigma):
         return np.empty((0, 6)), False
     q3, q4, q5 = rr.roots(p.sigma)
     return rr.back_substitute(p, loop, q3, q4, q5), True
@@ -157,7 +158,8 @@ def _pose_error(closure: FloatArray, M: FloatArray) -> FloatArray:
 def _step(J: FloatArray, e: FloatArray) -> FloatArray:
     """``J⁺ e`` for a stack of square J (k, 6, 6) and e (k, 6)."""
     try:
-        return np.linalg.solve(J, e[..., None])[..., 0]
+        step: FloatArray = np.linalg.solve(J, e[..., None])[..., 0]
+        return step
     except np.linalg.LinAlgError:  # an exactly singular J (a candidate on a singularity)
         return np.einsum("kij,kj->ki", np.linalg.pinv(J, rcond=1e-12), e)
 
@@ -210,11 +212,6 @@ def distinct(Q: FloatArray) -> FloatArray:
     return out[np.lexsort(out.T[::-1])] if len(out) else out
 
 
-def _same(A: FloatArray, B: FloatArray) -> bool:
-    """Whether two distinct sorted sets of solutions are the same set."""
-    return A.shape == B.shape and distinct(np.concatenate([A, B])).shape == A.shape
-
-
 def solve_general_6r(dh: DHTable, world_T_tool: FloatArray) -> FloatArray:
     """Every inverse kinematics solution of a six-revolute arm for one target.
 
@@ -246,18 +243,16 @@ def solve_general_6r(dh: DHTable, world_T_tool: FloatArray) -> FloatArray:
     arm = Arm6R.from_dh(dh)
     closure = arm.closure(T)
     found = np.empty((0, 6))
-    agreed = 0
     for loop, joints, left in _loops(arm, closure):
         C, ok = _candidates(loop, left)
         Q = np.empty_like(C)
         Q[:, joints] = C
         S = distinct(verified(dh, T, polish(arm, closure, Q)))
-        merged = distinct(np.concatenate([found, S]))
-        if ok and _same(S, merged):
-            agreed += 1
-            if agreed >= 2 or (len(S) % 2 == 0 and not len(found)):
-                found = merged
-                break
+        # Clean: every real root gave a solution of its own, and their number is even.
+        clean = ok and len(S) == len(C) and len(S) % 2 == 0
+        merged = distinct(np.concatenate([found, S])) if len(found) else S
+        if clean and len(merged) == len(S):  # a clean reading that holds everything found so far
+            return S
         found = merged
     if len(found) > MAX_SOLUTIONS:
         raise RmmsInputError(

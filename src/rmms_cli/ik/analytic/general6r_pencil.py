@@ -58,6 +58,9 @@ _HALF = np.array([[1.0, 0.0, 1.0], [1.0, 0.0, -1.0], [0.0, 2.0, 0.0]])
 IMAG_TOL = 1e-5
 #: The 14 × 8 matrix of the eliminated products counts as of full rank above this ratio of singular values.
 RANK_TOL = 1e-9
+#: The matrix polynomial counts as regular (its determinant not identically 0) when, at a few values
+#: of x_3, the 12 × 12 matrix has a smallest over largest singular value above this.
+REGULAR_TOL = 1e-11
 
 
 def z_rotations(q: FloatArray) -> FloatArray:
@@ -160,6 +163,16 @@ def quadratic_matrices(sigma: FloatArray, epsilon: float = 0.0) -> tuple[FloatAr
         M[:6, :3], M[6:, 1:] = poly, poly
         out.append(M.reshape(12, 12))
     return out[0], out[1], out[2]
+
+
+def regular(sigma: FloatArray) -> bool:
+    """Whether ``det(A x² + B x + C)`` is not identically zero (checked at three values of x)."""
+    A, B, C = quadratic_matrices(sigma)
+    for x in (0.3137, -1.2719, 2.931):
+        s = np.linalg.svd(A * x * x + B * x + C, compute_uv=False)
+        if s[0] > 0 and s[-1] > REGULAR_TOL * s[0]:
+            return True
+    return False
 
 
 def _half_angle(num: FloatArray, den: FloatArray) -> FloatArray:
