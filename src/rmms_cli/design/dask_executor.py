@@ -26,6 +26,8 @@ from rmms_cli.errors import RmmsInputError, exception_line, quote
 #: (https://docs.dask.org/en/stable/best-practices.html, "Avoid Very Large Graphs"): at 100 ms of work a
 #: task, that is at most 1 %; tasks of a few milliseconds would spend as much time in the scheduler as working.
 TASK_SECONDS = 0.1
+#: Dask priority of a chunk sent by ``submit_first`` (the others have 0; higher runs first).
+URGENT = 1
 #: Most chunks in one Dask task.
 MAX_GROUP = 64
 #: Weight of the newest task in the running estimate of the work per candidate (the work of a candidate
@@ -355,6 +357,26 @@ class DaskExecutor:
         self._send(keep_all=False)
         return handle
 
+    def submit_first(self, fn: Callable, *args: Any) -> int:
+        """Send ``fn(problem, *args)`` at once, as a task of its own that the workers run before the tasks
+        waiting in their queues (Dask's ``priority``): the coordinator waits for it (the canonical forms of a
+        generation) before it hands out the chunks that keep the workers busy."""
+        handle = next(self._handles)
+        self._post([(handle, fn, args, _items(args))], priority=URGENT)
+        return handle
+
+    def _post(self, group: list[tuple[int, Callable, tuple, int]], priority: int = 0) -> None:
+        """Send one task: the chunks of ``group`` (handle, fn, args, candidates), in order."""
+        calls = [(fn, args) for _, fn, args, _ in group]
+        try:
+            fut = self.client.submit(run_group, self._problem, calls, pure=False, priority=priority)
+        except (OSError, TimeoutError, self._distributed.CancelledError) as exc:
+            raise self._cluster_lost(exc) from None
+        self._tasks[fut], self._calls[fut] = [(h, fn, n) for h, fn, _, n in group], calls
+        self._ac.add(fut)
+        self.tasks_sent += 1
+        self.chunks_sent += len(group)
+
     def _estimate(self, fn: Callable, candidates: int) -> float | None:
         per = self.per_candidate.get(fn.__qualname__)
         return None if per is None else per * candidates
@@ -377,15 +399,7 @@ class DaskExecutor:
         i = 0
         for size in sizes:
             group, i = self._queue[i : i + size], i + size
-            calls = [(fn, args) for _, fn, args, _ in group]
-            try:
-                fut = self.client.submit(run_group, self._problem, calls, pure=False)
-            except (OSError, TimeoutError, self._distributed.CancelledError) as exc:
-                raise self._cluster_lost(exc) from None
-            self._tasks[fut], self._calls[fut] = [(h, fn, n) for h, fn, _, n in group], calls
-            self._ac.add(fut)
-            self.tasks_sent += 1
-            self.chunks_sent += len(group)
+            self._post(group)
         del self._queue[:i]
 
     def next_done(self) -> tuple[Any, Any]:

@@ -4,7 +4,9 @@ Every executor has the same small interface, used by :mod:`rmms_cli.design.searc
 :meth:`~InlineExecutor.submit` hands out one chunk (a function of :mod:`rmms_cli.design.scoring`
 and its arguments; the problem is shipped to the workers once, in
 :meth:`~InlineExecutor.start`), :meth:`~InlineExecutor.next_done` waits for any one chunk to finish and returns
-it; :meth:`~InlineExecutor.close` ends the executor. The coordinator decides what to hand out and in which order results count,
+it; :meth:`~InlineExecutor.submit_first` hands out a chunk the coordinator waits for before it can
+hand out more (the canonical forms of a generation), to be run before chunks handed out earlier and
+not started yet, where the executor can; :meth:`~InlineExecutor.close` ends the executor. The coordinator decides what to hand out and in which order results count,
 so the executor only moves work; which executor ran a chunk never changes its
 result.
 
@@ -67,6 +69,11 @@ class InlineExecutor:
         self._done.append((handle, fn(self._problem, *args)))
         return handle
 
+    def submit_first(self, fn: Callable, *args: Any) -> Any:
+        """As :meth:`submit`, for a chunk the coordinator waits for (here and in the local pool, whose round trip
+        is short, in the order handed out; the Dask executor runs it before the chunks queued)."""
+        return self.submit(fn, *args)
+
     def next_done(self) -> tuple[Any, Any]:
         """``(handle, result)`` of a finished chunk (here the oldest; elsewhere whichever finishes first)."""
         return self._done.popleft()
@@ -117,6 +124,8 @@ class ProcessExecutor:
         fut = self._pool.submit(_call, fn, *args)
         self._pending.add(fut)
         return fut
+
+    submit_first = InlineExecutor.submit_first
 
     def next_done(self) -> tuple[Any, Any]:
         import concurrent.futures

@@ -262,17 +262,19 @@ class Search:
 
     # ------------------------------------------------------------------ chunks in order
 
-    def _run_ordered(self, n: int, make: Callable[[int], tuple], width: int) -> Iterator[tuple[int, Any]]:
-        """Hand out chunks 0..n-1 (at most ``width`` in flight); yields ``(i, result)`` in chunk order."""
+    def _run_ordered(self, n: int, make: Callable[[int], tuple], width: int, first: bool = False) -> Iterator[tuple[int, Any]]:
+        """Hand out chunks 0..n-1 (at most ``width`` in flight); yields ``(i, result)`` in chunk order.
+
+        ``first``: chunks the coordinator waits for before it can hand out more (``submit_first``)."""
         results: dict[int, Any] = {}
         handles: dict[Any, int] = {}
         next_i = 0
         frontier = 0
-        ex = self.executor
+        submit = self.executor.submit_first if first else self.executor.submit
         while frontier < n:
             while next_i < n and next_i < frontier + width:
                 fn, args = make(next_i)
-                handles[ex.submit(fn, *args)] = next_i
+                handles[submit(fn, *args)] = next_i
                 next_i += 1
             handle, res = self._next_done(handles)
             results[handles.pop(handle)] = res
@@ -327,7 +329,7 @@ class Search:
             done_codes += len(chunks[i])
             self._report("canonical forms", done_codes, len(todo))
 
-        for i, res in self._run_ordered(len(chunks), make, 4 * window(self.executor.workers)):
+        for i, res in self._run_ordered(len(chunks), make, 4 * window(self.executor.workers), first=True):
             emit(i, res)
         self.stats.canonical_seconds += time.perf_counter() - t0
         return new

@@ -29,6 +29,7 @@ The exhaustive search is refused (:func:`check_strategy`) on a space of more tha
 
 from __future__ import annotations
 
+import collections
 import random
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
@@ -52,6 +53,9 @@ CROSSOVER = 0.6
 NEWCOMERS = 0.1
 #: Attempts at drawing a new child per child wanted, before the space counts as exhausted.
 TRIES_PER_CHILD = 30
+#: Generations evaluated while the next one is drawn (see :func:`evolutionary`); fixed, so that every executor
+#: gives the same search.
+OVERLAP = 1
 #: Default of ``--stall``: generations in a row without a new distinct arm before the evolutionary search stops.
 DEFAULT_STALL = 20
 MAX_STALL = 100_000
@@ -185,48 +189,49 @@ def _children(search: Search, population: list[Arm], wanted: int, rnd: random.Ra
     return out
 
 
-def evolutionary(search: Search, budget: int, stall: int = DEFAULT_STALL) -> Iterator[list]:
+def evolutionary(search: Search, budget: int, stall: int = DEFAULT_STALL, overlap: int | None = None) -> Iterator[list]:
     """Evaluate at most ``budget`` distinct arms proposed by a seeded evolutionary search (yields as :func:`exhaustive`).
 
     Stops too after ``stall`` generations in a row that bring no new distinct arm, or when no
     new sequence can be drawn; ``search.stats.stop_reason`` says which.
 
-    Generations overlap by one: generation g + 1 is drawn from the population after generation
-    g − 1, folded and handed out while generation g is still being evaluated, and its chunks get the
-    top K after generation g − 1. The workers never wait for the coordinator between two
-    generations (on a Dask cluster a round trip costs far more than through the local pool), and
-    what a generation is drawn from, and the bar its chunks get, are fixed by the generation's
-    number, never by when chunks finish: the same seed gives the same search on every executor.
+    Generations overlap by ``overlap`` (default :data:`OVERLAP`; 0: none): generation g + 1 is drawn
+    from the population after generation g − ``overlap``, folded and handed out while the
+    generations after that one are still being evaluated, and its chunks get the top K after that
+    generation. The workers do not wait for a round trip through the coordinator between two
+    generations (on a Dask cluster it costs far more than through the local pool), and what a
+    generation is drawn from, and the bar its chunks get, are fixed by the generation's number,
+    never by when chunks finish: the same seed gives the same search on every executor.
     """
+    overlap = OVERLAP if overlap is None else max(0, int(overlap))
     rnd = random.Random(search.problem.seed)
     size = max(2, min(POPULATION, budget))
     population: list[Arm] = []
     codes = _children(search, [], size, rnd)
     idle = 0
     handed_out = 0  # arms given to the evaluation (evaluated, or in flight)
-    flight: tuple[list, Iterator[list]] | None = None  # the generation being evaluated: its codes, its results
+    flights: collections.deque = collections.deque()  # generations being evaluated: (codes, results), oldest first
     reason = ""
     while not reason:
-        current = None
         if codes:
             new = search.canonicalize(codes)
             search.stats.generations += 1
             idle = 0 if new else idle + 1
             batch = new[: max(budget - handed_out, 0)]
             handed_out += len(batch)
-            current = (codes, search.evaluate(batch, fixed_bar=True))
+            flights.append((codes, search.evaluate(batch, fixed_bar=True)))
         else:
             reason = "exhausted"  # no new sequence could be drawn
-        if flight is not None:
-            yield from flight[1]
-            population = _survivors(search, population, flight[0], size)
-        flight = current
+        while len(flights) > overlap:
+            done, results = flights.popleft()
+            yield from results
+            population = _survivors(search, population, done, size)
         if not reason:
             reason = "budget" if handed_out >= budget else "stall" if idle >= stall else ""
         if not reason:
             codes = _children(search, population, size, rnd)
-    if flight is not None:
-        yield from flight[1]
+    for _, results in flights:
+        yield from results
     search.stats.stop_reason = reason
 
 
