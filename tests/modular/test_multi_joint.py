@@ -231,7 +231,7 @@ def test_dh_fk_equals_the_modular_fk_of_modules_with_several_joints(arm: Arm, se
     Q = np.array([arm.q(rng) for _ in range(6)])
     expected = np.array([arm.fk(q) for q in Q])
     scale = chain.length_scale()
-    assert _pose_error(modular_fk(chain, Q), expected, scale) < 1e-12
+    assert _pose_error(modular_fk(chain, Q), expected, scale) < 1e-10  # rounding of the products, relative to a size down to ~1e-5 m
     assert _pose_error(fk(dh, Q), expected, scale) < 1e-9
 
 
@@ -316,3 +316,11 @@ def test_ik_of_an_arm_of_modules_with_two_joints_meets_targets_of_the_modular_fk
         assert answers and all(a.converged for a in answers)
         for a in answers:
             np.testing.assert_allclose(arm.fk(np.asarray(a.q)), target, atol=1e-6)
+
+
+@pytest.mark.slow
+@settings(max_examples=800, **_SETTINGS)
+@given(arm=arms(), seed=st.integers(0, 2**32 - 1))
+def test_dh_fk_equals_the_modular_fk_of_modules_with_several_joints_sweep(arm: Arm, seed: int) -> None:
+    """The same property over ten times as many arms (``pytest -m slow``)."""
+    test_dh_fk_equals_the_modular_fk_of_modules_with_several_joints.hypothesis.inner_test(arm, seed)
