@@ -123,6 +123,8 @@ def test_improv_loads_as_a_catalog_of_ids_with_two_joint_powerballs() -> None:
             limits = [(j["limits"]["positionLower"], j["limits"]["positionUpper"]) for j in m["joints"]]
             assert [j.limits for j in module.joints] == limits
             assert [j.effort for j in module.joints] == [j["limits"]["peakTorque"] for j in m["joints"]]
+            assert [j.velocity for j in module.joints] == [j["limits"]["velocity"] for j in m["joints"]]
+            assert [j.acceleration for j in module.joints] == [j["limits"]["acceleration"] for j in m["joints"]]
         assert module.mass == pytest.approx(sum(b["mass"] for b in m["bodies"]), abs=1e-15)
     assert resolve_module(catalog, "PB21") == "21" and resolve_module(catalog, "21") == "21"
     assert resolve_module(catalog, "PB99") is None
@@ -212,6 +214,10 @@ def test_the_yaml_catalog_reads_back_with_the_same_modules(path: Path, tmp_path:
     for key, module in cobra.modules.items():
         other = back.modules[key]
         assert type(other) is type(module) and other.interfaces == module.interfaces
+        for ja, jb in zip(getattr(module, "joints", (module,)) if module.kind == "joint" else (), getattr(other, "joints", (other,))):
+            for limit in ("velocity", "acceleration", "effort"):
+                a, b = getattr(ja, limit), getattr(jb, limit)
+                assert (a is None and b is None) or a == pytest.approx(b, rel=1e-15), (key, limit)
         a, b = (_assembly_of(m) for m in (module, other))
         ca, cb = a.chain(), b.chain()
         for q in rng.uniform(-1.5, 1.5, (5, ca.n_joints)):
@@ -393,6 +399,7 @@ MISTAKES = [
     (lambda db: _pb(db)["joints"][0].update(poseParent=[[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), r"poseParent.*not a rigid"),
     (lambda db: _pb(db)["joints"][1]["limits"].update(positionLower=3.0), r"joints\[1\]\.limits.*below positionUpper"),
     (lambda db: _pb(db)["joints"][1]["limits"].update(peakTorque=-1), r"peakTorque"),
+    (lambda db: _pb(db)["joints"][1]["limits"].update(acceleration=1e9), r"joints\[1\]\.limits\.acceleration.*at most 1e\+08"),
     (lambda db: _pb(db)["joints"][1]["limits"].update(positionUpper=float("inf")), r"one side only"),
     (lambda db: _pb(db)["bodies"][0]["connectors"][0].update(gender="x"), r"bodies\[0\]\.connectors\[0\]\.gender"),
     (lambda db: _pb(db)["bodies"][0]["connectors"][0].update(ID="21_distal_connector"), r"connector ID '21_distal_connector' is used twice"),

@@ -354,6 +354,12 @@ def _joint(ctx: _Ctx, value: Any, path: str) -> CobraJoint:
     velocity = _limit(ctx, limits, "velocity", lpath, 0.0)
     if velocity == 0.0:
         raise ctx.error(_join(lpath, "velocity"), "expected a velocity limit > 0 (rad/s or m/s), or Infinity, got 0")
+    from rmms_cli.formats.yaml_physics import MAX_ACCELERATION
+
+    acceleration = _limit(ctx, limits, "acceleration", lpath, 0.0)
+    if acceleration is not None and not 0.0 < acceleration <= MAX_ACCELERATION:
+        raise ctx.error(_join(lpath, "acceleration"), f"expected an acceleration limit > 0 of at most {MAX_ACCELERATION:g} (rad/s^2 or m/s^2), "
+                                                      f"or Infinity, got {acceleration:g}")
     drive = {k: ctx.number(spec[k], _join(path, k)) for k in ("gearRatio", "motorInertia", "frictionCoulomb", "frictionViscous") if spec.get(k) is not None}
     return CobraJoint(
         id=jid,
@@ -366,7 +372,7 @@ def _joint(ctx: _Ctx, value: Any, path: str) -> CobraJoint:
         upper=upper,
         effort=effort,
         velocity=velocity,
-        acceleration=_limit(ctx, limits, "acceleration", lpath, 0.0),
+        acceleration=acceleration,
         drive=drive,
     )
 

@@ -271,8 +271,8 @@ def _joint_part(j: CobraJoint, Jo: FloatArray, inertial: Inertial, collision: tu
     if (j.lower is None) != (j.upper is None):
         raise RmmsInputError(f"joint {quote(j.id)} has a limit on one side only; rmms takes both or none (revolute)", key_path=where)
     limits = None if j.lower is None or j.upper is None else (j.lower, j.upper)
-    return JointModule(name=j.id, joint=j.type, Jo=Jo, Ju=np.eye(4), limits=limits, velocity=j.velocity, effort=j.effort,
-                       inertial=inertial, collision=collision)
+    return JointModule(name=j.id, joint=j.type, Jo=Jo, Ju=np.eye(4), limits=limits, velocity=j.velocity, acceleration=j.acceleration,
+                       effort=j.effort, inertial=inertial, collision=collision)
 
 
 def module_from_cobra(m: CobraModule, notes: list[str] | None = None, capsules: Capsules | None = None) -> CobraEntry:
