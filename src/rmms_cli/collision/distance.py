@@ -15,8 +15,9 @@ What is computed (metres; positive: apart, negative: overlapping, so "overlap" i
     radius).
 
     Capsule–cylinder, box–cylinder, cylinder–cylinder: the exact distance when apart, found by a
-    golden-section search of :data:`SEARCH_ITERATIONS` steps over one parameter a cylinder (to about
-    1e-9 of the cylinder's size). For a capsule: the smallest signed distance from a point of its axis
+    search over one parameter a cylinder (:func:`~rmms_cli.collision.kernels.bracket_min`, rounds of a
+    grid that bracket the minimiser of a unimodal function, :data:`SEARCH` and :data:`NESTED_SEARCH`:
+    the bracket ends about 1e-10 of the parameter's range wide). For a capsule: the smallest signed distance from a point of its axis
     segment to the cylinder (a convex function along the segment), minus its radius. For a box or a
     second cylinder: a cylinder is the union of its rectangular slices parallel to its axis, a slice at
     distance r sin θ from the axis being r cos θ wide; the search runs over θ, each slice against the
@@ -34,9 +35,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rmms_cli.collision.kernels import (
+    bracket_min,
     dot,
-    golden_min,
     hull_hull,
+    norm,
     orthonormal_frame,
     point_cylinder,
     point_hull,
@@ -47,10 +49,10 @@ from rmms_cli.collision.kernels import (
 from rmms_cli.collision.primitives import KINDS, Primitive
 from rmms_cli.typing import FloatArray
 
-#: Golden-section steps of a search over a cylinder (0.618^n of the parameter's range).
-SEARCH_ITERATIONS = 40
-#: Steps of each of the two nested searches of a cylinder pair (0.618^32 ≈ 2e-7 of the range).
-NESTED_ITERATIONS = 32
+#: The searches over a cylinder: rounds and grid points a round (the bracket shrinks 16x a round: 16^9 ≈ 7e10).
+SEARCH = (9, 33)
+#: Each of the two nested searches of a cylinder pair (4x a round: 4^15 ≈ 1e9; a cylinder pair costs ~1000x a capsule pair).
+NESTED_SEARCH = (15, 9)
 
 #: The world-frame arrays of primitives of one kind (see :func:`world_arrays`).
 Arrays = tuple[FloatArray, ...]
@@ -74,7 +76,7 @@ def local_arrays(kind: str, prims: Sequence[Any]) -> Arrays:
 
 
 def _apply(T: FloatArray, p: FloatArray) -> FloatArray:
-    return np.einsum("...ij,...j->...i", T[..., :3, :3], p) + T[..., :3, 3]
+    return (T[..., :3, :3] @ p[..., None])[..., 0] + T[..., :3, 3]
 
 
 def world_arrays(kind: str, local: Arrays, T: FloatArray) -> Arrays:
@@ -99,23 +101,31 @@ def world_arrays(kind: str, local: Arrays, T: FloatArray) -> Arrays:
 
 
 def _slice(a: FloatArray, b: FloatArray, r: FloatArray, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The rectangular slice of cylinders parallel to their axes at r sin θ from it, as hulls (R, c, h)."""
-    frame = orthonormal_frame(b - a)  # columns e1, e2, axis
-    c = 0.5 * (a + b) + (r * np.sin(theta))[..., None] * frame[..., 0]
-    width, half = r * np.cos(theta), 0.5 * np.linalg.norm(b - a, axis=-1)
-    shape = np.broadcast_shapes(width.shape, half.shape)
-    h = np.stack([np.zeros(shape), np.broadcast_to(width, shape), np.broadcast_to(half, shape)], axis=-1)
+    """The rectangular slices of cylinders parallel to their axes at r sin θ from it, as hulls (R, c, h).
+
+    ``a``, ``b`` (..., 3) and ``r`` (...) are the cylinders, ``theta`` (..., K) the slices of each: (..., K, ...).
+    """
+    frame = orthonormal_frame(b - a)[..., None, :, :]  # columns e1, e2, axis
+    width = r[..., None] * np.cos(theta)
+    c = (0.5 * (a + b))[..., None, :] + (r[..., None] * np.sin(theta))[..., None] * frame[..., 0]
+    half = np.broadcast_to(0.5 * norm(b - a)[..., None], width.shape)
+    h = np.stack([np.zeros(width.shape), width, half], axis=-1)
     return frame, c, h
 
 
-def _sweep(r: FloatArray, f: Callable[[FloatArray], FloatArray], iterations: int = SEARCH_ITERATIONS) -> FloatArray:
-    half = np.full(r.shape, 0.5 * np.pi)
-    return golden_min(f, -half, half, iterations)
+def _sweep(f: Callable[[FloatArray], FloatArray], shape: tuple[int, ...], search: tuple[int, int] = SEARCH) -> FloatArray:
+    half = np.full(shape, 0.5 * np.pi)
+    return bracket_min(f, -half, half, *search)
+
+
+def _expand(arrays: Sequence[FloatArray], ndims: Sequence[int]) -> list[FloatArray]:
+    """Each array with a new axis before its last ``ndim`` axes (for the search's grid)."""
+    return [np.expand_dims(x, x.ndim - n) for x, n in zip(arrays, ndims)]
 
 
 def sphere_sphere(c1: FloatArray, r1: FloatArray, c2: FloatArray, r2: FloatArray) -> FloatArray:
     """Signed distance of spheres (exact), m."""
-    return np.linalg.norm(c1 - c2, axis=-1) - r1 - r2
+    return norm(c1 - c2) - r1 - r2
 
 
 def sphere_capsule(c: FloatArray, r: FloatArray, a: FloatArray, b: FloatArray, rc: FloatArray) -> FloatArray:
@@ -140,8 +150,9 @@ def capsule_capsule(a1: FloatArray, b1: FloatArray, r1: FloatArray, a2: FloatArr
 
 def capsule_cylinder(a: FloatArray, b: FloatArray, r: FloatArray, ca: FloatArray, cb: FloatArray, rc: FloatArray) -> FloatArray:
     """Capsule and cylinder: the smallest signed distance from the capsule's axis to the cylinder, minus its radius, m."""
-    return golden_min(lambda t: point_cylinder(a + t[..., None] * (b - a), ca, cb, rc), np.zeros(r.shape), np.ones(r.shape),
-                      SEARCH_ITERATIONS) - r
+    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1], r.shape, ca.shape[:-1], cb.shape[:-1], rc.shape)
+    a, b, ca, cb, rc = _expand((a, b, ca, cb, rc), (1, 1, 1, 1, 0))
+    return bracket_min(lambda t: point_cylinder(a + t[..., None] * (b - a), ca, cb, rc), np.zeros(shape), np.ones(shape), *SEARCH) - r
 
 
 def capsule_box(a: FloatArray, b: FloatArray, r: FloatArray, R: FloatArray, c: FloatArray, h: FloatArray) -> FloatArray:
@@ -152,16 +163,21 @@ def capsule_box(a: FloatArray, b: FloatArray, r: FloatArray, R: FloatArray, c: F
 
 def cylinder_cylinder(a1: FloatArray, b1: FloatArray, r1: FloatArray, a2: FloatArray, b2: FloatArray, r2: FloatArray) -> FloatArray:
     """Cylinders: the smallest signed distance between a slice of each (nested searches), m."""
-    def inner(t1: FloatArray) -> FloatArray:
-        s1 = _slice(a1, b1, r1, t1)
-        return _sweep(r2, lambda t2: hull_hull(*s1, *_slice(a2, b2, r2, t2), "rect", "rect"), NESTED_ITERATIONS)
+    shape = np.broadcast_shapes(a1.shape[:-1], r1.shape, a2.shape[:-1], r2.shape)
+    a2, b2, r2 = _expand((a2, b2, r2), (1, 1, 0))
 
-    return _sweep(r1, inner, NESTED_ITERATIONS)
+    def outer(t1: FloatArray) -> FloatArray:  # t1 (..., K): the slices of the first
+        R1, c1, h1 = _expand(_slice(a1, b1, r1, t1), (2, 1, 1))  # (..., K, 1, ...)
+        return _sweep(lambda t2: hull_hull(R1, c1, h1, *_slice(a2, b2, r2, t2), "rect", "rect"), t1.shape, NESTED_SEARCH)
+
+    return _sweep(outer, shape, NESTED_SEARCH)
 
 
 def cylinder_box(a: FloatArray, b: FloatArray, r: FloatArray, R: FloatArray, c: FloatArray, h: FloatArray) -> FloatArray:
     """Cylinder and box: the smallest signed distance between a slice of the cylinder and the box, m."""
-    return _sweep(r, lambda t: hull_hull(R, c, h, *_slice(a, b, r, t), "box", "rect"))
+    shape = np.broadcast_shapes(a.shape[:-1], r.shape, R.shape[:-2], c.shape[:-1])
+    R, c, h = _expand((R, c, h), (2, 1, 1))
+    return _sweep(lambda t: hull_hull(R, c, h, *_slice(a, b, r, t), "box", "rect"), shape)
 
 
 def box_box(R1: FloatArray, c1: FloatArray, h1: FloatArray, R2: FloatArray, c2: FloatArray, h2: FloatArray) -> FloatArray:
@@ -234,14 +250,14 @@ def floor_distance(kind: str, world: Arrays, height: float = 0.0) -> FloatArray:
         return np.minimum(a[..., 2], b[..., 2]) - r - height
     if kind == "cylinder":
         a, b, r = world
-        u = (b - a) / np.linalg.norm(b - a, axis=-1, keepdims=True)
+        u = (b - a) / norm(b - a)[..., None]
         return np.minimum(a[..., 2], b[..., 2]) - r * np.sqrt(np.maximum(0.0, 1.0 - u[..., 2] ** 2)) - height
     R, c, h = world
     return c[..., 2] - dot(np.abs(R[..., 2, :]), h) - height
 
 
 __all__ = [
-    "KERNELS", "SEARCH_ITERATIONS", "Arrays", "box_box", "capsule_box", "capsule_capsule", "capsule_cylinder", "cylinder_box",
+    "KERNELS", "NESTED_SEARCH", "SEARCH", "Arrays", "box_box", "capsule_box", "capsule_capsule", "capsule_cylinder", "cylinder_box",
     "cylinder_cylinder", "floor_distance", "kernel_distance", "local_arrays", "ordered", "signed_distance", "sphere_box",
     "sphere_capsule", "sphere_cylinder", "sphere_sphere", "world_arrays",
 ]  # fmt: skip

@@ -20,7 +20,7 @@ import itertools
 
 import numpy as np
 
-from rmms_cli.typing import BoolArray, FloatArray
+from rmms_cli.typing import FloatArray
 
 #: Below this squared length (m²) a segment is a point and a cross product of two axes is no axis.
 EPS = 1e-24
@@ -31,8 +31,13 @@ BOX_EDGES = np.array([(i, j) for i in range(8) for j in range(i + 1, 8) if np.su
 
 
 def dot(u: FloatArray, v: FloatArray) -> FloatArray:
-    """Inner product over the last axis."""
-    return np.einsum("...i,...i->...", u, v)
+    """Inner product over the last axis (of length 3; broadcasting)."""
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+
+
+def norm(u: FloatArray) -> FloatArray:
+    """Euclidean length over the last axis (of length 3)."""
+    return np.sqrt(dot(u, u))
 
 
 def point_segment(p: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
@@ -40,7 +45,7 @@ def point_segment(p: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
     d = b - a
     dd = dot(d, d)
     t = np.clip(dot(p - a, d) / np.where(dd > EPS, dd, 1.0), 0.0, 1.0)
-    return np.linalg.norm(p - a - t[..., None] * d, axis=-1)
+    return norm(p - a - t[..., None] * d)
 
 
 def segment_segment(p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatArray) -> FloatArray:
@@ -60,7 +65,7 @@ def segment_segment(p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatArr
     s = (b * f - c * e) / safe
     t = (a * f - b * c) / safe
     inside = ok & (s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)
-    gap = np.linalg.norm(r + s[..., None] * d1 - t[..., None] * d2, axis=-1)
+    gap = norm(r + s[..., None] * d1 - t[..., None] * d2)
     best = np.where(inside, gap, np.inf)
     for candidate in (point_segment(p1, p2, q2), point_segment(q1, p2, q2), point_segment(p2, p1, q1), point_segment(q2, p1, q1)):
         best = np.minimum(best, candidate)
@@ -69,8 +74,8 @@ def segment_segment(p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatArr
 
 def point_hull(p: FloatArray, R: FloatArray, c: FloatArray, h: FloatArray) -> FloatArray:
     """Signed distance from points ``p`` (..., 3) to hulls (``R`` (..., 3, 3), ``c``, ``h`` (..., 3)) -> (...), m."""
-    local = np.abs(np.einsum("...ji,...j->...i", R, p - c)) - h
-    outside = np.linalg.norm(np.maximum(local, 0.0), axis=-1)
+    local = np.abs((np.swapaxes(R, -1, -2) @ (p - c)[..., None])[..., 0]) - h
+    outside = norm(np.maximum(local, 0.0))
     return outside + np.minimum(np.max(local, axis=-1), 0.0)
 
 
@@ -81,11 +86,11 @@ def point_cylinder(p: FloatArray, a: FloatArray, b: FloatArray, r: FloatArray) -
     the point's distance to it (or, inside, to its nearest side) is the distance to the cylinder.
     """
     axis = b - a
-    length = np.linalg.norm(axis, axis=-1)
+    length = norm(axis)
     u = axis / length[..., None]
     w = p - 0.5 * (a + b)
     z = dot(w, u)
-    rho = np.linalg.norm(w - z[..., None] * u, axis=-1)
+    rho = norm(w - z[..., None] * u)
     dr, dz = rho - r, np.abs(z) - 0.5 * length
     outside = np.hypot(np.maximum(dr, 0.0), np.maximum(dz, 0.0))
     return outside + np.minimum(np.maximum(dr, dz), 0.0)
@@ -93,12 +98,12 @@ def point_cylinder(p: FloatArray, a: FloatArray, b: FloatArray, r: FloatArray) -
 
 def hull_corners(R: FloatArray, c: FloatArray, h: FloatArray) -> FloatArray:
     """The 8 corners of hulls (..., 8, 3) (repeated for a degenerate hull), m."""
-    return c[..., None, :] + np.einsum("...ij,...kj->...ki", R, h[..., None, :] * _SIGNS)
+    return c[..., None, :] + (h[..., None, :] * _SIGNS) @ np.swapaxes(R, -1, -2)
 
 
 def _support_radius(n: FloatArray, R: FloatArray, h: FloatArray) -> FloatArray:
     """Half the width of hulls along unit axes ``n`` (..., K, 3) -> (..., K)."""
-    return np.einsum("...kj,...j->...k", np.abs(np.einsum("...ki,...ij->...kj", n, R)), h)
+    return np.sum(np.abs(n @ R) * h[..., None, :], axis=-1)
 
 
 def sat_overlap(RA: FloatArray, cA: FloatArray, hA: FloatArray, RB: FloatArray, cB: FloatArray, hB: FloatArray) -> FloatArray:
@@ -108,10 +113,10 @@ def sat_overlap(RA: FloatArray, cA: FloatArray, hA: FloatArray, RB: FloatArray, 
     """
     axA, axB = np.swapaxes(RA, -1, -2), np.swapaxes(RB, -1, -2)  # rows are the axes
     cross = np.cross(axA[..., :, None, :], axB[..., None, :, :]).reshape(axA.shape[:-2] + (9, 3))
-    norm = np.linalg.norm(cross, axis=-1)
-    valid = np.concatenate([np.ones(axA.shape[:-2] + (6,), bool), norm > 1e-9], axis=-1)
-    n = np.concatenate([axA, axB, cross / np.where(norm > 1e-9, norm, 1.0)[..., None]], axis=-2)
-    centre = np.abs(np.einsum("...ki,...i->...k", n, cB - cA))
+    length = norm(cross)
+    valid = np.concatenate([np.ones(axA.shape[:-2] + (6,), bool), length > 1e-9], axis=-1)
+    n = np.concatenate([axA, axB, cross / np.where(length > 1e-9, length, 1.0)[..., None]], axis=-2)
+    centre = np.abs(dot(n, (cB - cA)[..., None, :]))
     overlap = _support_radius(n, RA, hA) + _support_radius(n, RB, hB) - centre
     return np.min(np.where(valid, overlap, np.inf), axis=-1)
 
@@ -152,7 +157,7 @@ def hull_hull(RA: FloatArray, cA: FloatArray, hA: FloatArray, RB: FloatArray, cB
 def segment_frame(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Segments ``a``-``b`` as hulls: (R, c, h) with the first axis along the segment (any frame for a point)."""
     d = b - a
-    length = np.linalg.norm(d, axis=-1)
+    length = norm(d)
     R = orthonormal_frame(np.where(length[..., None] > 0, d, np.array([0.0, 0.0, 1.0])))
     R = R[..., [2, 0, 1]]  # the given direction first
     h = np.zeros(a.shape)
@@ -162,28 +167,28 @@ def segment_frame(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray,
 
 def orthonormal_frame(d: FloatArray) -> FloatArray:
     """A right-handed frame (..., 3, 3) whose third column is the direction of ``d`` (..., 3), not zero."""
-    z = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    z = d / norm(d)[..., None]
     helper = np.where(np.abs(z[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
     x = np.cross(helper, z)
-    x /= np.linalg.norm(x, axis=-1, keepdims=True)
+    x /= norm(x)[..., None]
     return np.stack([x, np.cross(z, x), z], axis=-1)
 
 
-def golden_min(f, lo: FloatArray, hi: FloatArray, iterations: int) -> FloatArray:  # noqa: ANN001 - a function of one array
-    """The smallest value of ``f`` (an array function, elementwise over (...)) seen by golden-section search on [lo, hi].
+def bracket_min(f, lo: FloatArray, hi: FloatArray, rounds: int, points: int) -> FloatArray:  # noqa: ANN001 - an array function
+    """The smallest value of a unimodal ``f`` on [lo, hi] (...), by repeated grids that bracket its minimiser.
 
-    For a unimodal ``f`` (here: quasiconvex in the parameter) the search brackets the minimiser and the
-    bracket shrinks by 0.618 an iteration; both ends are evaluated too. Returns the smallest value seen (...).
+    Each round evaluates ``f`` at ``points`` equally spaced parameters at once (``f`` takes and returns
+    arrays of shape (..., points)) and keeps the two cells around the smallest value: for a unimodal
+    function (here: quasiconvex in the parameter) the minimiser lies there, so the bracket shrinks by
+    (points - 1) / 2 a round. Returns the smallest value seen (...).
     """
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-    f1, f2 = f(x1), f(x2)
-    best = np.minimum(np.minimum(f1, f2), np.minimum(f(lo), f(hi)))
-    for _ in range(iterations):
-        left: BoolArray = f1 < f2  # the minimiser is in [lo, x2]
-        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
-        new = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
-        fn = f(new)
-        x1, x2, f1, f2 = np.where(left, new, x2), np.where(left, x1, new), np.where(left, fn, f2), np.where(left, f1, fn)
-        best = np.minimum(best, fn)
+    grid = np.linspace(0.0, 1.0, points)
+    best = np.full(np.shape(lo), np.inf)
+    for _ in range(rounds):
+        t = lo[..., None] + (hi - lo)[..., None] * grid
+        v = f(t)
+        k = np.argmin(v, axis=-1)[..., None]
+        best = np.minimum(best, np.take_along_axis(v, k, axis=-1)[..., 0])
+        lo = np.take_along_axis(t, np.maximum(k - 1, 0), axis=-1)[..., 0]
+        hi = np.take_along_axis(t, np.minimum(k + 1, points - 1), axis=-1)[..., 0]
     return best
