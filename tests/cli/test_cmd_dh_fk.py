@@ -35,7 +35,7 @@ def test_dh_json_contract_and_reconstruction(config):
     res = run_cli("dh", config, "--json")
     assert res.exit_code == 0, res
     obj = json.loads(res.stdout)
-    assert set(obj) == {"name", "convention", "base", "tool", "joints", "analytic"}
+    assert set(obj) == {"name", "convention", "base", "tool", "joints", "analytic", "ik"}
     assert obj["analytic"] is None or isinstance(obj["analytic"], str)
     assert obj["convention"] == "standard"
     asm = load_assembly(config)

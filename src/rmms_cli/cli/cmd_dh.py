@@ -167,14 +167,16 @@ def _print_dh(arm: Arm, dh: DHTable) -> None:
 
 
 def dh_json(arm: Arm, dh: DHTable) -> dict:
-    """The ``rmms dh --json`` object (SI units); ``analytic`` is the closed-form family of the arm or None.
+    """The ``rmms dh --json`` object (SI units); ``analytic`` is the closed-form family of the arm or None, ``ik``
+    the IK method that ``rmms ik`` uses on it (:func:`rmms_cli.ik.analytic.classify.ik_method`).
 
     Each joint: its ``name``, ``type`` (``"revolute"`` or ``"prismatic"``), the DH
     parameters ``theta``, ``d``, ``a``, ``alpha`` (rad, m) and ``limits``: ``[lower,
     upper]`` in rad or m, a side without a bound null, or null when neither has one.
     """
-    from rmms_cli.ik.analytic import family
+    from rmms_cli.ik.analytic.classify import ik_method
 
+    method = ik_method(arm.dh)
     return {
         "name": arm.assembly.name,
         "convention": dh.convention,
@@ -185,7 +187,8 @@ def dh_json(arm: Arm, dh: DHTable) -> dict:
              "alpha": dh.alpha[i], "limits": _json_limits(dh.limits[i])}
             for i, t in enumerate(dh.joint_types())
         ],
-        "analytic": family(arm.dh),
+        "analytic": method["family"],
+        "ik": method,
     }
 
 

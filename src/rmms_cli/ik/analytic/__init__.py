@@ -7,7 +7,8 @@
 
 The pieces: :mod:`.subproblems` (the geometric subproblems, for one target or a batch),
 :mod:`.model` (the arm as joint lines), :mod:`.decompose` (each family as subproblems),
-:mod:`.solver` (verification by FK, Newton polish, joint limits, ordering).
+:mod:`.tolerant` (an arm near a family: the nearest exact arm), :mod:`.solver` (verification by
+FK, Newton polish, ordering), :mod:`.turns` (branches and their 2π copies inside the limits).
 """
 
 from __future__ import annotations

@@ -26,11 +26,14 @@ Prismatic joints are allowed where the position part of a spherical-wrist arm ha
 the name then ends in ``+prismatic_3`` (the prismatic joints). A 7-joint arm has a closed form
 once one joint is locked (``rmms ik --fix``) and the other six form one of the families.
 
-Tolerances are those of the DH generator (:mod:`rmms_cli.dh.generation`): two lines meet when
-they pass within ``REL_TOL`` times the arm's size of each other, and directions are parallel
-within ``ANG_TOL`` radians. The closed form then treats them as exactly meeting or parallel;
-the Newton polish of the solver absorbs the difference, and FK verification rejects anything
-that it cannot.
+Tolerances are first those of the DH generator (:mod:`rmms_cli.dh.generation`): two lines meet
+when they pass within ``REL_TOL`` times the arm's size of each other, and directions are parallel
+within ``ANG_TOL`` radians. An arm in no family so is then tried with ``family_tol`` (default
+:data:`~rmms_cli.ik.analytic.tolerant.FAMILY_TOL`, rad and of the span of its lines,
+:meth:`~rmms_cli.ik.analytic.model.ScrewChain.anchored`): a family found so is decomposed on the
+nearest exact arm (:func:`~rmms_cli.ik.analytic.tolerant.snap`), and ``deviation`` says how far
+that is. The Newton polish of the solver absorbs the difference, and FK verification rejects
+anything that it cannot. :func:`ik_method` is what ``rmms dh`` says of an arm.
 """
 
 from __future__ import annotations
@@ -243,14 +246,18 @@ def _full_rank(chain: ScrewChain) -> bool:
     solutions form a continuum; the closed forms are not meant for those.
     """
     rng = np.random.default_rng(20240607)
+    # the lines by points near the arm, and the arm's own size (ScrewChain.anchored: a DH table of nearly
+    # parallel axes is far larger than the arm, and its position columns would look singular)
+    anchored = chain.anchored()
+    points, size = anchored.o, anchored.scale
     for _ in range(2):
         q = rng.uniform(-np.pi, np.pi, chain.n)
         G = np.eye(4)
         cols = []
         for i in range(chain.n):
             h = G[:3, :3] @ chain.h[i]
-            o = G[:3, :3] @ chain.o[i] + G[:3, 3]
-            cols.append(np.concatenate([np.zeros(3), h]) if chain.prismatic[i] else np.concatenate([h, np.cross(o / chain.scale, h)]))
+            o = G[:3, :3] @ points[i] + G[:3, 3]
+            cols.append(np.concatenate([np.zeros(3), h]) if chain.prismatic[i] else np.concatenate([h, np.cross(o / size, h)]))
             G = G @ chain.motion(i, float(q[i]))
         sv = np.linalg.svd(np.array(cols).T, compute_uv=False)
         if sv[-1] > 1e-9 * sv[0]:
@@ -271,7 +278,7 @@ def _near(chain: ScrewChain, family_tol: float) -> tuple[Decomposition, float] |
     """The family of an arm within ``family_tol`` of one, decomposed on the nearest exact arm (:mod:`.tolerant`)."""
     from rmms_cli.ik.analytic.tolerant import snap
 
-    d = _six(chain, family_tol)
+    d = _six(chain.anchored(), family_tol)  # distances relative to the arm's own size
     if d is None:
         return None
     exact, deviation = snap(d)
@@ -373,3 +380,20 @@ def summary_line(dh: DHTable) -> str:
             return f"analytic IK: with one joint locked (rmms ik --fix J=VALUE, J = {listed}); numeric otherwise"
         return "analytic IK: not available (7 joints, and no joint locked leaves a closed form); numeric only"
     return f"analytic IK: not available ({c.reason}); numeric only"
+
+
+def ik_method(dh: DHTable) -> dict:
+    """What ``rmms ik --method auto`` uses on a full-pose target of this arm, for ``rmms dh --json`` (key ``"ik"``).
+
+    Returns
+    -------
+    dict
+        ``method``: ``"analytic"`` (a closed form), ``"analytic with --fix"`` (a 7-joint arm with a
+        lockable joint; ``sr`` without it) or ``"sr"`` (the numeric solver); ``family``: the family's
+        name or None; ``near``: how far the arm is from its family (rad, or of its size) when it is
+        only near one, else None; ``lockable``: the joints (1-based) that ``--fix`` can lock.
+    """
+    c = classify(dh)
+    lockable = [j + 1 for j in lockable_joints(dh)] if c.decomposition is None else []
+    method = "analytic" if c.decomposition is not None else ("analytic with --fix" if lockable else "sr")
+    return {"method": method, "family": c.name, "near": c.deviation if c.tolerant else None, "lockable": lockable}

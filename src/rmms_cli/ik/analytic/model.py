@@ -90,6 +90,23 @@ class ScrewChain:
         o = ((self.o - p) @ R)[::-1]  # rows: Rᵀ (o_i - p)
         return ScrewChain(h.copy(), o.copy(), self.prismatic[::-1].copy(), inv, self.scale, self.joints[::-1])
 
+    def anchored(self) -> ScrewChain:
+        """The same lines, each by its point nearest to the previous line's point, and the size of the arm they span.
+
+        A DH table of nearly parallel axes puts the origin of a frame far away along their common
+        normal (1e4 m and more), and the table's size with it; the tolerances of the classification
+        and the rank test need the size of the arm itself. Line 1 is taken at its point nearest to
+        the world origin; the size is the largest distance of a point, or of the tool, from the first.
+        """
+        points, prev = [], np.zeros(3)
+        for h_i, o_i in zip(self.h, self.o):
+            prev = o_i + float((prev - o_i) @ h_i) * h_i
+            points.append(prev)
+        o = np.array(points).reshape(-1, 3)
+        ends = np.vstack([o, self.home[:3, 3]]) - (o[0] if len(o) else 0.0)
+        size = float(np.max(np.linalg.norm(ends, axis=1), initial=0.0))
+        return ScrewChain(self.h.copy(), o, self.prismatic.copy(), self.home.copy(), size if size > 0 else 1.0, self.joints)
+
     def motion(self, i: int, q: float) -> FloatArray:
         """(4, 4) the rigid motion ``G_i(q)`` of line i (0-based) in the world frame."""
         G = np.eye(4)

@@ -59,8 +59,8 @@ EXACT_TOL = 1e-10
 POLISH_FROM = 1e-13
 #: Candidates further off than this are least-squares answers of an unreachable target: not polished.
 POLISH_UP_TO = 1e-3
-#: Newton steps of the polish (each kept only when it reduces the error).
-POLISH_STEPS = 8
+#: Newton steps of the polish (the best iterate is kept; near a singularity Newton converges only linearly).
+POLISH_STEPS = 20
 #: A value this far outside a joint limit (rad, or scaled length) is put on the limit.
 LIMIT_SLACK = 1e-12
 #: Targets per block of the vectorized path (keeps the work arrays in the CPU cache).
@@ -271,6 +271,8 @@ class AnalyticSolver:
         else:
             Q, pos2, fro2, dup = np.empty((0, 0, N)), np.empty((0, 0)), np.empty((0, 0)), np.empty((0, 0), dtype=bool)
         K = Q.shape[1]
+        if self.classification.tolerant:  # branches that meet on the exact arm may be apart on this one
+            dup = np.zeros_like(dup)
         err = self._scaled_error(pos2, fro2)
         polish = (err > POLISH_FROM) & (err <= POLISH_UP_TO) & ~dup
         steps = np.zeros((B, K), dtype=np.int64)
@@ -335,25 +337,29 @@ class AnalyticSolver:
 
     def _polish(self, Q: FloatArray, T: FloatArray, pos2: FloatArray, fro2: FloatArray
                 ) -> tuple[FloatArray, FloatArray, FloatArray, np.ndarray]:
-        """Newton steps on rows of Q, each kept only when it reduces the scaled error; and how many each kept.
+        """Up to :data:`POLISH_STEPS` Newton steps on rows of Q; each row's best iterate, and the steps that led to it.
 
         The step is the numeric solver's (:func:`rmms_cli.ik.steps.step`, the paper's Newton step
         with λ = 0) on the scaled arm: the position rows of the geometric Jacobian and of the pose
-        error divided by s. A locked joint (``fix``) does not move.
+        error divided by s. Every step is taken (near a singularity the first one may increase the
+        error before the next ones converge), and the row ends with its smallest scaled error: never
+        worse than it started. A row stops once its error is below :data:`POLISH_FROM`. A locked
+        joint (``fix``) does not move.
         """
         from rmms_cli.ik.steps import pose_error, step
         from rmms_cli.kinematics.jacobian import geometric_jacobian
 
-        Q, pos2, fro2 = Q.copy(), pos2.copy(), fro2.copy()
+        best_q, pos2, fro2 = Q.copy(), pos2.copy(), fro2.copy()
+        current = Q.copy()
         taken = np.zeros(Q.shape[0], dtype=np.int64)
         err = self._scaled_error(pos2, fro2)
         locked = self.fix[0] if self.fix is not None else None
         live = err > POLISH_FROM
-        for _ in range(POLISH_STEPS):
+        for k in range(POLISH_STEPS):
             idx = np.flatnonzero(live)
             if not idx.size:
                 break
-            q = Q[idx]
+            q = current[idx]
             one = idx.size == 1
             F = fk(self.dh, q[0])[None] if one else fk(self.dh, q)
             J = geometric_jacobian(self.dh, q[0])[None] if one else geometric_jacobian(self.dh, q)
@@ -363,13 +369,14 @@ class AnalyticSolver:
             trial = q + step(J, pose_error(F, T[idx], self.scale))
             p2, f2 = self._errors(trial, T[idx])
             e2 = self._scaled_error(p2, f2)
-            better = e2 < err[idx]
+            finite = np.all(np.isfinite(trial), axis=1) & np.isfinite(e2)
+            better = finite & (e2 < err[idx])
             keep = idx[better]
-            Q[keep], pos2[keep], fro2[keep], err[keep] = trial[better], p2[better], f2[better], e2[better]
-            taken[keep] += 1
-            live[idx[~better]] = False
+            best_q[keep], pos2[keep], fro2[keep], err[keep], taken[keep] = trial[better], p2[better], f2[better], e2[better], k + 1
+            current[idx[finite]] = trial[finite]
+            live[idx[~finite]] = False
             live[keep] = err[keep] > POLISH_FROM
-        return Q, pos2, fro2, taken
+        return best_q, pos2, fro2, taken
 
     def _assemble(
         self, Qe: FloatArray, tidx: np.ndarray, leaf: np.ndarray, pos2: FloatArray, fro2: FloatArray, B: int,
@@ -424,9 +431,10 @@ class AnalyticSolver:
         total = sum(per_target.values())
         if total > MAX_ALL_TURNS:
             b = max(per_target, key=per_target.__getitem__)
+            together = f" ({total} for the {len(per_target)} targets solved together)" if len(per_target) > 1 else ""
             raise RmmsInputError(
-                f"target {b + 1} has {per_target[b]} solutions inside the joint limits counting every 2π copy "
-                f"({total} for the {len(per_target)} targets solved together); --all-turns lists at most {MAX_ALL_TURNS} "
+                f"target {b + 1} has {per_target[b]} solutions inside the joint limits counting every 2π copy"
+                f"{together}; --all-turns lists at most {MAX_ALL_TURNS} "
                 "at once: solve without --all-turns (each branch once), fewer targets at once (--chunk-size), or narrow the limits",
                 source="--all-turns",
             )
@@ -512,7 +520,8 @@ class AnalyticSolver:
         target = Target.from_rows(rows)
         scale = self.scale
         joint_values, atan2, sqrt = self._joint_values, math.atan2, math.sqrt
-        leaves = [(leaf, joint_values(values)) for leaf, (values, dflag) in enumerate(d.candidates(target)) if not dflag]
+        tolerant = self.classification.tolerant  # branches that meet on the exact arm may be apart on this one
+        leaves = [(leaf, joint_values(values)) for leaf, (values, dflag) in enumerate(d.candidates(target)) if tolerant or not dflag]
         joints = [j for _, j in leaves]
         cands: list[list[Any]] = []  # [q, pos2, fro2, scaled error, leaf, steps], updated in place by the polish
         for (leaf, joint), (pos2, fro2) in zip(leaves, self._pose_errors(joints, target)):

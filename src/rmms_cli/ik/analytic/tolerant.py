@@ -6,7 +6,8 @@ tolerance (:data:`FAMILY_TOL` by default: rad for directions, and of the arm's s
 distances, i.e. metres of the scaled arm) the classifier takes the family it finds and
 :func:`snap` moves the lines just enough to make the relations exact:
 
-* a set of parallel lines takes the direction of its first line (each keeping its sense);
+* a set of parallel lines takes the direction of its first line (each keeping its sense, turned
+  about its point nearest to the first line's point);
 * a set of lines that meet goes through their least-squares common point (each keeping its
   direction).
 
@@ -67,8 +68,12 @@ def snap(d: Decomposition) -> tuple[ScrewChain, float]:
     h, o = c.h.copy(), c.o.copy()
     parallel, meets = relations(d)
     for group in parallel:
-        ref = h[group[0]]
+        i = group[0]
+        ref = h[i]
         for k in group[1:]:
+            # turned about the point of line k nearest to line i's point (a DH table of nearly parallel axes
+            # puts o_k far away along the common normal: turning about it would move the line near the arm)
+            o[k] = o[k] + float((o[i] - o[k]) @ h[k]) * h[k]
             h[k] = ref if float(h[k] @ ref) >= 0.0 else -ref
     moved = 0.0
     for group in meets:
