@@ -29,8 +29,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from machine import load, machine  # benchmarks/machine.py
+
 from rmms_cli.collision.checks import ArmBodies, arm_bodies, arm_collides, distances
 from rmms_cli.collision.primitives import Box, Capsule, Cylinder, Sphere
 from rmms_cli.dh.generation import generate_dh
@@ -59,7 +59,7 @@ def configurations(bodies: ArmBodies, count: int, seed: int = 5) -> np.ndarray:
     return np.random.default_rng(seed).uniform(lim[:, 0], lim[:, 1], size=(count, len(lim)))
 
 
-def coal_model(bodies: ArmBodies):  # noqa: ANN201 - coal objects
+def coal_model(bodies: ArmBodies):
     """coal shapes of every primitive (each with its fixed placement in its link frame) and the floor."""
     import coal
 
@@ -85,7 +85,7 @@ def coal_model(bodies: ArmBodies):  # noqa: ANN201 - coal objects
     return shapes, coal.Halfspace(np.array([0.0, 0.0, 1.0]), bodies.floor or 0.0)
 
 
-def coal_collides(bodies: ArmBodies, model, Q: np.ndarray) -> np.ndarray:  # noqa: ANN001 - coal objects
+def coal_collides(bodies: ArmBodies, model, Q: np.ndarray) -> np.ndarray:
     """The same check with coal, one configuration and one pair at a time."""
     import coal
 
@@ -108,7 +108,7 @@ def coal_collides(bodies: ArmBodies, model, Q: np.ndarray) -> np.ndarray:  # noq
     return out
 
 
-def _cpu(f) -> float:  # noqa: ANN001 - a callable
+def _cpu(f) -> float:
     t = time.process_time()
     f()
     return time.process_time() - t

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike
 from rmms_cli.collision.kernels import (
     bracket_min,
     dot,
+    golden_min,
     hull_hull,
     norm,
     orthonormal_frame,
@@ -51,6 +52,12 @@ from rmms_cli.typing import FloatArray
 
 #: The searches over a cylinder: rounds and grid points a round (the bracket shrinks 16x a round: 16^9 ≈ 7e10).
 SEARCH = (9, 33)
+#: The capsule-cylinder search on small batches: a point is cheap, so few rounds of a fine grid (128^5 ≈ 3e10).
+CAPSULE_SEARCH = (5, 257)
+#: From this many pairs in one call, the capsule-cylinder search is golden-section (:data:`GOLDEN_ITERATIONS` steps).
+GOLDEN_FROM = 256
+#: Golden-section steps (0.618^48 ≈ 1e-10 of the range).
+GOLDEN_ITERATIONS = 48
 #: Each of the two nested searches of a cylinder pair (4x a round: 4^15 ≈ 1e9; a cylinder pair costs ~1000x a capsule pair).
 NESTED_SEARCH = (15, 9)
 
@@ -151,8 +158,11 @@ def capsule_capsule(a1: FloatArray, b1: FloatArray, r1: FloatArray, a2: FloatArr
 def capsule_cylinder(a: FloatArray, b: FloatArray, r: FloatArray, ca: FloatArray, cb: FloatArray, rc: FloatArray) -> FloatArray:
     """Capsule and cylinder: the smallest signed distance from the capsule's axis to the cylinder, minus its radius, m."""
     shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1], r.shape, ca.shape[:-1], cb.shape[:-1], rc.shape)
+    lo, hi = np.zeros(shape), np.ones(shape)
+    if lo.size >= GOLDEN_FROM:  # one evaluation a step beats a grid a round on large batches
+        return golden_min(lambda t: point_cylinder(a + t[..., None] * (b - a), ca, cb, rc), lo, hi, GOLDEN_ITERATIONS) - r
     a, b, ca, cb, rc = _expand((a, b, ca, cb, rc), (1, 1, 1, 1, 0))
-    return bracket_min(lambda t: point_cylinder(a + t[..., None] * (b - a), ca, cb, rc), np.zeros(shape), np.ones(shape), *SEARCH) - r
+    return bracket_min(lambda t: point_cylinder(a + t[..., None] * (b - a), ca, cb, rc), lo, hi, *CAPSULE_SEARCH) - r
 
 
 def capsule_box(a: FloatArray, b: FloatArray, r: FloatArray, R: FloatArray, c: FloatArray, h: FloatArray) -> FloatArray:
@@ -257,7 +267,7 @@ def floor_distance(kind: str, world: Arrays, height: float = 0.0) -> FloatArray:
 
 
 __all__ = [
-    "KERNELS", "NESTED_SEARCH", "SEARCH", "Arrays", "box_box", "capsule_box", "capsule_capsule", "capsule_cylinder", "cylinder_box",
+    "CAPSULE_SEARCH", "GOLDEN_FROM", "GOLDEN_ITERATIONS", "KERNELS", "NESTED_SEARCH", "SEARCH", "Arrays", "box_box", "capsule_box", "capsule_capsule", "capsule_cylinder", "cylinder_box",
     "cylinder_cylinder", "floor_distance", "kernel_distance", "local_arrays", "ordered", "signed_distance", "sphere_box",
     "sphere_capsule", "sphere_cylinder", "sphere_sphere", "world_arrays",
 ]  # fmt: skip

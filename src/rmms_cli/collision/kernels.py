@@ -174,6 +174,26 @@ def orthonormal_frame(d: FloatArray) -> FloatArray:
     return np.stack([x, np.cross(z, x), z], axis=-1)
 
 
+def golden_min(f, lo: FloatArray, hi: FloatArray, iterations: int) -> FloatArray:  # noqa: ANN001 - an array function
+    """The smallest value of a unimodal ``f`` on [lo, hi] (...) seen by golden-section search (both ends too).
+
+    ``f`` takes and returns arrays of the shape of ``lo``; the bracket shrinks by 0.618 an iteration.
+    One evaluation an iteration: cheaper than :func:`bracket_min` on large batches, dearer in calls.
+    """
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = f(x1), f(x2)
+    best = np.minimum(np.minimum(f1, f2), np.minimum(f(lo), f(hi)))
+    for _ in range(iterations):
+        left = f1 < f2  # the minimiser is in [lo, x2]
+        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
+        new = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
+        fn = f(new)
+        x1, x2, f1, f2 = np.where(left, new, x2), np.where(left, x1, new), np.where(left, fn, f2), np.where(left, f1, fn)
+        best = np.minimum(best, fn)
+    return best
+
+
 def bracket_min(f, lo: FloatArray, hi: FloatArray, rounds: int, points: int) -> FloatArray:  # noqa: ANN001 - an array function
     """The smallest value of a unimodal ``f`` on [lo, hi] (...), by repeated grids that bracket its minimiser.
 
