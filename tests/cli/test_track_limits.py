@@ -221,3 +221,20 @@ def test_a_written_acceleration_reads_back(tmp_path):
                                          f"    Jo: I\n    Ju: I\n    limits: {limits}\n{body}\n")
         read = read_catalog(tmp_path / "c.yaml").modules["j"]
         assert read.acceleration == pytest.approx(value, rel=1e-15), items
+
+
+@pytest.mark.parametrize("payload", ["1", "1.5"])
+def test_the_compiled_and_numpy_loops_give_the_same_times_torques_and_stop(tmp_path, payload):
+    """The compiled loop's rows come in blocks (one torque call per block), the numpy loop's one at a time."""
+    pytest.importorskip("numba")
+    line = ["--line", "0.70 0 0.35 180 45 180", "0.82 0 0.35 180 45 180", "--q0", Q0, "--dt", "0.4"]
+    runs = {}
+    for loop in ("numpy", "numba"):
+        out = tmp_path / f"{loop}.csv"
+        res = run_cli("track", SEVEN, *line, "--payload", payload, "--max-acceleration", "50", "--loop", loop, "-o", out)
+        runs[loop] = (res.exit_code, [ln for ln in res.stderr.splitlines() if ln.startswith("Stopped:")], _csv_rows(out)[1:])
+    (code_a, stop_a, (Q_a, t_a, tau_a)), (code_b, stop_b, (Q_b, t_b, tau_b)) = runs["numpy"], runs["numba"]
+    assert code_a == code_b and stop_a == stop_b and len(Q_a) == len(Q_b) > 5
+    np.testing.assert_allclose(Q_b, Q_a, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(t_b, t_a, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(tau_b, tau_a, rtol=1e-8, atol=1e-9)

@@ -82,16 +82,16 @@ def loop_limits(arm: Arm, max_velocity: str | None, max_acceleration: str | None
     """The keyword arguments ``velocity``, ``acceleration``, ``torque`` and ``effort`` of
     :class:`rmms_cli.ik.tracking.Tracker` from the options (every one checked here: exit 2 naming it).
 
-    With ``--payload``, ``torque(q, qd, qdd)`` is :meth:`rmms_cli.arm.Arm.torque` with the payload and gravity
-    (the RNEA; gravity only where the rates are None) and ``effort`` the arm's effort limits.
+    With ``--payload``, ``torque(Q, QD, QDD)`` is :meth:`rmms_cli.arm.Arm.torque` with the payload and gravity
+    (the RNEA of a batch of rows; gravity only where the rates are None) and ``effort`` the arm's effort limits.
     """
     from rmms_cli.cli.ik_effort import payload_check
 
     check = payload_check(arm, payload, payload_com, gravity)
     torque = None
     if check is not None:
-        def torque(q: np.ndarray, qd: np.ndarray | None, qdd: np.ndarray | None) -> np.ndarray:
-            return check.arm.torque(q, qd, qdd, check.payload, check.gravity)
+        def torque(Q: np.ndarray, QD: np.ndarray | None, QDD: np.ndarray | None) -> np.ndarray:
+            return check.arm.torque(Q, QD, QDD, check.payload, check.gravity)
     return {"velocity": velocity_limits(arm, max_velocity, rad), "acceleration": acceleration_limits(arm, max_acceleration, rad),
             "torque": torque, "effort": None if check is None else arm.effort}
 

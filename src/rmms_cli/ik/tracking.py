@@ -342,8 +342,9 @@ class Tracker:
         without that row (a ``velocity`` or ``acceleration`` stop); ``"check"`` keeps the path's times and lists the
         sub-step's joints over a velocity limit in :attr:`violations`.
     torque, effort
-        ``torque(q, qd, qdd) -> tau`` (N,), the joint torques (N·m / N) at q (N,) with the rates (N,) or None
-        (gravity only), e.g. ``lambda q, qd, qdd: arm.torque(q, qd, qdd, payload=1.0)``
+        ``torque(Q, QD, QDD) -> tau`` (B, N), the joint torques (N·m / N) of a batch of rows: at Q (B, N) with the
+        rates (B, N), or None for both (gravity only); called once per block of rows, e.g.
+        ``lambda Q, QD, QDD: arm.torque(Q, QD, QDD, payload=1.0)``
         (:meth:`rmms_cli.arm.Arm.torque`), and the effort limits (N,) (inf: none). With ``torque``, each row
         carries τ (:attr:`TrackRow.tau`): with the row's velocity and its change (:meth:`Timing.rates
         <rmms_cli.ik.track_limits.Timing.rates>`) on a timed path, else gravity only (the first row: at rest); a
@@ -651,14 +652,13 @@ class Tracker:
         :attr:`stop` and ends the block; the loop's state is then that of the last row handed out (a first waypoint
         not reached leaves the loop at its start).
         """
-        n = self.dh.n_joints
         engine = self._engine
         poses, waypoints, times, label, at_waypoint = item
         if self._index == 0:  # the first waypoint: getting onto the path
             step = self._first(poses[0])
             q = step.q
             dq = np.abs(q - self._q_prev)
-            tau = None if self.torque is None else np.asarray(self.torque(q, None, None), dtype=float)
+            tau = None if self.torque is None else np.asarray(self.torque(q[None], None, None), dtype=float).reshape(-1)
             if tau is not None and over_effort(tau, self.effort):
                 self.stop = self._over_effort(0, int(waypoints[0]), label, tau)
                 return
@@ -676,47 +676,77 @@ class Tracker:
         for a in range(0, poses.shape[0], piece):
             b = min(a + piece, poses.shape[0])
             out, count, stop = engine(poses[a:b], at_waypoint[a:b], self._q_prev, self._omega_prev)
-            values = out[:, n:].tolist()
-            for r in range(count):
-                conv, its, pos, rot, omega, lam, history, big = values[r]
-                q = out[r, :n].copy()
-                t_path = times[a + r] if times is not None else None
-                t, rates = self._time(q, t_path, int(waypoints[a + r]), label)
-                if self.stop is not None:  # strict: a limit stops the loop before this row
-                    return
-                tau = None
-                if self.torque is not None:
-                    tau = np.asarray(self.torque(q, *(rates or (None, None))), dtype=float)
-                    if over_effort(tau, self.effort):
-                        self.stop = self._over_effort(self._index, int(waypoints[a + r]), label, tau)
-                        return
-                row = TrackRow(self._index, int(waypoints[a + r]), t, q, conv != 0.0, int(its), pos, rot, omega, lam, big, tau)
+            items, pending = self._timed_rows(out, count, times, waypoints, a, label)
+            if self.torque is not None and items and pending is None:
+                items, pending = self._with_torques(items, label)
+            for row, rates, t_path, history, added in items:
                 self._count(row)
                 yield row
                 self.timing.advance(None if rates is None else rates[0])
-                self._q_prev, self._t_path_prev, self._t_prev, self._omega_prev = q, t_path, t, history
+                self.timing.time_added = added
+                self._q_prev, self._t_path_prev, self._t_prev, self._omega_prev = row.q, t_path, row.t, history
                 self._index += 1
+            if pending is not None:  # a limit stops the loop before the row after the last one handed out
+                self.stop = pending
+                return
             if stop != STOP_NONE:
                 self.stop = self._stopped(stop, out, count, self._index, int(waypoints[a + count - (stop == STOP_LOST)]), label,
                                           bool(at_waypoint[a + count - (stop == STOP_LOST)]), self._q_prev)
                 return
 
-    def _time(self, q: FloatArray, t_path: float | None, waypoint: int, label: str,
-              ) -> tuple[float | None, tuple[FloatArray, FloatArray] | None]:
-        """(the actual time of the sub-step ending at q (N,), (q̇, q̈) of its row) where the path's time is ``t_path``;
-        (t_path, None) without times (or on the first row). A sub-step (toward ``label``, after waypoint ``waypoint``)
-        whose path duration breaks a limit under ``velocity_policy="strict"`` sets :attr:`stop`."""
-        if t_path is None or self._t_path_prev is None or self._t_prev is None:
-            return t_path, None
-        dq = q - self._q_prev
-        dt_path = t_path - self._t_path_prev
-        dt, broken = self.timing.duration(self._index, dq, dt_path)
-        if broken:
-            words, joints = limit_words(broken, self.timing, dq, dt_path, self.names, self.dh.prismatic)
-            where = f"sub-step {self._index} (toward {label})".replace(" (toward )", "")
-            self.stop = TrackStop(broken, self._index, waypoint, f"{broken} limit at {where}: {words}", joints, broken)
-            return None, None
-        return self._t_prev + dt, self.timing.rates(dq, dt)
+    def _timed_rows(self, out: FloatArray, count: int, times: list | None, waypoints: NDArray[np.intp], a: int, label: str,
+                    ) -> tuple[list[tuple[TrackRow, tuple[FloatArray, FloatArray] | None, float | None, float, float]], TrackStop | None]:
+        """The first ``count`` rows of an engine's block (the block's sub-steps from ``a`` of ``times`` and ``waypoints``)
+        with their actual times: (row, (q̇, q̈) or None, the path's time, the ω history, :attr:`time_added` after it)
+        each, and the stop of a sub-step whose path duration breaks a limit under ``velocity_policy="strict"`` (its row
+        and those after it left out). The loop's state is left as it was: :meth:`advance` moves it row by row."""
+        n = self.dh.n_joints
+        values = out[:, n:].tolist()
+        timing = self.timing
+        saved = timing.v_prev, timing.time_added
+        q_prev, t_path_prev, t_prev = self._q_prev, self._t_path_prev, self._t_prev
+        items = []
+        stop = None
+        for r in range(count):
+            conv, its, pos, rot, omega, lam, history, big = values[r]
+            q = out[r, :n].copy()
+            index, waypoint = self._index + r, int(waypoints[a + r])
+            t_path = times[a + r] if times is not None else None
+            t, rates = t_path, None
+            if t_path is not None and t_path_prev is not None and t_prev is not None:
+                dq, dt_path = q - q_prev, t_path - t_path_prev
+                dt, broken = timing.duration(index, dq, dt_path)
+                if broken:
+                    words, joints = limit_words(broken, timing, dq, dt_path, self.names, self.dh.prismatic)
+                    where = f"sub-step {index} (toward {label})".replace(" (toward )", "")
+                    stop = TrackStop(broken, index, waypoint, f"{broken} limit at {where}: {words}", joints, broken)
+                    break
+                t, rates = t_prev + dt, timing.rates(dq, dt)
+            items.append((TrackRow(index, waypoint, t, q, conv != 0.0, int(its), pos, rot, omega, lam, big), rates, t_path,
+                          history, timing.time_added))
+            timing.advance(None if rates is None else rates[0])
+            q_prev, t_path_prev, t_prev = q, t_path, t
+        timing.v_prev, timing.time_added = saved
+        return items, stop
+
+    def _with_torques(self, items: list, label: str) -> tuple[list, TrackStop | None]:
+        """The items of :meth:`_timed_rows` with each row's τ (one call of ``torque`` for the block), cut before the
+        first row over an effort limit, and that row's stop (None: none)."""
+        assert self.torque is not None  # called only with a torque function
+        Q = np.array([row.q for row, *_ in items])
+        timed = [rates is not None for _, rates, *_ in items]
+        if any(timed):
+            zero = np.zeros(Q.shape[1])
+            QD = np.array([rates[0] if rates is not None else zero for _, rates, *_ in items])
+            QDD = np.array([rates[1] if rates is not None else zero for _, rates, *_ in items])
+            tau = np.asarray(self.torque(Q, QD, QDD), dtype=float).reshape(Q.shape)
+        else:
+            tau = np.asarray(self.torque(Q, None, None), dtype=float).reshape(Q.shape)
+        for r, (row, *_) in enumerate(items):
+            row.tau = tau[r]
+            if over_effort(tau[r], self.effort):
+                return items[:r], self._over_effort(row.index, row.waypoint, label, tau[r])
+        return items, None
 
     def _over_effort(self, index: int, waypoint: int, label: str, tau: FloatArray) -> TrackStop:
         """The stop of a row whose torques τ (N,) are over an effort limit (the row is not handed out)."""
