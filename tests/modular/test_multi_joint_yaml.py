@@ -213,3 +213,15 @@ def test_an_assembly_of_parts_pickles_and_replaces_as_itself(tmp_path):
     np.testing.assert_array_equal(modular_fk(again.chain(), q), modular_fk(assembly.chain(), q))
     np.testing.assert_allclose(modular_fk(moved.chain(), q), se3.trans(0, 0, 1) @ modular_fk(assembly.chain(), q), atol=1e-15)
     np.testing.assert_allclose(modular_fk(assembly.chain(), q)[:3, :3], (se3.rot("z", 0.5) @ pb.transform(q[:2]) @ pb.transform(q[2:]))[:3, :3], atol=1e-15)
+
+
+def test_dynamics_names_a_massless_module_of_several_joints_by_its_sequence(tmp_path):
+    from rmms_cli.arm.model import load_arm
+
+    text = POWERBALL.replace("        mass: 1.1\n", "").replace("        mass: 0.7\n", "").replace("        com: [0, 0, 50]\n", "")
+    text = text.replace("        com: [0, 0, 30]\n", "").replace("        inertia: [0.003, 0.003, 0.002, 0, 0, 0]\n", "")
+    text = text.replace("    distal: {mass: 0.25, com: [0, -50, 0]}\n", "")
+    _write(tmp_path, text)
+    arm = load_arm(str(_write(tmp_path, "catalog: cat.yaml\nsequence: [tube, pb, tube, pb]\n", "arm.yaml")))
+    with pytest.raises(RmmsInputError, match=r"module 'pb' \(stage 2\) has no mass"):
+        arm.torque(np.zeros(4))

@@ -47,6 +47,7 @@ from rmms_cli.dynamics.inertial import Inertial, combine, point_mass
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.modular.assembly import Assembly, JointModule, modular_fk
+from rmms_cli.modular.multijoint import module_numbers
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -165,9 +166,11 @@ def link_inertials(
     if len(inertials) != len(stages):
         raise ValueError(f"link_inertials: {len(inertials)} inertials for {len(stages)} modules")
     bodies: list[Inertial] = []
+    numbers = module_numbers(assembly)  # a module of several joints is one stage of its sequence
     for k, (stage, body) in enumerate(zip(stages, inertials)):
         if body is None:
-            raise RmmsInputError(f"module {stage.module.name!r} (stage {k + 1}) has no mass: its inertial is needed for dynamics")
+            name = stage.module.name if stage.unit is None else stage.unit.name
+            raise RmmsInputError(f"module {name!r} (stage {numbers[k]}) has no mass: its inertial is needed for dynamics")
         bodies.append(body)
     if dh is None:
         dh = generate_dh(assembly.chain(), assembly.name)
