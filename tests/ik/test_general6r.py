@@ -218,10 +218,12 @@ def test_an_arm_that_is_not_6r_or_a_bad_target_is_refused():
 
 SSIK = importlib.util.find_spec("ssik") is not None
 #: The seeds of the arms compared with ssik: its per-arm preparation (a symbolic derivation, then
-#: kept in its disk cache) takes minutes on a loaded 2-core machine, so a fixed few, not hypothesis.
+#: kept in its disk cache) took 11 and 22 minutes for these two on a loaded 2-core machine, and loading it
+#: from the cache takes ~15 s: a fixed few, not hypothesis, and among the slow tests.
 SSIK_ARMS = (1, 2)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not SSIK, reason="ssik is not installed (pip install ssik): the comparison needs it")
 @pytest.mark.parametrize("seed", SSIK_ARMS)
 def test_same_solution_sets_as_ssik(seed):

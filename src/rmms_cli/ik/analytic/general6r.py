@@ -158,8 +158,7 @@ def _pose_error(closure: FloatArray, M: FloatArray) -> FloatArray:
 def _step(J: FloatArray, e: FloatArray) -> FloatArray:
     """``J⁺ e`` for a stack of square J (k, 6, 6) and e (k, 6)."""
     try:
-        step: FloatArray = np.linalg.solve(J, e[..., None])[..., 0]
-        return step
+        return np.asarray(np.linalg.solve(J, e[..., None])[..., 0], dtype=float)
     except np.linalg.LinAlgError:  # an exactly singular J (a candidate on a singularity)
         return np.einsum("kij,kj->ki", np.linalg.pinv(J, rcond=1e-12), e)
 
