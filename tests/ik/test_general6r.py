@@ -208,6 +208,15 @@ def test_an_arm_that_is_not_6r_or_a_bad_target_is_refused():
     with pytest.raises(RmmsInputError, match="six revolute joints"):
         solve_general_6r(dataclasses.replace(seven, prismatic=seven.prismatic[:5], theta=seven.theta[:5], d=seven.d[:5],
                                              a=seven.a[:5], alpha=seven.alpha[:5], limits=seven.limits[:5]), np.eye(4))
+    rng = np.random.default_rng(4)
+    h, o = list(rng.normal(size=(6, 3))), list(rng.uniform(-0.4, 0.4, (6, 3)))
+    h = [v / np.linalg.norm(v) for v in h]
+    h[2], o[2] = -h[1], o[1] + 0.2 * h[1]  # joints 2 and 3 on one line: a continuum of solutions
+    from rmms_cli.dh.generation import generate_dh
+
+    one_line = generate_dh(chain_from_lines(h, o, [False] * 6, rng), "coincident")
+    with pytest.raises(RmmsInputError, match="joints 2 and 3 turn about the same line"):
+        solve_general_6r(one_line, np.eye(4))
     bad = np.eye(4)
     bad[0, 0] = 2.0
     with pytest.raises(RmmsInputError, match="rigid"):

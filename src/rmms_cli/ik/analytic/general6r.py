@@ -45,6 +45,8 @@ TOL = 1e-10
 DUPLICATE_TOL = 1e-6
 #: The most solutions a 6R arm has for a target that is not on a continuum of them.
 MAX_SOLUTIONS = 16
+#: Two consecutive joint axes closer than this (rad, and scaled length) are one line.
+COINCIDENT_TOL = 1e-9
 #: Newton steps at most per candidate.
 NEWTON_STEPS = 8
 #: Candidates further off than this (scaled pose error) after the Newton steps are dropped unpolished.
@@ -92,6 +94,7 @@ class Arm6R:
         inner = float(np.max(np.linalg.norm(F[1:6, :3, 3], axis=1)))
         scale = inner if inner > 0 else 1.0
         F[:, :3, 3] /= scale
+        _refuse_coincident_axes(F)
         loop = np.concatenate([F[1:6], np.eye(4)[None]])
         arm = cls(F, scale, rr.left_coefficients(loop))
         if len(dh.derived) < MAX_DERIVED:
@@ -114,6 +117,16 @@ class Arm6R:
             if i < 5:
                 M = M @ self.links[i + 1]
         return W, M
+
+
+def _refuse_coincident_axes(F: FloatArray) -> None:
+    """Raise when two consecutive joints turn about one line (F_i maps the z axis onto the z axis)."""
+    for i in range(1, 6):
+        if abs(abs(F[i, 2, 2]) - 1.0) <= COINCIDENT_TOL and np.hypot(F[i, 0, 3], F[i, 1, 3]) <= COINCIDENT_TOL:
+            raise RmmsInputError(
+                f"joints {i} and {i + 1} turn about the same line: the arm has 5 degrees of freedom, and a target "
+                "it reaches has infinitely many solutions", source="arm"
+            )
 
 
 def _loops(arm: Arm6R, closure: FloatArray) -> Iterator[tuple[FloatArray, _IntArray, FloatArray]]:
@@ -231,7 +244,7 @@ def solve_general_6r(dh: DHTable, world_T_tool: FloatArray) -> FloatArray:
     Raises
     ------
     RmmsInputError
-        When the arm is not six revolute joints, the target is not a rigid pose, or more than 16
+        When the arm is not six revolute joints or two consecutive joints turn about one line, the target is not a rigid pose, or more than 16
         solutions are found (the arm or the target has a continuum of them).
     """
     from rmms_cli.ik.options import check_targets
