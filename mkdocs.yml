@@ -47,6 +47,7 @@ nav:
       - Batch runs: batch.md
       - Tracking: tracking.md
       - Dynamics: dynamics.md
+      - Collision: collision.md
       - Search: search.md
       - Experiments: experiments.md
       - Benchmarks: benchmarks.md
@@ -59,6 +60,7 @@ nav:
       - dh: api/dh.md
       - kinematics: api/kinematics.md
       - dynamics: api/dynamics.md
+      - collision: api/collision.md
       - ik: api/ik.md
       - ik.analytic: api/ik-analytic.md
       - formats: api/formats.md
