@@ -237,7 +237,7 @@ from rmms_cli.kinematics.jacobian import task_rows, task_tuple
 #: ``compiled_track`` import numba, so they load only when asked for.
 _SUBMODULES = (
     "analytic", "builds", "compiled", "compiled_track", "follow", "kernel", "kernel_linalg", "kernel_track", "lapack",
-    "options", "starts", "steps", "track_limits", "tracking", "vectorized",
+    "options", "starts", "steps", "track_limits", "track_stops", "tracking", "vectorized",
 )
 
 __all__ = [
