@@ -9,7 +9,7 @@ illustrative primitives (``modules_db/rmms.yaml``); random joint values inside t
 Methods, taking turns in each round:
 
 * ``rmms batch``: :func:`rmms_cli.collision.checks.arm_collides` on the whole (B, N) batch (self-collision
-  and the floor);
+  and the floor; the pairs whose bounding balls are apart are not evaluated);
 * ``rmms one``: the same on one configuration at a time (a Python loop: the cost of a call);
 * ``coal one``: ``coal.collide`` on every pair the rmms model checks and the floor as a ``coal.Halfspace``,
   a Python loop over configurations and pairs, the poses from the same DH frames (skipped without coal).

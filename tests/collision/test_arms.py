@@ -166,3 +166,20 @@ def test_ignore_must_name_modules_of_the_sequence():
     arm = _arm("6dof")
     with pytest.raises(ValueError, match="outside the sequence"):
         arm_bodies(arm.assembly, arm.dh, ignore=[(0, 99)])
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_culling_by_bounding_balls_changes_no_answer(name):
+    """arm_collides skips the pairs whose bounding balls are apart: the same answers as every exact distance."""
+    arm = _arm(name)
+    bodies = arm_bodies(arm.assembly, arm.dh)
+    Q = np.vstack([np.radians(FREE[name] + SELF[name] + FLOOR[name]), random_q(arm, 300, seed=11)])
+    exact = distances(bodies, Q)
+    assert np.array_equal(arm_collides(bodies, Q), np.any(exact < -1e-9, axis=1))
+    from rmms_cli.kinematics.fk import dh_frames
+
+    bound = bodies.lower_bounds(dh_frames(arm.dh, Q))
+    assert np.all(bound <= exact[:, : len(bodies.pairs)] + 1e-12)  # a lower bound
+    culled = distances(bodies, Q, cull=0.01)
+    near = exact < 0.01
+    assert np.allclose(culled[near], exact[near], atol=1e-9) and np.all(culled[~near] >= 0.01 - 1e-9)  # the searches differ ~1e-10

@@ -68,6 +68,9 @@ class ArmBodies:
         Height (m) of the floor plane in the world frame; ``None``: no floor.
     kinds, groups
         The primitives grouped by kind and the pairs by kinds (derived, for the vectorized checks).
+    bounds
+        (M, 4): a ball containing each primitive, centre in its link's DH frame and radius, m (a cheap
+        lower bound of each pair's distance, to skip the pairs that are far apart).
     """
 
     dh: DHTable
@@ -76,6 +79,16 @@ class ArmBodies:
     floor: float | None
     kinds: dict[str, KindGroup]
     groups: tuple[PairGroup, ...]
+    bounds: np.ndarray
+
+    def lower_bounds(self, frames: FloatArray) -> FloatArray:
+        """A lower bound of every self pair's signed distance, from the bounding balls: (B, P), m."""
+        links = np.array([p.link for p in self.primitives], dtype=int)
+        T = frames[:, links]
+        centres = (T[..., :3, :3] @ self.bounds[:, :3, None])[..., 0] + T[..., :3, 3]
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        gap = centres[:, i] - centres[:, j]
+        return np.sqrt(np.sum(gap * gap, axis=-1)) - self.bounds[i, 3] - self.bounds[j, 3]
 
     def world(self, frames: FloatArray) -> dict[str, Arrays]:
         """Every primitive in the world for DH frames (B, N + 2, 4, 4): kind -> arrays (B, P_kind, ...)."""
@@ -139,15 +152,47 @@ def arm_bodies(assembly: Assembly, dh: DHTable | None = None, ignore: Iterable[t
                       if abs(prims[i].link - prims[j].link) >= 2 and frozenset((prims[i].stage, prims[j].stage)) not in skip],
                      dtype=int).reshape(-1, 2)
     kinds, groups = _groups(prims, pairs)
-    return ArmBodies(dh, prims, pairs, floor, kinds, groups)
+    bounds = np.array([[*c, r] for c, r in (p.primitive.bounding_sphere() for p in prims)]).reshape(-1, 4)
+    return ArmBodies(dh, prims, pairs, floor, kinds, groups, bounds)
 
 
 def _obstacle_arrays(obstacles: Sequence[Primitive]) -> list[tuple[str, Arrays]]:
     return [(o.kind, world_arrays(o.kind, local_arrays(o.kind, [o]), np.eye(4)[None])) for o in obstacles]
 
 
-def distances(bodies: ArmBodies, q: ArrayLike, obstacles: Sequence[Primitive] = ()) -> FloatArray:
+def _self(bodies: ArmBodies, frames: FloatArray, world: dict[str, Arrays], cull: float | None) -> FloatArray:
+    """The self pairs' signed distances (B, P); with ``cull``, a pair whose lower bound is ≥ ``cull`` keeps that bound."""
+    out = np.empty((frames.shape[0], len(bodies.pairs)))
+    bound = bodies.lower_bounds(frames) if cull is not None and len(bodies.pairs) else None
+    for g in bodies.groups:
+        ka, kb = g.kinds
+        wa, wb = [w[:, g.a] for w in world[ka]], [w[:, g.b] for w in world[kb]]
+        if bound is None or cull is None:
+            out[:, g.columns] = kernel_distance(ka, tuple(wa), kb, tuple(wb))
+            continue
+        block = bound[:, g.columns]
+        near = block < cull
+        if near.any():  # only those, flattened: one kernel call on the pairs that may be closer than cull
+            block[near] = kernel_distance(ka, tuple(w[near] for w in wa), kb, tuple(w[near] for w in wb))
+        out[:, g.columns] = block
+    return out
+
+
+def distances(bodies: ArmBodies, q: ArrayLike, obstacles: Sequence[Primitive] = (), cull: float | None = None) -> FloatArray:
     """Every signed distance the checks look at, at joint values ``q`` (B, N) or (N,).
+
+    Parameters
+    ----------
+    bodies
+        The arm's model.
+    q
+        Joint values (rad or m), one configuration or a batch.
+    obstacles
+        Primitives in the world frame.
+    cull
+        ``None``: every value exact. Else a self pair whose bounding balls are at least ``cull`` apart
+        (m) is not evaluated and gets that lower bound (≥ ``cull``) instead: exact where it matters for
+        "is anything below ``cull``" (what :func:`arm_collides` asks), cheaper.
 
     Returns
     -------
@@ -159,11 +204,7 @@ def distances(bodies: ArmBodies, q: ArrayLike, obstacles: Sequence[Primitive] = 
     q = np.asarray(q, dtype=float)
     frames = dh_frames(bodies.dh, np.atleast_2d(q))
     world = bodies.world(frames)
-    B = frames.shape[0]
-    out = [np.empty((B, len(bodies.pairs)))]
-    for g in bodies.groups:
-        ka, kb = g.kinds
-        out[0][:, g.columns] = kernel_distance(ka, tuple(w[:, g.a] for w in world[ka]), kb, tuple(w[:, g.b] for w in world[kb]))
+    out = [_self(bodies, frames, world, cull)]
     present = [kind for kind in KINDS if kind in bodies.kinds]
     if bodies.floor is not None:
         for kind in present:
@@ -184,7 +225,7 @@ def self_distances(bodies: ArmBodies, q: ArrayLike) -> FloatArray:
 
 def arm_collides(bodies: ArmBodies, q: ArrayLike, obstacles: Sequence[Primitive] = (), tol: float = TOLERANCE) -> BoolArray:
     """Whether the arm collides (itself, the floor, an obstacle) at each configuration: (B, N) -> (B,) bool, (N,) -> ()."""
-    d = distances(bodies, q, obstacles)
+    d = distances(bodies, q, obstacles, cull=-tol)
     return np.any(d < -tol, axis=-1)
 
 

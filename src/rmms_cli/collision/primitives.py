@@ -65,6 +65,10 @@ class Sphere(FrozenArrays):
         """The same ball in the frame that ``T`` (4, 4) maps this one into."""
         return Sphere(_apply(T, self.center), self.radius, self.body)
 
+    def bounding_sphere(self) -> tuple[FloatArray, float]:
+        """A ball that contains the solid: centre (3,) and radius, m."""
+        return self.center, self.radius
+
 
 @dataclass(frozen=True)
 class Capsule(FrozenArrays):
@@ -87,6 +91,10 @@ class Capsule(FrozenArrays):
     def transformed(self, T: ArrayLike) -> Capsule:
         """The same capsule in the frame that ``T`` (4, 4) maps this one into."""
         return Capsule(_apply(T, self.a), _apply(T, self.b), self.radius, self.body)
+
+    def bounding_sphere(self) -> tuple[FloatArray, float]:
+        """A ball that contains the solid: centre (3,) and radius, m."""
+        return 0.5 * (self.a + self.b), 0.5 * float(np.linalg.norm(self.b - self.a)) + self.radius
 
 
 @dataclass(frozen=True)
@@ -112,6 +120,10 @@ class Cylinder(FrozenArrays):
     def transformed(self, T: ArrayLike) -> Cylinder:
         """The same cylinder in the frame that ``T`` (4, 4) maps this one into."""
         return Cylinder(_apply(T, self.a), _apply(T, self.b), self.radius, self.body)
+
+    def bounding_sphere(self) -> tuple[FloatArray, float]:
+        """A ball that contains the solid: centre (3,) and radius, m."""
+        return 0.5 * (self.a + self.b), float(np.hypot(0.5 * np.linalg.norm(self.b - self.a), self.radius))
 
 
 @dataclass(frozen=True)
@@ -142,6 +154,10 @@ class Box(FrozenArrays):
     def transformed(self, T: ArrayLike) -> Box:
         """The same box in the frame that ``T`` (4, 4) maps this one into."""
         return Box(np.asarray(T, dtype=float) @ self.pose, self.size, self.body)
+
+    def bounding_sphere(self) -> tuple[FloatArray, float]:
+        """A ball that contains the solid: centre (3,) and radius, m."""
+        return self.pose[:3, 3], 0.5 * float(np.linalg.norm(self.size))
 
 
 Primitive = Sphere | Capsule | Cylinder | Box
