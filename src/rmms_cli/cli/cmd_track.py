@@ -4,8 +4,9 @@ The loop is :class:`rmms_cli.ik.tracking.Tracker`; this module reads the path
 (``--path FILE`` or ``--line START END``), writes one row per sub-step as it is
 computed (CSV with ``-o x.csv``, else JSON Lines), prints a one-line summary on
 stderr and sets the exit status: 0 the whole path was followed, 3 the run
-stopped (a configuration jump, a waypoint not reached, a bad path row: every
-row before it is written), 2 invalid input, 130 interrupted (every row written
+stopped (a configuration jump, a waypoint not reached, a joint limit of
+velocity or acceleration with --strict-limits, an effort limit with --payload,
+a bad path row: every row before it is written), 2 invalid input, 130 interrupted (every row written
 so far is kept).
 
 With ``--follow -`` it reads target poses from standard input instead, one a
@@ -158,8 +159,9 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     """Follow a path with the tool of CONFIG: one closed-loop IK solve per sub-step, warm-started from the last.
 
     Exit status: 0 the path was followed, 3 the run stopped (configuration jump,
-    waypoint not reached, bad path row; every earlier row is written), 2 invalid
-    input, 130 interrupted (every row written so far is kept).
+    waypoint not reached, a velocity or acceleration limit with --strict-limits,
+    an effort limit with --payload, bad path row; every earlier row is
+    written), 2 invalid input, 130 interrupted (every row written so far is kept).
 
     A joint's velocity limit (catalog ``velocity``, URDF ``<limit velocity>``,
     --max-velocity) and acceleration limit (catalog ``acceleration``,
