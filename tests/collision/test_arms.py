@@ -183,3 +183,6 @@ def test_culling_by_bounding_balls_changes_no_answer(name):
     culled = distances(bodies, Q, cull=0.01)
     near = exact < 0.01
     assert np.allclose(culled[near], exact[near], atol=1e-9) and np.all(culled[~near] >= 0.01 - 1e-9)  # the searches differ ~1e-10
+    d, which = min_distance(bodies, Q)  # culled by the smallest upper bound: the same minimum and pair
+    assert np.allclose(d, exact.min(axis=1), atol=1e-9)
+    assert np.allclose(exact[np.arange(len(Q)), which], d, atol=1e-9)

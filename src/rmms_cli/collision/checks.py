@@ -81,14 +81,18 @@ class ArmBodies:
     groups: tuple[PairGroup, ...]
     bounds: np.ndarray
 
-    def lower_bounds(self, frames: FloatArray) -> FloatArray:
-        """A lower bound of every self pair's signed distance, from the bounding balls: (B, P), m."""
+    def centre_gaps(self, frames: FloatArray) -> FloatArray:
+        """The distance between the bounding balls' centres of every self pair (B, P), m: an upper bound of its
+        signed distance (each centre is a point of its solid)."""
         links = np.array([p.link for p in self.primitives], dtype=int)
         T = frames[:, links]
         centres = (T[..., :3, :3] @ self.bounds[:, :3, None])[..., 0] + T[..., :3, 3]
-        i, j = self.pairs[:, 0], self.pairs[:, 1]
-        gap = centres[:, i] - centres[:, j]
-        return np.sqrt(np.sum(gap * gap, axis=-1)) - self.bounds[i, 3] - self.bounds[j, 3]
+        gap = centres[:, self.pairs[:, 0]] - centres[:, self.pairs[:, 1]]
+        return np.sqrt(np.sum(gap * gap, axis=-1))
+
+    def lower_bounds(self, frames: FloatArray) -> FloatArray:
+        """A lower bound of every self pair's signed distance, from the bounding balls: (B, P), m."""
+        return self.centre_gaps(frames) - self.bounds[self.pairs[:, 0], 3] - self.bounds[self.pairs[:, 1], 3]
 
     def world(self, frames: FloatArray) -> dict[str, Arrays]:
         """Every primitive in the world for DH frames (B, N + 2, 4, 4): kind -> arrays (B, P_kind, ...)."""
@@ -160,10 +164,18 @@ def _obstacle_arrays(obstacles: Sequence[Primitive]) -> list[tuple[str, Arrays]]
     return [(o.kind, world_arrays(o.kind, local_arrays(o.kind, [o]), np.eye(4)[None])) for o in obstacles]
 
 
-def _self(bodies: ArmBodies, frames: FloatArray, world: dict[str, Arrays], cull: float | None) -> FloatArray:
-    """The self pairs' signed distances (B, P); with ``cull``, a pair whose lower bound is ≥ ``cull`` keeps that bound."""
+def _self(bodies: ArmBodies, frames: FloatArray, world: dict[str, Arrays], cull: float | str | None) -> FloatArray:
+    """The self pairs' signed distances (B, P); with ``cull``, a pair whose lower bound is ≥ ``cull`` keeps that bound.
+
+    ``cull="min"``: the smallest upper bound of the configuration (:meth:`ArmBodies.centre_gaps`), so that
+    the smallest value is exact.
+    """
     out = np.empty((frames.shape[0], len(bodies.pairs)))
-    bound = bodies.lower_bounds(frames) if cull is not None and len(bodies.pairs) else None
+    bound = None
+    if cull is not None and len(bodies.pairs):
+        gaps = bodies.centre_gaps(frames)
+        bound = gaps - bodies.bounds[bodies.pairs[:, 0], 3] - bodies.bounds[bodies.pairs[:, 1], 3]
+        cull = np.min(gaps, axis=1, keepdims=True) if cull == "min" else cull
     for g in bodies.groups:
         ka, kb = g.kinds
         wa, wb = [w[:, g.a] for w in world[ka]], [w[:, g.b] for w in world[kb]]
@@ -178,7 +190,7 @@ def _self(bodies: ArmBodies, frames: FloatArray, world: dict[str, Arrays], cull:
     return out
 
 
-def distances(bodies: ArmBodies, q: ArrayLike, obstacles: Sequence[Primitive] = (), cull: float | None = None) -> FloatArray:
+def distances(bodies: ArmBodies, q: ArrayLike, obstacles: Sequence[Primitive] = (), cull: float | str | None = None) -> FloatArray:
     """Every signed distance the checks look at, at joint values ``q`` (B, N) or (N,).
 
     Parameters
@@ -192,7 +204,9 @@ def distances(bodies: ArmBodies, q: ArrayLike, obstacles: Sequence[Primitive] = 
     cull
         ``None``: every value exact. Else a self pair whose bounding balls are at least ``cull`` apart
         (m) is not evaluated and gets that lower bound (≥ ``cull``) instead: exact where it matters for
-        "is anything below ``cull``" (what :func:`arm_collides` asks), cheaper.
+        "is anything below ``cull``" (what :func:`arm_collides` asks), cheaper. ``"min"``: the cull is the
+        smallest upper bound of each configuration, so that the smallest self value is exact (what
+        :func:`min_distance` asks).
 
     Returns
     -------
@@ -240,7 +254,7 @@ def min_distance(bodies: ArmBodies, q: ArrayLike, obstacles: Sequence[Primitive]
         Column of :meth:`ArmBodies.labels` (``bodies.labels(len(obstacles))[which]`` names the pair); -1 when
         nothing is checked (``distance`` is then ``+inf``).
     """
-    d = distances(bodies, q, obstacles)
+    d = distances(bodies, q, obstacles, cull="min")
     if d.shape[-1] == 0:
         return np.full(d.shape[:-1], np.inf), np.full(d.shape[:-1], -1)
     which = np.argmin(d, axis=-1)
