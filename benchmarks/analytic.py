@@ -231,7 +231,8 @@ def bench_arm(name: str, cfg: dict, eaik_hp, rtb) -> dict[str, Any]:
         "single_us": t_one * 1e6, "batch_us": t_batch / M * 1e6,
         "solve_all_single_us": t_api_one * 1e6, "solve_all_batch_us": t_api / M * 1e6,
         "wall": {"single_us": w_one * 1e6, "batch_us": w_batch / M * 1e6, "solve_all_single_us": w_api_one * 1e6, "solve_all_batch_us": w_api / M * 1e6},
-        "solutions_in_limits_per_target": float(sol.counts.mean()),
+        "solutions_in_limits_per_target": float(sol.counts.mean()),  # each branch once (issue 23)
+        "copies_in_limits_per_target": float(sum(sol.copies()) / max(M, 1)),  # with their 2π copies (--all-turns)
         "distinct_mod_2pi_per_target": float(np.mean([len(s) for s in rmms_sets])),
         "all_verified": bool(ok.all()), "targets_solved": float(np.mean(sol.counts > 0)),
         "generating_q_found": float(found_true), "one_at_a_time_equals_batch": float(same_one),
@@ -306,7 +307,8 @@ def table(results: dict[str, Any]) -> str:
         lines.append(
             f"| {name} | rmms `AnalyticSolver` (numpy) | {_f(m['single_us'])} ({_f(mw['single_us'])}) | "
             f"{_f(m['batch_us'])} ({_f(mw['batch_us'])}) batched | "
-            f"{_f(m['distinct_mod_2pi_per_target'], '.2f')} ({_f(m['solutions_in_limits_per_target'], '.1f')} in the limits with 2π copies) | "
+            f"{_f(m['distinct_mod_2pi_per_target'], '.2f')} ({_f(m['solutions_in_limits_per_target'], '.2f')} in the limits, "
+            f"{_f(m.get('copies_in_limits_per_target'), '.1f')} with their 2π copies) | "
             f"{'every solution' if m['all_verified'] else 'NOT ALL'}; {m['targets_solved']:.1%} of targets solved |"
         )
         lines.append(

@@ -669,5 +669,5 @@ def test_ik_resume_refuses_fk_output(tmp_path: Path, ik_job, fk_small_job) -> No
     assert result.exit_code == 2
     assert result.stderr.strip() == (
         f"Error: {out}: line 1: cannot resume: not a result line of this run (expected the keys row, input_digest, converged, q, "
-        "iterations, restarts_used, position_error, orientation_error, manipulability, method)"
+        "iterations, restarts_used, position_error, orientation_error, manipulability, method, branch, polished)"
     )

@@ -130,3 +130,33 @@ def test_closed_form_options_are_checked(args, expected):
     res = run_cli("ik", UR5, *CHAIN, "--target", "0.4 0.2 0.3 180 0 0", *args)
     assert res.exit_code == 2 and expected in res.stderr, res
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("suffix", ["csv", "jsonl"])
+def test_targets_lines_carry_the_branch_of_the_one_target_answer(tmp_path, suffix):
+    """Each --targets line's branch (and polish steps) is the one-target answer's; -1 where no solution is reached."""
+    import csv as csv_module
+
+    arm = load_arm(str(UR5), urdf_base="base_link", urdf_tip="tool0")
+    Q = random_q(arm.chain, 6, np.random.default_rng(12))
+    rows = ["m00,m01,m02,m03,m10,m11,m12,m13,m20,m21,m22,m23,m30,m31,m32,m33"]
+    texts = [target_of(arm, q)[1] for q in Q] + ["1 0 0 3 0 1 0 0 0 0 1 0.5 0 0 0 1"]  # the last out of reach
+    rows += [t.replace(" ", ",") for t in texts]
+    src = tmp_path / "targets.csv"
+    src.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    out = tmp_path / f"out.{suffix}"
+    res = run_cli("ik", UR5, *CHAIN, "--targets", src, "-o", out)
+    assert res.exit_code == 3, res
+    if suffix == "csv":
+        with out.open(encoding="utf-8") as fh:
+            lines = [{"branch": int(r["branch"]), "polished": int(r["polished"]), "converged": r["converged"] == "true"}
+                     for r in csv_module.DictReader(fh)]
+    else:
+        lines = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+    assert len(lines) == len(texts)
+    for line, text in zip(lines, texts):
+        one = json.loads(run_cli("ik", UR5, *CHAIN, "--target-matrix", text, "--json").stdout)
+        if one["converged"]:
+            assert line["converged"] and (line["branch"], line["polished"]) == (one["branch"], one["polished"])
+        else:
+            assert not line["converged"] and line["branch"] == -1

@@ -319,7 +319,7 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
             else:
                 obj = result_to_json(analytic_result(arm, solver, sol, b, q0))
                 obj.pop("message", None)
-                out.append(obj)
+                out.append({**obj, "branch": -1, "copies": 0, "polished": 0})
         return out
 
     return chunk

@@ -345,6 +345,7 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
         chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
         progress=progress_bar,
         effort=check is not None and not want_all,
+        branches=analytic is not None and check is None and not want_all,  # the closed form's branch per line
         **extra,
     )
 

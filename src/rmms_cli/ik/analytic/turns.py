@@ -55,12 +55,23 @@ def distinct(Q: FloatArray, keep: NDArray[np.bool_], prismatic: NDArray[np.bool_
         :data:`BRANCH_TOL` in every joint (revolute modulo 2π) is False.
     """
     out = np.array(keep, dtype=bool, copy=True)
-    for k in range(1, Q.shape[1]):
-        if not out[:, k].any():
+    B, K, N = Q.shape
+    if K < 2 or B == 0:
+        return out
+    # A fingerprint per candidate, Lipschitz in each joint with constant |w_j| (cos, sin: 1; prismatic: 1 / scale):
+    # candidates within BRANCH_TOL in every joint have fingerprints within BRANCH_TOL Σ|w| (plus rounding), so
+    # only pairs that close are compared joint by joint.
+    rev = ~np.asarray(prismatic, dtype=bool)
+    w = 1.0 + np.arange(N) / (N + math.pi)
+    F = np.cos(Q) @ np.where(rev, w, 0.0) + np.sin(Q) @ np.where(rev, w[::-1], 0.0) + Q @ np.where(rev, 0.0, w / scale)
+    bound = BRANCH_TOL * 2.0 * float(w.sum()) * (1.0 + 1e-6) + 1e-13 * (float(w.sum()) + float(np.abs(F).max(initial=0.0)))
+    for k in range(1, K):
+        near = (np.abs(F[:, :k] - F[:, k:k + 1]) <= bound) & out[:, :k] & out[:, k:k + 1]
+        if not near.any():
             continue
-        diff = wrapped_difference(Q[:, :k], Q[:, k:k + 1], prismatic, scale)
-        same = np.all(np.abs(diff) <= BRANCH_TOL, axis=-1) & out[:, :k]
-        out[:, k] &= ~same.any(axis=1)
+        b, j = np.nonzero(near)
+        same = np.all(np.abs(wrapped_difference(Q[b, j], Q[b, k], prismatic, scale)) <= BRANCH_TOL, axis=-1)
+        out[b[same], k] = False
     return out
 
 
@@ -87,18 +98,13 @@ def windows(Q: FloatArray, lo: FloatArray, hi: FloatArray, revolute_bounded: NDA
         (M, N) the lowest and highest multiple k with ``Q + 2π k`` inside (0 where the joint is
         not a bounded revolute), and ``count = kmax - kmin + 1`` (int64, 0 when none fits).
     """
-    kmin = np.zeros(Q.shape)
-    kmax = np.zeros(Q.shape)
-    count = np.ones(Q.shape, dtype=np.int64)
-    bnd = revolute_bounded
-    if bnd.any():
-        a = Q[:, bnd]
-        kmin[:, bnd] = np.ceil((lo[bnd] - slack[bnd] - a) / TWO_PI)
-        kmax[:, bnd] = np.floor((hi[bnd] + slack[bnd] - a) / TWO_PI)
-        count[:, bnd] = np.maximum(kmax[:, bnd] - kmin[:, bnd] + 1.0, 0.0).astype(np.int64)
-    if prismatic.any():
-        a = Q[:, prismatic]
-        count[:, prismatic] = ((a >= lo[prismatic] - slack[prismatic]) & (a <= hi[prismatic] + slack[prismatic])).astype(np.int64)
+    bnd = np.asarray(revolute_bounded, dtype=bool)
+    lo_s = np.where(bnd | prismatic, lo - slack, 0.0)  # (whole rows: masked copies of columns cost more than the arithmetic)
+    hi_s = np.where(bnd | prismatic, hi + slack, 0.0)
+    kmin = np.where(bnd, np.ceil((lo_s - Q) / TWO_PI), 0.0)
+    kmax = np.where(bnd, np.floor((hi_s - Q) / TWO_PI), 0.0)
+    fits = np.where(prismatic, (Q >= lo_s) & (Q <= hi_s), 1.0)
+    count = np.where(bnd, np.maximum(kmax - kmin + 1.0, 0.0), fits).astype(np.int64)
     return kmin, kmax, count
 
 
