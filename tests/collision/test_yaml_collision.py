@@ -100,3 +100,35 @@ def test_angles_follow_the_file_unit(tmp_path):
                     f"collision: [{{box: {{center: [0, 0, 0], size: [1, 1, 1], rpy: [{math.pi / 2}, 0, 0]}}}}]}}\n")
     (box,) = load_catalog(path)["tube"].collision
     assert np.allclose(box.pose[:3, 1], [0, 0, 1])  # roll 90 degrees turns y onto z
+
+
+def test_an_obstacles_file(tmp_path):
+    from rmms_cli.formats.yaml_obstacles import load_obstacles
+
+    path = tmp_path / "obstacles.yaml"
+    path.write_text("units: {length: mm}\nobstacles:\n  - {box: {center: [500, 0, 200], size: [400, 600, 50]}}\n"
+                    "  - {sphere: {center: [0, 0, 2000], radius: 100}}\n")
+    box, sphere = load_obstacles(path)
+    assert isinstance(box, Box) and np.allclose(box.pose[:3, 3], [0.5, 0, 0.2]) and np.allclose(box.size, [0.4, 0.6, 0.05])
+    assert isinstance(sphere, Sphere) and sphere.radius == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(
+    ("text", "where", "what"),
+    [
+        ("obstacles: [{sphere: {center: [0, 0, 0], radius: 1, body: output}}]", "obstacles[0].sphere.body", "unknown key"),
+        ("obstacles: {sphere: {center: [0, 0, 0], radius: 1}}", "obstacles", "expected a list"),
+        ("modules: {}", None, "not an obstacles file"),
+        ("obstacles: []\ncolour: red", "colour", "unknown key"),
+    ],
+)
+def test_obstacles_file_mistakes(tmp_path, text, where, what):
+    from rmms_cli.formats.yaml_obstacles import load_obstacles
+
+    path = tmp_path / "obstacles.yaml"
+    path.write_text(text + "\n")
+    with pytest.raises(RmmsInputError) as info:
+        load_obstacles(path)
+    assert what in info.value.message and info.value.source == str(path), str(info.value)
+    if where is not None:
+        assert info.value.key_path.startswith(where), str(info.value)

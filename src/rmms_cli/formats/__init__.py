@@ -3,7 +3,7 @@
 import importlib as _importlib
 
 #: The public submodules, imported on first use (PEP 562): ``import rmms_cli.formats`` stays cheap.
-__all__ = ["cobra", "cobra_catalog", "cobra_mesh", "cobra_yaml", "formula", "hrdf", "hrdf_physics", "load", "urdf", "xml_reader", "yaml_collision", "yaml_interfaces", "yaml_multijoint", "yaml_physics", "yaml_reader", "yaml_schema"]
+__all__ = ["cobra", "cobra_catalog", "cobra_mesh", "cobra_yaml", "formula", "hrdf", "hrdf_physics", "load", "urdf", "xml_reader", "yaml_collision", "yaml_interfaces", "yaml_multijoint", "yaml_obstacles", "yaml_physics", "yaml_reader", "yaml_schema"]
 
 
 def __getattr__(name: str) -> object:

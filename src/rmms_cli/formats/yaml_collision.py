@@ -54,12 +54,16 @@ def _size(ctx: SchemaContext, value: float, path: str, what: str) -> float:
     return value
 
 
-def _primitive(ctx: SchemaContext, item: Any, path: str, joint: bool) -> Primitive:
+def parse_primitive(ctx: SchemaContext, item: Any, path: str, joint: bool | None) -> Primitive:
+    """One item of a primitive list -> the primitive (SI). ``joint``: whether ``body: output`` is allowed
+    (a joint module's); ``None``: no ``body`` key at all (an obstacle in the world frame)."""
     if not isinstance(item, dict) or len(item) != 1 or next(iter(item)) not in _KEYS:
         raise ctx.error(path, f"expected one of {_FORMS}, got {ctx.describe(item)}")
     kind, spec = next(iter(item.items()))
     path = ctx.join(path, kind)
     required, optional = _KEYS[kind]
+    if joint is None:
+        optional = optional - {"body"}
     spec = ctx.mapping(spec, path, required | optional, f"a {kind}")
     for key in sorted(required):
         ctx.require(spec, key, path, f"the {kind}'s {key}")
@@ -116,4 +120,4 @@ def parse_collision(ctx: SchemaContext, spec: dict, path: str, joint: bool) -> t
         raise ctx.error(cpath, f"expected a list of primitives ({_FORMS}), got {ctx.describe(value)}")
     if len(value) > MAX_PRIMITIVES:
         raise ctx.error(cpath, f"{len(value)} primitives; at most {MAX_PRIMITIVES} a module")
-    return tuple(_primitive(ctx, item, f"{cpath}[{k}]", joint) for k, item in enumerate(value))
+    return tuple(parse_primitive(ctx, item, f"{cpath}[{k}]", joint) for k, item in enumerate(value))
