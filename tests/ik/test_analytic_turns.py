@@ -194,3 +194,34 @@ def test_all_turns_beyond_the_bound_is_refused_before_any_copy_is_made():
     with pytest.raises(RmmsInputError, match=f"at most {MAX_ALL_TURNS}") as err:
         solver.solve_one(T, all_turns=True)
     assert "--all-turns" in str(err.value)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.integers(1, 7))
+def test_distinct_is_the_pairwise_rule(seed, K, N):
+    """turns.distinct (fingerprints first) against the rule itself, pair by pair: copies moved by 2π multiples and
+    by less or more than 1e-9 in one joint."""
+    from rmms_cli.ik.analytic.turns import distinct
+
+    rng = np.random.default_rng(seed)
+    B = 20
+    prismatic = rng.random(N) < 0.3
+    Q = rng.uniform(-4.0, 4.0, (B, K, N))
+    for b in range(B):  # make some candidates repeat an earlier one
+        for k in range(1, K):
+            if rng.random() < 0.4:
+                j = int(rng.integers(0, k))
+                shift = np.where(prismatic, 0.0, TWO_PI * rng.integers(-2, 3, N))
+                Q[b, k] = Q[b, j] + shift
+                Q[b, k, rng.integers(0, N)] += rng.choice([0.0, 0.5e-9, 2e-9, 1e-6])
+    keep = rng.random((B, K)) < 0.9
+    scale = 0.7
+    expected = keep.copy()
+    for b in range(B):
+        for k in range(K):
+            for j in range(k):
+                d = Q[b, k] - Q[b, j]
+                d = np.where(prismatic, d / scale, wrap(d))
+                if expected[b, k] and expected[b, j] and np.all(np.abs(d) <= 1e-9):
+                    expected[b, k] = False
+    assert np.array_equal(distinct(Q, keep, prismatic, scale), expected)
