@@ -178,14 +178,15 @@ def _self(bodies: ArmBodies, frames: FloatArray, world: dict[str, Arrays], cull:
         cull = np.min(gaps, axis=1, keepdims=True) if cull == "min" else cull
     for g in bodies.groups:
         ka, kb = g.kinds
-        wa, wb = [w[:, g.a] for w in world[ka]], [w[:, g.b] for w in world[kb]]
         if bound is None or cull is None:
-            out[:, g.columns] = kernel_distance(ka, tuple(wa), kb, tuple(wb))
+            out[:, g.columns] = kernel_distance(ka, tuple(w[:, g.a] for w in world[ka]), kb, tuple(w[:, g.b] for w in world[kb]))
             continue
         block = bound[:, g.columns]
         near = block < cull
         if near.any():  # only those, flattened: one kernel call on the pairs that may be closer than cull
-            block[near] = kernel_distance(ka, tuple(w[near] for w in wa), kb, tuple(w[near] for w in wb))
+            rows, cols = np.nonzero(near)
+            ia, ib = g.a[cols], g.b[cols]
+            block[near] = kernel_distance(ka, tuple(w[rows, ia] for w in world[ka]), kb, tuple(w[rows, ib] for w in world[kb]))
         out[:, g.columns] = block
     return out
 
