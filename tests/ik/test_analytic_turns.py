@@ -225,3 +225,16 @@ def test_distinct_is_the_pairwise_rule(seed, K, N):
                 if expected[b, k] and expected[b, j] and np.all(np.abs(d) <= 1e-9):
                     expected[b, k] = False
     assert np.array_equal(distinct(Q, keep, prismatic, scale), expected)
+
+
+def test_arm_ik_all_gives_each_branch_once_or_every_copy():
+    a = load("ur5")
+    q = np.radians([30.0, -60.0, 70.0, -100.0, 40.0, 10.0])
+    T = modular_fk(a.chain, q)
+    once, every = a.ik_all(T), a.ik_all(T, all_turns=True)
+    Q1, Qa = np.array([r.q for r in once]), np.array([r.q for r in every])
+    check_solutions(a.chain, a.dh, Q1, T)
+    check_solutions(a.chain, a.dh, Qa, T)
+    branches = distinct_mod_2pi(Qa, tol=1e-9)
+    assert len(once) == len(branches) == 4 and len(every) == sum(len(every_copy(b, a.chain.limits)) for b in branches)
+    assert all(r.converged and r.method == "analytic" for r in once + every)
