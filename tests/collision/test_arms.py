@@ -186,3 +186,14 @@ def test_culling_by_bounding_balls_changes_no_answer(name):
     d, which = min_distance(bodies, Q)  # culled by the smallest upper bound: the same minimum and pair
     assert np.allclose(d, exact.min(axis=1), atol=1e-9)
     assert np.allclose(exact[np.arange(len(Q)), which], d, atol=1e-9)
+
+
+def test_the_model_pickles():
+    """A model goes to other processes (a search's workers) and gives the same answers there."""
+    import pickle
+
+    arm = _arm("7dof")
+    bodies = arm_bodies(arm.assembly, arm.dh)
+    Q = random_q(arm, 10, seed=2)
+    again = pickle.loads(pickle.dumps(bodies))
+    assert np.array_equal(distances(again, Q), distances(bodies, Q))
