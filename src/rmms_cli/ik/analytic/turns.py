@@ -58,13 +58,14 @@ def distinct(Q: FloatArray, keep: NDArray[np.bool_], prismatic: NDArray[np.bool_
     B, K, N = Q.shape
     if K < 2 or B == 0:
         return out
-    # A fingerprint per candidate, Lipschitz in each joint with constant |w_j| (cos, sin: 1; prismatic: 1 / scale):
-    # candidates within BRANCH_TOL in every joint have fingerprints within BRANCH_TOL Σ|w| (plus rounding), so
-    # only pairs that close are compared joint by joint.
+    # A fingerprint per candidate, 2π-periodic in each revolute joint and Lipschitz with constant w_j (sin: 1;
+    # prismatic: 1 / scale): candidates within BRANCH_TOL in every joint have fingerprints within BRANCH_TOL Σw
+    # (plus rounding), so only pairs that close are compared joint by joint (a close pair that is not one branch
+    # costs that comparison, nothing more).
     rev = ~np.asarray(prismatic, dtype=bool)
     w = 1.0 + np.arange(N) / (N + math.pi)
-    F = np.cos(Q) @ np.where(rev, w, 0.0) + np.sin(Q) @ np.where(rev, w[::-1], 0.0) + Q @ np.where(rev, 0.0, w / scale)
-    bound = BRANCH_TOL * 2.0 * float(w.sum()) * (1.0 + 1e-6) + 1e-13 * (float(w.sum()) + float(np.abs(F).max(initial=0.0)))
+    F = np.sin(Q) @ np.where(rev, w, 0.0) + Q @ np.where(rev, 0.0, w / scale)
+    bound = BRANCH_TOL * float(w.sum()) * (1.0 + 1e-6) + 1e-13 * (float(w.sum()) + float(np.abs(F).max(initial=0.0)))
     for k in range(1, K):
         near = (np.abs(F[:, :k] - F[:, k:k + 1]) <= bound) & out[:, :k] & out[:, k:k + 1]
         if not near.any():
