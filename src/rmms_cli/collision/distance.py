@@ -16,8 +16,9 @@ What is computed (metres; positive: apart, negative: overlapping, so "overlap" i
 
     Capsule–cylinder, box–cylinder, cylinder–cylinder: the exact distance when apart, found by a
     search over one parameter a cylinder (:func:`~rmms_cli.collision.kernels.bracket_min`, rounds of a
-    grid that bracket the minimiser of a unimodal function, :data:`SEARCH` and :data:`NESTED_SEARCH`:
-    the bracket ends about 1e-10 of the parameter's range wide). For a capsule: the smallest signed distance from a point of its axis
+    grid that bracket the minimiser of a unimodal function, :data:`SEARCH` and :data:`NESTED_SEARCH`,
+    or golden-section steps on large batches: the bracket ends 1e-9 to 1e-10 of the parameter's range
+    wide; within 1e-9 m of coal on random pairs, ``tests/collision/test_coal.py`` asserts 1e-8 m). For a capsule: the smallest signed distance from a point of its axis
     segment to the cylinder (a convex function along the segment), minus its radius. For a box or a
     second cylinder: a cylinder is the union of its rectangular slices parallel to its axis, a slice at
     distance r sin θ from the axis being r cos θ wide; the search runs over θ, each slice against the
