@@ -39,12 +39,13 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from machine import cpu_model  # benchmarks/machine.py
+from machine import cpu_model, load  # benchmarks/machine.py
 
 from rmms_cli.design.dask_executor import TASK_SECONDS, DaskExecutor
 from rmms_cli.design.executors import InlineExecutor, ProcessExecutor
 from rmms_cli.design.search import SCORE_CHUNK, Search
 from rmms_cli.design.space import load_search
+from rmms_cli.design.strategies import OVERLAP
 
 REPO = Path(__file__).resolve().parent.parent
 PROJECTED = (1, 10, 100, 1000)
@@ -120,6 +121,7 @@ class Measured:
     dask_work: float = 0.0  # seconds of task work (as timed on the workers), over the Dask runs
     dask_tasks: int = 0
     dask_chunks: int = 0
+    loads: list[str] = field(default_factory=list)  # the 1-minute load after each round
     task_cost: float = 0.0
     round_trip: float = 0.0  # one no-op task at a time, Dask
     pool_round_trip: float = 0.0  # the same, local processes
@@ -139,7 +141,8 @@ def projection(m: Measured) -> tuple[list[tuple[int, float, str]], dict[str, flo
     * ``k``: the coordinator's own seconds per candidate (inline wall minus its chunks' work): at most 1 / k.
 
     * ``p``: the chunks that can run at once: every evaluation chunk of an exhaustive search, but only
-      those of one generation in the evolutionary search (a generation waits for the one before it).
+      those of ``OVERLAP + 1`` generations in the evolutionary search (generation g + 1 is handed out while
+      g is out, and waits for g - 1).
 
     rate(N) = min(min(N, p) x r x eta, e / c, 1 / k); the limit named is the one that binds.
     """
@@ -154,8 +157,9 @@ def projection(m: Measured) -> tuple[list[tuple[int, float, str]], dict[str, flo
     k = max(1e-12, m.inline[0] - m.inline_work) / m.inline[1].stats.evaluated
     st = m.inline[1].stats
     if st.strategy == "evolutionary" and st.generations:
-        p = math.ceil(round(candidates / st.generations) / SCORE_CHUNK)  # evaluation chunks of a generation
-        cap = f"the generation ({p} chunks of {SCORE_CHUNK})"
+        per = math.ceil(round(candidates / st.generations) / SCORE_CHUNK)  # evaluation chunks of a generation
+        p = (OVERLAP + 1) * per
+        cap = f"the generations ({OVERLAP + 1} out at once, {per} chunks of {SCORE_CHUNK} each)"
     else:
         p = math.ceil(candidates / SCORE_CHUNK)
         cap = f"the search ({p} evaluation chunks)"
@@ -208,7 +212,9 @@ def measure(path: Path, args: argparse.Namespace, distributed: Any) -> Measured:
             m.dask_work += ex.work_seconds
             m.dask_tasks += ex.tasks_sent
             m.dask_chunks += ex.chunks_sent
-            say(f"  round {rnd + 1}: processes {m.proc[-1][0]:.1f} s, Dask {t:.1f} s ({ex.tasks_sent} tasks for {ex.chunks_sent} chunks)")
+            m.loads.append(load().split()[0])
+            say(f"  round {rnd + 1}: processes {m.proc[-1][0]:.1f} s, Dask {t:.1f} s ({ex.tasks_sent} tasks for {ex.chunks_sent} chunks), "
+                f"load {m.loads[-1]}")
         dask = lambda a=cluster.scheduler_address: DaskExecutor(a, task_seconds=0.0)  # noqa: E731
         m.task_cost = task_cost(dask, args.noop_tasks, 4 * args.workers)
         m.round_trip = task_cost(dask, args.noop_tasks // 10, 1)
@@ -239,7 +245,7 @@ def report(m: Measured) -> None:
     print(f"\nDask behind local processes at {m.workers} workers: {1 - tp / td:+.0%} (processes median / Dask median = {tp / td:.2f}; "
           f"target: at most 20 % behind). Dask tasks: {m.dask_tasks} for {m.dask_chunks} chunks over {len(m.dask)} runs, "
           f"aimed at {TASK_SECONDS * 1e3:.0f} ms of work. Round trip of one no-op task: Dask {m.round_trip * 1e3:.2f} ms, "
-          f"local processes {m.pool_round_trip * 1e3:.2f} ms.")
+          f"local processes {m.pool_round_trip * 1e3:.2f} ms. Load (1 min) after each round: {', '.join(m.loads)}.")
     rows, info = projection(m)
     print(f"\nProjection (Dask): task work {info['task_work'] * 1e3:.0f} ms a task on average, {info['e']:.1f} assemblies a task, "
           f"{info['r']:.1f} assemblies per worker-second, efficiency here {info['eta']:.0%}; "
@@ -253,11 +259,9 @@ def report(m: Measured) -> None:
 
 
 def machine() -> str:
-    """The machine line of the tables: system, CPU, cores, Python and the load now."""
-    with open("/proc/loadavg", encoding="ascii") as f:
-        load = " ".join(f.read().split()[:3])
+    """The machine line of the tables: system, CPU, cores, Python and the load now (``benchmarks/machine.py``)."""
     return (f"{platform.system()} {platform.machine()} ({cpu_model()}), nproc {os.cpu_count()}, Python {platform.python_version()}, "
-            f"/proc/loadavg {load}")
+            f"load {load()}")
 
 
 def main() -> None:
@@ -287,7 +291,7 @@ def main() -> None:
         if args.torque:
             paths = [torque_copy(p, args.payload, Path(tmp)) for p in paths]
         results = [measure(p, args, distributed) for p in paths]
-    print(f"{start}; /proc/loadavg {machine().rsplit('loadavg ', 1)[1]} at the end")
+    print(f"{start}; load {load()} at the end")
     print(f"python benchmarks/search.py {' '.join(sys.argv[1:])}")
     for m in results:
         report(m)
