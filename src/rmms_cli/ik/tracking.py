@@ -655,6 +655,7 @@ class Tracker(StopWords):
                 self._q_prev, self._t_path_prev, self._t_prev, self._omega_prev = row.q, t_path, row.t, history
                 self._index += 1
             if pending is not None:  # a limit stops the loop before the row after the last one handed out
+                self.timing.violations[:] = [v for v in self.timing.violations if v.index < pending.index]  # of rows handed out
                 self.stop = pending
                 return
             if stop != STOP_NONE:
