@@ -23,7 +23,8 @@ of real solutions (the complex ones come in conjugate pairs), each a real root o
 the first loop's answer is kept when it is *clean*: well-conditioned, every real root verified as
 a distinct solution, an even number of them. Otherwise the same loop is read from other joints
 (the loop cycled, or reversed, so that another joint takes the role of joint 3) and the answers
-are merged, until a clean reading holds all that was found (else all 12 readings are merged). Every returned solution passed the FK check whichever loop found it.
+are merged, until a clean reading holds all that was found (else all 12 readings are merged).
+Every returned solution passed the FK check, whichever reading found it.
 """
 
 from __future__ import annotations
@@ -244,8 +245,9 @@ def solve_general_6r(dh: DHTable, world_T_tool: FloatArray) -> FloatArray:
     Raises
     ------
     RmmsInputError
-        When the arm is not six revolute joints or two consecutive joints turn about one line, the target is not a rigid pose, or more than 16
-        solutions are found (the arm or the target has a continuum of them).
+        When the arm is not six revolute joints or two consecutive joints turn about one line,
+        the target is not a rigid pose, or more than 16 solutions are found (the arm or the
+        target has a continuum of them).
     """
     from rmms_cli.ik.options import check_targets
 
@@ -263,9 +265,9 @@ def solve_general_6r(dh: DHTable, world_T_tool: FloatArray) -> FloatArray:
         # Clean: every real root gave a solution of its own, and their number is even.
         clean = ok and len(S) == len(C) and len(S) % 2 == 0
         merged = distinct(np.concatenate([found, S])) if len(found) else S
-        if clean and len(merged) == len(S):  # a clean reading that holds everything found so far
-            return S
         found = merged
+        if clean and len(merged) == len(S):  # a clean reading that holds everything found so far
+            break
     if len(found) > MAX_SOLUTIONS:
         raise RmmsInputError(
             f"{len(found)} solutions found, more than the {MAX_SOLUTIONS} of a 6R arm: the arm or the target has "
