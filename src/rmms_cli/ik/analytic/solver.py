@@ -201,6 +201,8 @@ class AnalyticSolver:
         self._clip_lo = np.where(np.isfinite(self.lo) & ~free, self.lo, -np.inf)
         self._clip_hi = np.where(np.isfinite(self.hi) & ~free, self.hi, np.inf)
         self._pose_errors = _Pose(dh)
+        self._print_weights = (1.0 + np.arange(self.n) / (self.n + math.pi)).tolist()  # as turns.distinct
+        self._print_bound = turns.BRANCH_TOL * sum(self._print_weights) * (1.0 + 1e-6) + 1e-13 * 4.0 * sum(self._print_weights)
         self._pos_tol2 = (EXACT_TOL * self.scale) ** 2
         d = self.classification.decomposition
         if d is not None:
@@ -481,14 +483,17 @@ class AnalyticSolver:
         # the errors of the solutions inside, outside, and of the best candidate, in one array each (elementwise)
         pos = np.sqrt(np.array([c[1] for c in inside] + [o[1] for o in outside] + [best[1]]))
         rot = _angle_from_fro2(np.array([c[2] for c in inside] + [o[2] for o in outside] + [best[2]]))
-        ones = [1] * N
+        # the integers (branch, steps) of the rows inside and outside, and the drops, in one array (fewer numpy calls)
+        ints = np.array([v for c in inside for v in c[3:5]] + [v for o in outside for v in o[3:5]] + [dropped], dtype=np.int64)
+        if any(c[5] is not None for c in inside):
+            counts = np.array([c[5] or [1] * N for c in inside], dtype=np.int64).reshape(k, N)
+        else:
+            counts = np.ones((k, N), dtype=np.int64)
         return Solutions(
             q_in, pos[:k], rot[:k], np.array([0, k]), q_out, pos[k:k + m], rot[k:k + m], np.array([0, m]),
             np.array([best[0]]), pos[k + m:], rot[k + m:], self.family or "",
-            branch=np.array([c[3] for c in inside], dtype=np.int64), outside_branch=np.array([o[3] for o in outside], dtype=np.int64),
-            turns=np.array([c[5] or ones for c in inside], dtype=np.int64).reshape(k, N),
-            polished=np.array([c[4] for c in inside], dtype=np.int64),
-            outside_polished=np.array([o[4] for o in outside], dtype=np.int64), dropped=np.array([dropped], dtype=np.int64),
+            branch=ints[0:2 * k:2], outside_branch=ints[2 * k:2 * (k + m):2], turns=counts,
+            polished=ints[1:2 * k:2], outside_polished=ints[2 * k + 1:2 * (k + m):2], dropped=ints[-1:],
         )
 
     def solve_one_q(self, world_T_target: FloatArray, q0: FloatArray | None = None, rows: list | None = None) -> FloatArray:
@@ -536,9 +541,15 @@ class AnalyticSolver:
                 dropped += c[3] > EXACT_TOL
         best = min(cands, key=_SCALED_ERROR)
         kept: list = []
+        prints: list = []
+        fingerprint, bound = self._fingerprint, self._print_bound
         for c in cands:  # each branch once: the first of the exact candidates that agree modulo 2π
-            if c[3] <= EXACT_TOL and not any(self._same(c[0], k[0]) for k in kept):
+            if c[3] > EXACT_TOL:
+                continue
+            f = fingerprint(c[0])  # as turns.distinct: only candidates this close can be one branch
+            if not any(abs(f - g) <= bound and self._same(c[0], k[0]) for k, g in zip(kept, prints)):
                 kept.append(c)
+                prints.append(f)
         ref = [0.0] * self.n if q0 is None else [float(v) for v in np.asarray(q0, dtype=float).reshape(-1)]
         inside, outside = [], []
         for q, pos2, fro2, _, leaf, steps in kept:
@@ -552,6 +563,11 @@ class AnalyticSolver:
         if len(outside) > 1:
             outside.sort(key=self._distance_key(ref))
         return inside, outside, best, dropped
+
+    def _fingerprint(self, q: list) -> float:
+        """:func:`~rmms_cli.ik.analytic.turns.distinct`'s fingerprint of one joint vector (Python floats)."""
+        sin, scale = math.sin, self.scale
+        return sum([w * (v / scale if kind == 0 else sin(v)) for v, w, kind in zip(q, self._print_weights, self._kinds)])
 
     def _same(self, a: list, b: list) -> bool:
         """Whether two joint vectors are one branch (:data:`~rmms_cli.ik.analytic.turns.BRANCH_TOL`, revolute modulo 2π)."""
