@@ -125,12 +125,15 @@ class Pencil:
         ``b(φ_4) b(φ_5)``.
     rank_ratio
         Smallest over largest singular value of ``right`` (0 when it is rank-deficient).
+    right_pinv
+        (8, 14) the pseudoinverse of ``right`` (least squares for the 8 products).
     """
 
     left: FloatArray
     right: FloatArray
     sigma: FloatArray
     rank_ratio: float
+    right_pinv: FloatArray
 
 
 def pencil(left: FloatArray, right: FloatArray) -> Pencil:
@@ -143,11 +146,14 @@ def pencil(left: FloatArray, right: FloatArray) -> Pencil:
     norms[norms == 0.0] = 1.0
     left /= norms[:, None]
     R = R / norms[:, None]
-    U, S, _ = np.linalg.svd(R)
+    U, S, Vt = np.linalg.svd(R)
     ratio = float(S[-1] / S[0]) if S[0] > 0 else 0.0
     N = U[:, 8:].T  # (6, 14)
     sigma = (N @ left).reshape(6, 3, 9).transpose(1, 0, 2)
-    return Pencil(left.reshape(14, 3, 3, 3), R, sigma, ratio)
+    with np.errstate(divide="ignore"):
+        inv_s = np.where(S > RANK_TOL * S[0], 1.0 / S, 0.0) if S[0] > 0 else np.zeros_like(S)
+    pinv = (Vt.T * inv_s) @ U[:, :8].T
+    return Pencil(left.reshape(14, 3, 3, 3), R, sigma, ratio, pinv)
 
 
 def quadratic_matrices(sigma: FloatArray, epsilon: float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -242,7 +248,7 @@ def back_substitute(p: Pencil, loop: FloatArray, q3: FloatArray, q4: FloatArray,
 
     b3, b4, b5 = basis(q3 - SHIFTS[0]), basis(q4 - SHIFTS[1]), basis(q5 - SHIFTS[2])
     rhs = np.einsum("rabc,ka,kb,kc->kr", p.left, b3, b4, b5)  # (k, 14)
-    n, *_ = np.linalg.lstsq(p.right, rhs.T, rcond=None)  # (8, k): products (i, j) ≠ (0, 0), row-major
+    n = p.right_pinv @ rhs.T  # (8, k): products (i, j) ≠ (0, 0), row-major
     c1, s1, c2, s2 = n[2], n[5], n[0], n[1]  # (1,0) -> index 2, (2,0) -> 5, (0,1) -> 0, (0,2) -> 1
     q1, q2 = np.arctan2(s1, c1), np.arctan2(s2, c2)
     qs = np.stack([q1, q2, q3, q4, q5], axis=1)
