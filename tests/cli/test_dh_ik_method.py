@@ -29,7 +29,7 @@ def dh_ik(path, chain=()):
     res = run_cli("dh", path, *chain, "--json")
     assert res.exit_code == 0, res
     obj = json.loads(res.stdout)
-    assert set(obj["ik"]) == {"method", "family", "near", "lockable"} and obj["ik"]["family"] == obj["analytic"]
+    assert set(obj["ik"]) == {"method", "family", "near", "lockable", "all_solutions"} and obj["ik"]["family"] == obj["analytic"]
     return obj["ik"]
 
 

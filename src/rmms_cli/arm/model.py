@@ -91,13 +91,14 @@ class Arm:
     # ------------------------------------------------------------------ inverse kinematics
 
     def analytic_solver(self, fix: tuple[int, float] | None = None) -> Any:
-        """The closed-form solver of this arm (with joint ``fix[0]`` locked at ``fix[1]``), made once per arm."""
+        """The closed-form solver of this arm (with joint ``fix[0]`` locked at ``fix[1]``), made once per arm; a
+        six-revolute arm without a closed form gets the general 6R solver (every solution, up to 16)."""
         key = None if fix is None else (int(fix[0]), float(fix[1]))
         solver = self._solvers.get(key)
         if solver is None:
             from rmms_cli.ik.analytic import AnalyticSolver
 
-            solver = self._solvers[key] = AnalyticSolver(self.dh, key)
+            solver = self._solvers[key] = AnalyticSolver(self.dh, key, general=True)  # only made once the closed form is chosen
         return solver
 
     def ik(

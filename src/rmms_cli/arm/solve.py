@@ -6,7 +6,9 @@ Method choice
 ``fix``), the full pose as the task and none of the numeric solver's options; otherwise it
 is an input error that says why. ``method="auto"`` (the default of the command line) takes
 the closed form under the same conditions and the singularity-robust Newton iteration
-(``sr``) otherwise; every solution (``want_all``) and ``fix`` need the closed form.
+(``sr``) otherwise; every solution (``want_all``) and ``fix`` need the closed form. A six-revolute
+arm with no closed form has the general 6R solver (:mod:`rmms_cli.ik.analytic.general6r_family`)
+for ``method="analytic"`` and ``want_all``; ``auto`` without ``want_all`` keeps ``sr`` for it.
 :func:`choose_method` is that choice for an :class:`~rmms_cli.arm.model.Arm`,
 :func:`closed_form_choice` for a DH table (the design search's candidates).
 
@@ -97,7 +99,7 @@ def closed_form_choice(dh: DHTable, method: str, task: str, numeric_given: list[
             if given:
                 raise RmmsInputError(f"goes with the closed form (--method auto or analytic), not --method {method}", source=opt)
         return method, None
-    solver = AnalyticSolver(dh, fix, family_tol)
+    solver = AnalyticSolver(dh, fix, family_tol, general=want_all or method == "analytic")
     why = None
     if task != "full":
         why = f"the closed form solves full 6-D poses; --task {task} needs --method sr or pinv"

@@ -391,9 +391,17 @@ def ik_method(dh: DHTable) -> dict:
         ``method``: ``"analytic"`` (a closed form), ``"analytic with --fix"`` (a 7-joint arm with a
         lockable joint; ``sr`` without it) or ``"sr"`` (the numeric solver); ``family``: the family's
         name or None; ``near``: how far the arm is from its family (rad, or of its size) when it is
-        only near one, else None; ``lockable``: the joints (1-based) that ``--fix`` can lock.
+        only near one, else None; ``lockable``: the joints (1-based) that ``--fix`` can lock;
+        ``all_solutions``: what ``--all`` (and ``--method analytic``) solve with: ``"analytic"`` (the family),
+        ``"general_6r"`` (a six-revolute arm without one: :mod:`~rmms_cli.ik.analytic.general6r_family`)
+        or None (``--all`` is refused; with ``lockable`` joints, ``--fix`` makes a closed form).
     """
+    from rmms_cli.ik.analytic import general6r_family
+
     c = classify(dh)
     lockable = [j + 1 for j in lockable_joints(dh)] if c.decomposition is None else []
     method = "analytic" if c.decomposition is not None else ("analytic with --fix" if lockable else "sr")
-    return {"method": method, "family": c.name, "near": c.deviation if c.tolerant else None, "lockable": lockable}
+    every = "analytic" if c.decomposition is not None else (
+        general6r_family.NAME if general6r_family.applies(dh, c.reason, None) else None)
+    return {"method": method, "family": c.name, "near": c.deviation if c.tolerant else None, "lockable": lockable,
+            "all_solutions": every}

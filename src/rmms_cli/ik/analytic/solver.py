@@ -162,6 +162,9 @@ class AnalyticSolver:
         How near a family the arm may be (:func:`~rmms_cli.ik.analytic.classify.classify`; None:
         :data:`~rmms_cli.ik.analytic.tolerant.FAMILY_TOL`): an arm within it is solved on the
         nearest exact arm and each solution polished on the real one.
+    general
+        A six-revolute arm with no closed form is solved by the general 6R solver
+        (:mod:`~rmms_cli.ik.analytic.general6r_family`: every solution, up to 16, slower than a family).
 
     Attributes
     ----------
@@ -169,11 +172,17 @@ class AnalyticSolver:
         The family, or the reason there is none (``decomposition`` None: :meth:`solve` raises).
     """
 
-    def __init__(self, dh: DHTable, fix: tuple[int, float] | None = None, family_tol: float | None = None):
+    def __init__(self, dh: DHTable, fix: tuple[int, float] | None = None, family_tol: float | None = None,
+                 general: bool = False):
         self.dh = dh
         self.fix = fix
         self.family_tol = family_tol
         self.classification: Classification = classify(dh, fix, family_tol)
+        if general and self.classification.decomposition is None:
+            from rmms_cli.ik.analytic import general6r_family
+
+            if general6r_family.applies(dh, self.classification.reason, fix):
+                self.classification = Classification(general6r_family.General6R(dh))  # type: ignore[arg-type]
         self.n = dh.n_joints
         self.scale = float(dh.length_scale())
         lo, hi = dh.limits[:, 0], dh.limits[:, 1]
