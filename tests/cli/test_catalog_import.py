@@ -32,7 +32,7 @@ def test_import_writes_a_catalog_whose_assemblies_have_timors_fk(tmp_path: Path)
     out = tmp_path / "improv.yaml"
     r = run_cli("catalog", "import", IMPROV, "-o", out)
     assert r.exit_code == 0, r
-    assert f"wrote {out}: 16 modules (8 joints), 4 connector types in mates, 6 meshes as bounding capsules" in r.stderr
+    assert f"wrote {out}: 16 modules (8 joints), 4 connector types in mates, 6 meshes as bounding primitives" in r.stderr
     assert "module '7'" in r.stderr
     catalog = read_catalog(out)
     assert set(catalog.modules) == {m["header"]["ID"] for m in json.loads(IMPROV.read_text())["modules"]}

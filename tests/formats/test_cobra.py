@@ -26,10 +26,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from rmms_cli.collision.primitives import Box, Capsule, Cylinder
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.formats.cobra import parse_cobra
 from rmms_cli.formats.cobra_catalog import catalog_from_cobra, load_cobra_catalog, resolve_module
-from rmms_cli.formats.cobra_mesh import bounding_capsule, mesh_vertices
+from rmms_cli.formats.cobra_mesh import bounding_capsule, bounding_primitive, mesh_vertices
 from rmms_cli.formats.cobra_yaml import catalog_yaml
 from rmms_cli.formats.load import load_assembly
 from rmms_cli.formats.yaml_schema import read_catalog
@@ -286,7 +287,7 @@ def _centre(p) -> np.ndarray:
     return 0.5 * (p.a + p.b)
 
 
-def test_improv_meshes_become_capsules_that_hold_every_vertex_and_l5s_bad_inertia_is_said() -> None:
+def test_improv_meshes_become_solids_that_hold_every_vertex_and_l5s_bad_inertia_is_said() -> None:
     catalog = load_cobra_catalog(IMPROV)
     raw = json.loads(IMPROV.read_text())
     meshes = {m["header"]["ID"]: tuple(g["parameters"]["file"] for b in m["bodies"] for g in b.get("collision", []) if g["type"] == "mesh")
@@ -297,19 +298,34 @@ def test_improv_meshes_become_capsules_that_hold_every_vertex_and_l5s_bad_inerti
             for g in b.get("collision", []):
                 if g["type"] != "mesh":
                     continue
-                text = (DATA / g["parameters"]["file"]).read_text()  # VRML: point [ x y z, ... ]
-                block = text[text.index("point") :].split("[", 1)[1].split("]", 1)[0]
-                pts = np.array([float(x) for x in block.replace(",", " ").split()]).reshape(-1, 3) * g["parameters"]["scale"]
+                text = (DATA / g["parameters"]["file"]).read_text()  # VRML: every "point [ x y z, ... ]" of its shapes
+                blocks = [chunk.split("]", 1)[0] for chunk in text.split("point [")[1:]]
+                assert blocks
+                pts = np.array([float(x) for b in blocks for x in b.replace(",", " ").split()]).reshape(-1, 3) * g["parameters"]["scale"]
                 c_in = _ends(m)[0]
                 T = RX @ _inv(np.array(c_in["pose"])) @ np.array(g["pose"])  # mesh frame -> the link's input frame
                 world = pts @ T[:3, :3].T + T[:3, 3]
-                (cap,) = [p for p in catalog.modules[m["header"]["ID"]].collision]
-                assert max(_segment_distance(world, cap.a, cap.b)) <= cap.radius * (1 + 1e-9)
+                (solid,) = catalog.modules[m["header"]["ID"]].collision
+                assert _inside(solid, world).all()
     assert list(catalog.notes) == ["7"] and "triangle inequality" in catalog.notes["7"][0]
     body = next(b for m in raw["modules"] if m["header"]["ID"] == "7" for b in m["bodies"])
     l5 = catalog.modules["7"].inertial
     assert l5.mass == body["mass"] and not l5.inertia.any()  # mass and CoM kept, the impossible inertia left out
     assert l5.com[2] == pytest.approx(body["r_com"][2], abs=1e-15)
+
+
+def _inside(solid, p: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Which points (n, 3) are inside a capsule, cylinder or box (up to ``tol`` of its size)."""
+    if isinstance(solid, Box):
+        local = (p - solid.pose[:3, 3]) @ solid.pose[:3, :3]
+        return (np.abs(local) <= 0.5 * solid.size * (1 + tol)).all(axis=1)
+    if isinstance(solid, Capsule):
+        return _segment_distance(p, solid.a, solid.b) <= solid.radius * (1 + tol)
+    axis = (solid.b - solid.a) / np.linalg.norm(solid.b - solid.a)
+    t = (p - solid.a) @ axis
+    radial = np.linalg.norm(p - solid.a - t[:, None] * axis, axis=1)
+    length = np.linalg.norm(solid.b - solid.a)
+    return (t >= -tol * length) & (t <= length * (1 + tol)) & (radial <= solid.radius * (1 + tol))
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -326,6 +342,19 @@ def test_the_bounding_capsule_holds_every_point_and_is_no_fatter_than_the_points
     assert max(_segment_distance(p, a, b)) <= r * (1 + 1e-9) + 1e-12
     assert r <= max(np.linalg.norm(p - p.mean(axis=0), axis=1).max(), 1e-9) * (1 + 1e-9) + 1e-12
     assert np.linalg.norm(b - a) <= 2 * np.linalg.norm(p - p.mean(axis=0), axis=1).max() + 1e-12
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(*[st.floats(-1.0, 1.0)] * 3), min_size=1, max_size=40), st.tuples(*[st.floats(0.01, 3.0)] * 3))
+def test_the_bounding_primitive_holds_every_point_and_is_the_smallest_of_the_three(points, stretch) -> None:
+    p = np.array(points) * np.array(stretch)
+    kind, a, b, r = bounding_primitive(p)
+    solid = Box(a, b) if kind == "box" else (Capsule if kind == "capsule" else Cylinder)(a, b, r)
+    assert _inside(solid, p).all()
+    ca, cb, cr = bounding_capsule(p)
+    capsule = np.pi * cr**2 * np.linalg.norm(cb - ca) + 4 / 3 * np.pi * cr**3
+    volume = float(np.prod(b)) if kind == "box" else (np.pi * r**2 * np.linalg.norm(b - a) + (4 / 3 * np.pi * r**3 if kind == "capsule" else 0.0))
+    assert volume <= capsule * (1 + 1e-9) + 1e-24
 
 
 def test_stl_files_binary_and_ascii_give_their_vertices(tmp_path: Path) -> None:

@@ -45,4 +45,4 @@ def import_catalog(json_file: str, output: str | None) -> None:
         joints = sum(getattr(m, "dof", 1) if m.kind == "joint" else 0 for m in cobra.modules.values())
         capsules = sum(map(len, cobra.capsules.values()))
         report_written(output, f"{len(cobra.modules)} modules ({joints} joints), {len(cobra.rules.mates or ())} connector types in mates, "
-                               f"{capsules} meshes as bounding capsules")
+                               f"{capsules} meshes as bounding primitives")

@@ -34,8 +34,9 @@ Interfaces
 
 Collision
     Boxes, cylinders and spheres become :mod:`rmms_cli.collision.primitives` in the module's frames. A
-    mesh becomes its bounding capsule (:mod:`rmms_cli.formats.cobra_mesh`) when its file can be read
-    beside the JSON; else it has no primitive and its file name is kept (:attr:`CobraCatalog.meshes`).
+    mesh becomes its bounding primitive (a cylinder, capsule or box: :mod:`rmms_cli.formats.cobra_mesh`) when
+    its file can be read beside the JSON; else it has no primitive and its file name is kept
+    (:attr:`CobraCatalog.meshes`).
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ from rmms_cli.formats.cobra import (
     CobraModule,
     load_cobra,
 )
-from rmms_cli.formats.cobra_mesh import bounding_capsule, mesh_path, mesh_vertices
+from rmms_cli.formats.cobra_mesh import Bound, bounding_primitive, mesh_path, mesh_vertices
 from rmms_cli.modular.assembly import CatalogEntry, JointModule, LinkModule
 from rmms_cli.modular.interfaces import MAX_TYPE_CHARS, NO_OUTPUT, Interfaces, MatingRules
 from rmms_cli.modular.multijoint import MAX_MODULE_JOINTS, MultiJointModule
@@ -95,7 +96,7 @@ class CobraCatalog:
     meshes
         Module ID -> the mesh files of its collision geometry that have no primitive, each with why.
     capsules
-        Module ID -> the mesh files of its collision geometry written as their bounding capsules.
+        Module ID -> the mesh files of its collision geometry written as their bounding primitives.
     notes
         Module ID -> what the import changed (an inertia left out), one line each.
     ignore_collisions
@@ -226,22 +227,25 @@ def _inertial(body: CobraBody, T: FloatArray, notes: list[str]) -> Inertial:
     return body_inertial.transformed(T)
 
 
-#: A mesh's bounding capsule in the mesh's own frame (scaled): ``(a, b, radius)``, by ``(file, scale)``.
-Capsules = Mapping[tuple[str, tuple[float, ...]], tuple[FloatArray, FloatArray, float]]
+#: A mesh's bounding primitive in the mesh's own frame (scaled, :data:`~rmms_cli.formats.cobra_mesh.Bound`), by ``(file, scale)``.
+Capsules = Mapping[tuple[str, tuple[float, ...]], Bound]
 
 
 def primitive(g: CobraGeometry, T: FloatArray, body: str = "input", capsules: Capsules | None = None) -> Primitive | None:
     """A geometry as a primitive in the frame that ``T`` (4, 4) maps its body frame into.
 
-    A mesh is its bounding capsule from ``capsules`` (by file and scale), or ``None`` when it has none.
+    A mesh is its bounding primitive from ``capsules`` (by file and scale), or ``None`` when it has none.
     """
     pose = T @ g.pose
     if g.kind == "mesh":
         found = (capsules or {}).get((g.file or "", g.scale))
         if found is None:
             return None
-        a, b, r = found
-        return Capsule(pose[:3, :3] @ a + pose[:3, 3], pose[:3, :3] @ b + pose[:3, 3], r, body)  # type: ignore[arg-type]
+        kind, a, b, r = found
+        if kind == "box":
+            return Box(pose @ a, b, body)  # type: ignore[arg-type]
+        solid = Capsule if kind == "capsule" else Cylinder
+        return solid(pose[:3, :3] @ a + pose[:3, 3], pose[:3, :3] @ b + pose[:3, 3], r, body)  # type: ignore[arg-type]
     if g.kind == "sphere":
         return Sphere(pose[:3, 3], g.params["r"], body)  # type: ignore[arg-type]  # "input" or "output"
     if g.kind == "cylinder":
@@ -279,7 +283,7 @@ def module_from_cobra(m: CobraModule, notes: list[str] | None = None, capsules: 
     """One CoBRA module as a catalog module named by its ID (see the module docstring for the frames).
 
     ``notes`` (when given) gets a line for each body whose inertia is left out (:func:`_inertial`);
-    ``capsules`` are the bounding capsules of its meshes (a mesh without one has no primitive).
+    ``capsules`` are the bounding primitives of its meshes (a mesh without one has no primitive).
 
     Raises
     ------
@@ -328,13 +332,13 @@ def mating_rules(modules: Sequence[CobraModule]) -> MatingRules:
 
 
 def mesh_capsules(cobra: CobraFile, folder: Path | None) -> tuple[dict, dict[str, list[str]], dict[str, list[str]]]:
-    """The bounding capsules of the file's meshes read from ``folder`` (none when ``None``).
+    """The bounding primitives of the file's meshes read from ``folder`` (none when ``None``).
 
     Returns
     -------
     capsules, missing, bounded
-        ``(file, scale) -> (a, b, radius)`` in the mesh's frame, m; module ID -> the meshes without a
-        primitive (each with why); module ID -> the meshes written as capsules.
+        ``(file, scale) ->`` :data:`~rmms_cli.formats.cobra_mesh.Bound` in the mesh's frame, m; module ID -> the
+        meshes without a primitive (each with why); module ID -> the meshes written as bounding primitives.
     """
     capsules: dict = {}
     reasons: dict[tuple[str, tuple[float, ...]], str] = {}
@@ -348,7 +352,7 @@ def mesh_capsules(cobra: CobraFile, folder: Path | None) -> tuple[dict, dict[str
                     reasons[key] = "not read"
                 else:
                     try:
-                        capsules[key] = bounding_capsule(mesh_vertices(mesh_path(folder, file)) * np.array(scale))
+                        capsules[key] = bounding_primitive(mesh_vertices(mesh_path(folder, file)) * np.array(scale))
                     except RmmsInputError as exc:
                         reasons[key] = exc.message
             if key in capsules:

@@ -1,11 +1,14 @@
-"""The bounding capsule of a CoBRA collision mesh: the vertices of an STL or VRML file, and a capsule around them.
+"""The bounding primitive of a CoBRA collision mesh: the vertices of an STL or VRML file, and a solid around them.
 
 A CoBRA geometry of type ``mesh`` names a file relative to the module file's folder (timor-python's
 package directory; a ``package://`` prefix is dropped). rmms checks collisions on primitives only, so a
-mesh becomes the capsule that contains all of its vertices (:func:`bounding_capsule`): its axis is the
-principal direction of the vertices, its radius the largest distance of a vertex from that axis, and its
-two end points as close together as that radius allows. Files read: binary or ASCII STL, and VRML 2.0
-``Coordinate { point [ ... ] }`` lists (the convex decompositions IMPROV names, ``*.stl.wrl``).
+mesh becomes the smallest (by volume) of three solids that contain all of its vertices, each on the
+vertices' principal axes (:func:`bounding_primitive`): a capsule (:func:`bounding_capsule`), a cylinder
+(radius the largest distance of a vertex from the principal axis, the vertices' extent along it) and a
+box (their extents along the three principal axes). A link tube with flat flanges gets its cylinder,
+whose ends are the flanges (a capsule would bulge one radius beyond each). Files read: binary or ASCII
+STL, and VRML 2.0 ``Coordinate { point [ ... ] }`` lists (the convex decompositions IMPROV names,
+``*.stl.wrl``).
 
 The name comes from an untrusted file: it must be relative, stay inside the module file's folder, and
 name a regular file of at most :data:`~rmms_cli.limits.MAX_FILE_BYTES` with at most
@@ -26,7 +29,7 @@ from rmms_cli.errors import RmmsInputError, quote
 from rmms_cli.limits import read_input_file
 from rmms_cli.typing import FloatArray
 
-__all__ = ["MAX_MESH_VERTICES", "bounding_capsule", "mesh_path", "mesh_vertices"]
+__all__ = ["MAX_MESH_VERTICES", "Bound", "bounding_capsule", "bounding_primitive", "mesh_path", "mesh_vertices"]
 
 #: Most vertices read from one mesh file.
 MAX_MESH_VERTICES = 200_000
@@ -117,3 +120,51 @@ def bounding_capsule(points: FloatArray) -> tuple[FloatArray, FloatArray, float]
         r = max(r, float(np.linalg.norm(d - mid * axis, axis=1).max()))
     r *= 1.0 + 1e-12
     return centre + t0 * axis, centre + t1 * axis, r
+
+
+#: A bounding solid in the mesh's frame: ``("capsule" | "cylinder", a, b, radius)`` or ``("box", pose, size, 0.0)`` (m).
+Bound = tuple[str, FloatArray, FloatArray, float]
+
+
+def _axes(d: FloatArray) -> FloatArray:
+    """Principal axes (rows, a right-handed frame) of centred points (n, 3)."""
+    if len(d) < 2:
+        return np.eye(3)
+    V = np.linalg.svd(d, full_matrices=True)[2]
+    if np.linalg.det(V) < 0:
+        V[2] = -V[2]
+    return V
+
+
+def bounding_primitive(points: FloatArray) -> Bound:
+    """The smallest by volume of a bounding capsule, cylinder and box of the points (n, 3); see the module docstring.
+
+    Every point is inside, up to rounding (1e-12 of the size); no size is below 1e-9 m.
+    """
+    p = np.asarray(points, dtype=float)
+    centre = p.mean(axis=0)
+    V = _axes(p - centre)
+    local = (p - centre) @ V.T  # coordinates along the principal axes
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    size = np.maximum(hi - lo, 1e-9) * (1.0 + 1e-12)
+    pose = np.eye(4)
+    pose[:3, :3] = V.T
+    pose[:3, 3] = centre + V.T @ (0.5 * (lo + hi))
+    axis = V[0]
+    radial = float(np.linalg.norm(local[:, 1:], axis=1).max())
+    r_cyl = max(radial, 1e-9) * (1.0 + 1e-12)
+    a_cyl, b_cyl = centre + lo[0] * axis, centre + hi[0] * axis
+    if not np.linalg.norm(b_cyl - a_cyl) > 1e-9:
+        b_cyl = a_cyl + 1e-9 * axis
+    a_cap, b_cap, r_cap = bounding_capsule(p)
+    volumes = {
+        "capsule": np.pi * r_cap**2 * float(np.linalg.norm(b_cap - a_cap)) + 4.0 / 3.0 * np.pi * r_cap**3,
+        "cylinder": np.pi * r_cyl**2 * float(np.linalg.norm(b_cyl - a_cyl)),
+        "box": float(np.prod(size)),
+    }
+    best = min(volumes, key=lambda k: volumes[k])
+    if best == "capsule":
+        return "capsule", a_cap, b_cap, r_cap
+    if best == "cylinder":
+        return "cylinder", a_cyl, b_cyl, r_cyl
+    return "box", pose, size, 0.0

@@ -91,7 +91,7 @@ def _module(key: str, m: CobraEntry, catalog: CobraCatalog) -> list[str]:
     for note in catalog.notes.get(key, ()):
         lines.append(f"    # {printable(note)}")
     for mesh in catalog.capsules.get(key, ()):
-        lines.append(f"    # collision mesh {printable(mesh)}: its bounding capsule")
+        lines.append(f"    # collision mesh {printable(mesh)}: its bounding primitive")
     for mesh in catalog.meshes.get(key, ()):
         lines.append(f"    # collision mesh, no primitive: {printable(mesh)}")
     if isinstance(m, LinkModule):
