@@ -1,9 +1,10 @@
-"""Pictures of an arm: :mod:`~rmms_cli.plotting.geometry` (numpy only) and :mod:`~rmms_cli.plotting.figures` (matplotlib, the ``plot`` extra)."""
+"""Pictures of an arm: :mod:`~rmms_cli.plotting.geometry` and :mod:`~rmms_cli.plotting.bodies` (numpy only: the chain, the
+collision primitives' meshes) and :mod:`~rmms_cli.plotting.figures` (matplotlib, the ``plot`` extra)."""
 
 import importlib as _importlib
 
 #: The public submodules, imported on first use (PEP 562): ``import rmms_cli.plotting`` stays cheap.
-__all__ = ["figures", "geometry"]
+__all__ = ["bodies", "figures", "geometry"]
 
 
 def __getattr__(name: str) -> object:

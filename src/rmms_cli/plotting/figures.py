@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rmms_cli.modular.assembly import Assembly
+from rmms_cli.plotting.bodies import Solids, floor_below, scene_solids
 from rmms_cli.plotting.geometry import (  # noqa: F401 - re-exported: the drawing's inputs
     ArmGeometry,
     arm_geometry,
@@ -28,6 +29,7 @@ from rmms_cli.plotting.geometry import (  # noqa: F401 - re-exported: the drawin
 from rmms_cli.typing import FloatArray
 
 if TYPE_CHECKING:
+    from rmms_cli.collision.primitives import Primitive
     from rmms_cli.dh.table import DHTable
 
 #: What ``--frames`` accepts.
@@ -148,6 +150,79 @@ def _triad(ax: Any, T: FloatArray, size: float, lw: float, ls: str | tuple[float
         ax.plot(*np.stack([o, e], axis=1), color=_AXIS_COLOURS[k], lw=lw, ls=ls, alpha=alpha, solid_capstyle="round", zorder=4)
 
 
+_BODY_COLOUR = ("#8fb3d9", 0.16)  # a primitive of the arm: light, translucent
+_HIT_COLOUR = ("#e0302a", 0.45)  # a colliding primitive, obstacle or floor
+_OBSTACLE_COLOUR = ("#c8a165", 0.28)
+_FLOOR_COLOUR = ("#6f8f6f", 0.12)
+
+
+def _draw_solids(ax: Any, solids: Solids) -> list[Any]:
+    """The primitives and obstacles as one translucent collection (depth-sorted together); legend proxies."""
+    from matplotlib.colors import to_rgba
+    from matplotlib.patches import Patch
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    hit = solids.contacts
+    polys, faces = [], []
+    for k, mesh in enumerate(solids.arm):
+        polys.append(mesh.polygons())
+        faces += [to_rgba(*(_HIT_COLOUR if hit is not None and hit.arm[k] else _BODY_COLOUR))] * len(mesh.faces)
+    for k, mesh in enumerate(solids.obstacles):
+        polys.append(mesh.polygons())
+        faces += [to_rgba(*(_HIT_COLOUR if hit is not None and hit.obstacles[k] else _OBSTACLE_COLOUR))] * len(mesh.faces)
+    handles: list[Any] = []
+    if not polys:
+        return handles
+    edges = [(r, g, b, min(1.0, 1.6 * a)) for r, g, b, a in faces]
+    ax.add_collection3d(Poly3DCollection(np.concatenate(polys), facecolors=faces, edgecolors=edges, linewidths=0.25, zorder=1))
+    if solids.arm:
+        handles.append(Patch(facecolor=to_rgba(*_BODY_COLOUR), edgecolor=_BODY_COLOUR[0], label="collision primitive"))
+    if solids.obstacles:
+        handles.append(Patch(facecolor=to_rgba(*_OBSTACLE_COLOUR), edgecolor=_OBSTACLE_COLOUR[0], label="obstacle"))
+    if hit is not None and hit.any:
+        handles.append(Patch(facecolor=to_rgba(*_HIT_COLOUR), edgecolor=_HIT_COLOUR[0], label="colliding"))
+    return handles
+
+
+def _draw_floor(ax: Any, lims: FloatArray, solids: Solids) -> list[Any]:
+    """The floor plane z = ``solids.floor`` over the picture's x, y range (red when the arm is in it)."""
+    from matplotlib.colors import to_rgba
+    from matplotlib.patches import Patch
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    if solids.floor is None:
+        return []
+    (x0, x1), (y0, y1) = lims[0], lims[1]
+    z = solids.floor
+    colour = _HIT_COLOUR if solids.contacts is not None and solids.contacts.floor else _FLOOR_COLOUR
+    square = np.array([[[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]]])
+    ax.add_collection3d(Poly3DCollection(square, facecolors=[to_rgba(*colour)], edgecolors=[to_rgba(colour[0], 0.5)], linewidths=0.8, zorder=0.2))
+    return [Patch(facecolor=to_rgba(*colour), edgecolor=colour[0], label=f"floor z = {z:.4g} m")]
+
+
+def _draw_cloud(ax: Any, cloud: FloatArray, floor: float | None) -> None:
+    """The workspace cloud; with a floor, the tool points below it marked apart (grey crosses: out of reach)."""
+    if not len(cloud):
+        return
+    below = floor_below(cloud, floor) if floor is not None else np.zeros(len(cloud), dtype=bool)
+    above = cloud[~below]
+    if len(above):
+        ax.scatter(*above.T, s=3, c="#d62d9a", alpha=0.22, depthshade=False, linewidths=0, zorder=0.5, label=f"workspace: {len(above)} tool points")
+    if below.any():
+        ax.scatter(*cloud[below].T, s=5, c="#707070", marker="x", alpha=0.35, depthshade=False, linewidths=0.6, zorder=0.4,
+                   label=f"{int(below.sum())} tool points below the floor (out of reach)")
+
+
+def _collision_line(solids: Solids) -> str:
+    """The title's line on collision: what collides, or the closest pair."""
+    c = solids.contacts
+    if c is None or not np.isfinite(c.distance):
+        return ""
+    if c.any:
+        return f"\nCOLLIDES: {plain_text(c.closest)} (overlap {-c.distance:.3g} m)"
+    return f"\ncollision-free: closest {plain_text(c.closest)}, {c.distance:.3g} m"
+
+
 def render_arm(
     assembly: Assembly,
     dh: DHTable,
@@ -159,6 +234,9 @@ def render_arm(
     size_px: tuple[int, int] = (1000, 900),
     view: tuple[float, float] = (22.0, -58.0),
     seed: int = 0,
+    bodies: bool = True,
+    floor: float | None = 0.0,
+    obstacles: Sequence[Primitive] = (),
 ) -> None:
     """Draw the arm at q and save the picture (format from the file suffix: png, svg, pdf).
 
@@ -179,6 +257,15 @@ def render_arm(
         Width and height in pixels (100 dpi).
     view
         Elevation and azimuth of the camera, degrees.
+    bodies
+        Draw the modules' collision primitives (translucent; the colliding ones red, and the title says
+        what collides or which pair is closest, :func:`rmms_cli.plotting.bodies.contacts`).
+    floor
+        Height (m, world frame) of the floor plane drawn and checked; None: none. Workspace tool
+        points below it are drawn apart (grey crosses), not dropped.
+    obstacles
+        Primitives in the world frame (e.g. :func:`rmms_cli.formats.yaml_obstacles.load_obstacles`), drawn
+        and checked against the arm.
 
     Raises
     ------
@@ -187,6 +274,7 @@ def render_arm(
     ValueError
         For an unknown ``frames`` value or picture format.
     """
+    from rmms_cli.collision.checks import arm_bodies
     from rmms_cli.kinematics.fk import dh_frames
 
     if frames not in FRAME_CHOICES:
@@ -199,9 +287,11 @@ def render_arm(
     chain = assembly.chain()
     F_dh = dh_frames(dh, q)
     cloud = workspace_points(chain, workspace, seed)
+    solids = scene_solids(arm_bodies(assembly, dh, floor=floor) if bodies else None, q, obstacles, floor)
 
     arm_pts = np.concatenate([geo.points, F_dh[:, :3, 3]], axis=0)
-    lims = cube_limits(np.concatenate([arm_pts, cloud], axis=0))
+    floor_pts = np.zeros((0, 3)) if floor is None else np.array([[*geo.points[0, :2], floor]])
+    lims = cube_limits(np.concatenate([arm_pts, cloud, solids.vertices(), floor_pts], axis=0))
     span = float(lims[0, 1] - lims[0, 0])
     arm_span = float(np.max(np.ptp(arm_pts, axis=0))) or span
     triad = max(0.09 * arm_span, 0.035 * span)
@@ -212,8 +302,9 @@ def render_arm(
     ax.computed_zorder = False  # draw in the order below: cloud, modules, axes, frames, labels
     ax.view_init(elev=view[0], azim=view[1])
 
-    if len(cloud):
-        ax.scatter(*cloud.T, s=3, c="#d62d9a", alpha=0.22, depthshade=False, linewidths=0, zorder=0.5, label=f"workspace: {len(cloud)} tool points")
+    handles = _draw_floor(ax, lims, solids)
+    _draw_cloud(ax, cloud, floor)
+    handles += _draw_solids(ax, solids)
 
     # modules: solid segments coloured by module type
     P = geo.points
@@ -262,8 +353,10 @@ def render_arm(
         "both": "DH frames {i=n} (solid), modular frames [j=n] (dashed)",
         "none": "",
     }[frames]
-    ax.set_title(f"{plain_text(assembly.name)}   q = {format_q(q, chain.prismatic)}\n{what}    frame axes: x red, y green, z blue", fontsize=10)
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    ax.set_title(f"{plain_text(assembly.name)}   q = {format_q(q, chain.prismatic)}\n{what}    frame axes: x red, y green, z blue"
+                 f"{_collision_line(solids)}", fontsize=10)
+    drawn, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=drawn + handles, loc="upper left", fontsize=8, framealpha=0.85)
     fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.93)
 
     # labels: project to the screen once the view is fixed, then place them without overlaps
@@ -279,8 +372,8 @@ def render_arm(
         font_px = _LABEL_FONT_PT * DPI / 72.0
         sizes = np.array([[0.62 * font_px * len(lab[1]) + 2, 1.25 * font_px] for lab in labels])
         anchors = to_px(anchors_3d)
-        obstacles = to_px(geo.points)
-        offsets = place_labels(anchors, sizes, obstacles, preferred=[lab[3] for lab in labels])
+        avoid = to_px(geo.points)
+        offsets = place_labels(anchors, sizes, avoid, preferred=[lab[3] for lab in labels])
         xy2d = ax.transData.inverted().transform(anchors)
         for (_, text, colour, _), xy, off in zip(labels, xy2d, offsets):
             ax.annotate(
