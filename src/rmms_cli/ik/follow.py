@@ -17,6 +17,7 @@ import numpy as np
 
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError
+from rmms_cli.ik.track_stops import Collisions
 from rmms_cli.ik.tracking import Tracker, TrackOptions, TrackRow, TrackStop, Waypoint, _BadPath, first_block
 from rmms_cli.kinematics.fk import fk
 from rmms_cli.spatial.se3 import rotation_angle
@@ -24,7 +25,7 @@ from rmms_cli.typing import FloatArray
 
 #: The statuses of :class:`FollowResult`: the pose reached; a pose not reached within ``max_iter`` but the loop went on
 #: (``follow_through``); then the stops of :class:`TrackStop` (``not_reached`` is its ``not_converged``).
-FOLLOW_STATUSES = ("ok", "not_converged", "not_reached", "jump", "velocity", "acceleration", "effort", "bad_target")
+FOLLOW_STATUSES = ("ok", "not_converged", "not_reached", "jump", "velocity", "acceleration", "effort", "collision", "bad_target")
 
 
 @dataclass
@@ -39,7 +40,7 @@ class FollowResult:
     status
         One of :data:`FOLLOW_STATUSES`: ``"ok"`` (the pose is reached within ε), ``"not_converged"`` (not reached, and
         the loop goes on: ``follow_through``), ``"not_reached"``, ``"jump"``, ``"velocity"``, ``"acceleration"``,
-        ``"effort"`` or ``"bad_target"``
+        ``"effort"``, ``"collision"`` or ``"bad_target"``
         (:attr:`stop` says where and why).
     position_error, orientation_error
         How far the tool at ``q`` is from the target pose (m, rad): those of the pose's row when it is reached
@@ -79,13 +80,13 @@ class Follower:
     the compiled loops).
 
     Where the loop stops (a configuration jump, a pose not reached, a velocity limit with
-    ``velocity_policy="strict"``), the step says so (:attr:`FollowResult.status`, :attr:`FollowResult.stop`) and
+    ``velocity_policy="strict"``, an effort limit, a collision), the step says so (:attr:`FollowResult.status`, :attr:`FollowResult.stop`) and
     the follower stays usable: the next pose is approached from where the tool is (the FK of the last row's q),
     and before any pose is reached every pose is solved as a first one.
 
     Parameters
     ----------
-    dh, q0, options, joint_names, velocity, velocity_policy, backend, loop, acceleration, torque, effort
+    dh, q0, options, joint_names, velocity, velocity_policy, backend, loop, acceleration, torque, effort, collision
         As for :class:`Tracker`.
     """
 
@@ -103,10 +104,11 @@ class Follower:
         acceleration: FloatArray | None = None,
         torque: Callable[[FloatArray, FloatArray | None, FloatArray | None], FloatArray] | None = None,
         effort: FloatArray | None = None,
+        collision: Collisions | None = None,
     ):
         self.tracker = Tracker(dh, (), q0, options, joint_names=joint_names, velocity=velocity,
                                velocity_policy=velocity_policy, backend=backend, loop=loop, acceleration=acceleration,
-                               torque=torque, effort=effort)
+                               torque=torque, effort=effort, collision=collision)
         self.tracker.start()
         self._prev: Waypoint | None = None
         self._k = 0

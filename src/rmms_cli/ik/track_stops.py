@@ -1,7 +1,7 @@
 """Why the tracking loop stopped, in words: :class:`TrackStop` and the messages of :class:`rmms_cli.ik.tracking.Tracker`.
 
 :class:`StopWords` holds the tracker's message makers (a configuration jump and what is in the way, a
-point not reached, a row over an effort limit): they read the tracker's arm, names, options and the ω
+point not reached, a row over an effort limit, a row that collides): they read the tracker's arm, names, options and the ω
 and σ of the start, and return a :class:`TrackStop` whose ``message`` is one sentence saying where and why.
 """
 
@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rmms_cli.ik.track_limits import effort_words, over_effort
-from rmms_cli.typing import FloatArray
+from rmms_cli.typing import BoolArray, FloatArray
 
 if TYPE_CHECKING:  # the tracker's attributes the messages read (tracking imports this module)
     from rmms_cli.dh.table import DHTable
@@ -37,7 +37,8 @@ class TrackStop:
         ``"jump"`` (a configuration jump), ``"not_converged"`` (a sub-step was
         not reached), ``"velocity"`` or ``"acceleration"`` (a sub-step faster than a joint's
         limit, ``velocity_policy="strict"``), ``"effort"`` (a row's torque over a joint's effort
-        limit) or ``"bad_path"`` (a waypoint could not be read, or its time does not increase).
+        limit), ``"collision"`` (a row where the arm hits itself, the floor or an obstacle) or ``"bad_path"`` (a
+        waypoint could not be read, or its time does not increase).
     index, waypoint
         The sub-step (its would-be row index) and the waypoint before it.
     message
@@ -45,7 +46,8 @@ class TrackStop:
     joints
         The joints concerned (0-based): those that jumped, or those held at a limit.
     cause
-        ``"singularity"``, ``"limit"``, ``"reach"``, ``"velocity"``, ``"acceleration"``, ``"effort"`` or ``"input"``.
+        ``"singularity"``, ``"limit"``, ``"reach"``, ``"velocity"``, ``"acceleration"``, ``"effort"``, ``"collision"``
+        or ``"input"``.
     """
 
     kind: str
@@ -54,6 +56,24 @@ class TrackStop:
     message: str
     joints: tuple[int, ...] = ()
     cause: str = ""
+
+
+class Collisions(Protocol):
+    """What the tracker asks of a collision check (:class:`rmms_cli.arm.collision.CollisionCheck`)."""
+
+    def collides(self, Q: FloatArray) -> BoolArray:
+        """Whether each configuration of Q (B, N) (rad / m) collides: (B,) bool."""
+        ...
+
+    def closest(self, q: FloatArray) -> tuple[float, str]:
+        """The smallest signed distance at q (N,) (m; negative: overlap) and the pair giving it, in words."""
+        ...
+
+
+def first_collision(check: Collisions, Q: FloatArray) -> int:
+    """The first row of Q (B, N) (rad / m) that collides by ``check`` (one batch call), -1 when none does."""
+    hit = np.flatnonzero(np.asarray(check.collides(Q), dtype=bool))
+    return int(hit[0]) if hit.size else -1
 
 
 class StopWords:
@@ -76,6 +96,14 @@ class StopWords:
         words = effort_words(tau, self.effort, over, self.names, self.dh.prismatic)
         return TrackStop("effort", index, waypoint, f"effort limit at {where.replace(' ()', '').replace(' (toward )', '')}: {words}",
                          tuple(over), "effort")
+
+    def _collided(self, check: Collisions, index: int, waypoint: int, label: str, q: FloatArray) -> TrackStop:
+        """The stop of a row whose configuration q (N,) collides (the row is not handed out): the pair closest there."""
+        d, pair = check.closest(q)
+        where = ("the first waypoint" if index == 0 else f"sub-step {index}") + (f" ({label})" if index == 0 else f" (toward {label})")
+        what = f"{pair} {'overlap' if d < 0 else 'touch'} ({d:.3g} m)" if pair else "the arm collides"
+        return TrackStop("collision", index, waypoint, f"collision at {where.replace(' ()', '').replace(' (toward )', '')}: {what}",
+                         (), "collision")
 
     def _fmt_joint_value(self, j: int, v: float) -> str:
         return f"{v:.4g} m" if self.dh.prismatic[j] else f"{math.degrees(v):.4g}°"

@@ -47,7 +47,8 @@ loop:
    joint faster than its limit (or change its speed faster) is slowed down to the limits
    (:mod:`rmms_cli.ik.track_limits`; the later rows' times moved by as much),
    or, with ``velocity_policy="strict"``, stops the loop (see :class:`Tracker`). With a ``torque``
-   function, each row carries the joint torques, and a torque over an effort limit stops the loop.
+   function, each row carries the joint torques, and a torque over an effort limit stops the loop. With a
+   ``collision`` check, a row where the arm hits itself, the floor or an obstacle stops the loop.
 
 The first solve (:func:`rmms_cli.ik.solve`) may wrap a joint without limits;
 it is taken modulo 2π nearest to ``q0``.
@@ -73,7 +74,7 @@ from rmms_cli.ik.kernel_track import N_ROW, STOP_JUMP, STOP_JUMP_LOST, STOP_LOST
 from rmms_cli.ik.options import DEFAULT_MAX_ITER, RCOND, IKOptions, IKResult, check_options
 from rmms_cli.ik.steps import pose_error, sr_lambda, svd_step
 from rmms_cli.ik.track_limits import Timing, VelocityViolation, limit_words, over_effort
-from rmms_cli.ik.track_stops import StopWords, TrackStop
+from rmms_cli.ik.track_stops import Collisions, StopWords, TrackStop, first_collision
 from rmms_cli.kinematics.fk import dh_frames
 from rmms_cli.kinematics.jacobian import euler_task, jacobian_from_frames, task_rows
 from rmms_cli.kinematics.objectives import (
@@ -317,6 +318,10 @@ class Tracker(StopWords):
         carries τ (:attr:`TrackRow.tau`): with the row's velocity and its change (:meth:`Timing.rates
         <rmms_cli.ik.track_limits.Timing.rates>`) on a timed path, else gravity only (the first row: at rest); a
         row over an effort limit stops the loop, without that row (an ``effort`` stop).
+    collision
+        A collision check (:class:`rmms_cli.arm.collision.CollisionCheck`: ``collides(Q)`` of a block of rows, one call
+        per block after the loop's rows, and ``closest(q)`` for the message): the first row that collides stops the
+        loop, without that row (a ``collision`` stop naming the pair). None (default): no check.
     backend
         Backend of the first solve (:func:`rmms_cli.ik.solve`): ``"numpy"`` (default; starts at once) or ``"auto"``.
     loop
@@ -349,6 +354,7 @@ class Tracker(StopWords):
         acceleration: FloatArray | None = None,
         torque: Callable[[FloatArray, FloatArray | None, FloatArray | None], FloatArray] | None = None,
         effort: FloatArray | None = None,
+        collision: Collisions | None = None,
     ):
         check_track_options(options)
         self.dh = dh
@@ -365,6 +371,7 @@ class Tracker(StopWords):
         self.effort = None if effort is None else np.asarray(effort, dtype=float).copy()
         if self.effort is not None and (self.effort.shape != (n,) or not np.all(self.effort > 0.0)):
             raise RmmsInputError(f"expected {n} positive effort limits (inf: none)", source="effort")
+        self.collision = collision
         self.backend = backend
         self.loop = loop
         self.engine = "numpy"
@@ -630,6 +637,9 @@ class Tracker(StopWords):
             if tau is not None and over_effort(tau, self.effort):
                 self.stop = self._over_effort(0, int(waypoints[0]), label, tau)
                 return
+            if self.collision is not None and first_collision(self.collision, q[None]) == 0:
+                self.stop = self._collided(self.collision, 0, int(waypoints[0]), label, q)
+                return
             row = TrackRow(0, int(waypoints[0]), times[0] if times else None, q, step.converged, step.iterations, step.position_error,
                            step.orientation_error, step.omega, step.lam, float(np.max(dq)) if dq.size else 0.0, tau)
             self._count(row, step.sigma_min)
@@ -645,8 +655,7 @@ class Tracker(StopWords):
             b = min(a + piece, poses.shape[0])
             out, count, stop = engine(poses[a:b], at_waypoint[a:b], self._q_prev, self._omega_prev)
             items, pending = self._timed_rows(out, count, times, waypoints, a, label)
-            if self.torque is not None and items and pending is None:
-                items, pending = self._with_torques(items, label)
+            items, pending = self._checked(items, pending, label)
             for row, rates, t_path, history, added in items:
                 self._count(row)
                 yield row
@@ -697,6 +706,20 @@ class Tracker(StopWords):
             q_prev, t_path_prev, t_prev = q, t_path, t
         timing.v_prev, timing.time_added = saved
         return items, stop
+
+    def _checked(self, items: list, pending: TrackStop | None, label: str) -> tuple[list, TrackStop | None]:
+        """The items of :meth:`_timed_rows` (``pending``: the stop after them) with their torques, cut before the first
+        row over an effort limit, then before the first that collides (one call of each check for the block), and the
+        stop of the earliest row cut (else ``pending``)."""
+        if self.torque is not None and items:
+            items, over = self._with_torques(items, label)
+            pending = over or pending
+        if self.collision is not None and items:
+            hit = first_collision(self.collision, np.array([row.q for row, *_ in items]))
+            if hit >= 0:
+                row = items[hit][0]
+                return items[:hit], self._collided(self.collision, row.index, row.waypoint, label, row.q)
+        return items, pending
 
     def _with_torques(self, items: list, label: str) -> tuple[list, TrackStop | None]:
         """The items of :meth:`_timed_rows` with each row's τ (one call of ``torque`` for the block), cut before the
