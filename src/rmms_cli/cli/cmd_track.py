@@ -6,7 +6,7 @@ computed (CSV with ``-o x.csv``, else JSON Lines), prints a one-line summary on
 stderr and sets the exit status: 0 the whole path was followed, 3 the run
 stopped (a configuration jump, a waypoint not reached, a joint limit of
 velocity or acceleration with --strict-limits, an effort limit with --payload,
-a bad path row: every row before it is written), 2 invalid input, 130 interrupted (every row written
+a collision with --collision or --obstacles, a bad path row: every row before it is written), 2 invalid input, 130 interrupted (every row written
 so far is kept).
 
 With ``--follow -`` it reads target poses from standard input instead, one a
@@ -47,6 +47,7 @@ from rmms_cli.cli.outputs import (
     stdout_dash,
     write_picture,
 )
+from rmms_cli.cli.track_stream import collision_options
 from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
 
 _TIME_COLUMN = "t"
@@ -148,6 +149,7 @@ def _warm_up(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
               help="The loop after the first waypoint: numba's compiled loop (the same rows, ~30 times faster), numpy's, or auto: "
                    "numba when it is installed, RMMS_IK_BACKEND allows it and its cache can be kept.")
 @click.option("--follow", "follow", type=click.Path(dir_okay=False, allow_dash=True), help="Read target poses one a line from this stream (- for stdin; a header line first, the --path columns) and answer each with one JSON line before reading the next.")
+@collision_options
 @config_options
 @user_errors
 def track(config: str, path_file: str | None, line: tuple[str, str] | None, output: str | None, as_json: bool, q0_text: str | None,
@@ -155,13 +157,14 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
           eps: float | None, max_iter: int | None, mu: float | None, lambda0: float | None, damping: float | None, task: str, restarts: int | None,
           seed: int | None, plot_path: str | None, compare: bool, dt: float | None, max_velocity_text: str | None,
           max_acceleration_text: str | None, strict_limits: bool, payload: float | None, payload_com: str | None,
-          gravity_text: str | None, loop: str, follow: str | None, urdf_base: str | None, urdf_tip: str | None) -> None:
+          gravity_text: str | None, loop: str, follow: str | None, obstacles: str | None, collision: bool, floor: float | None,
+          no_floor: bool, urdf_base: str | None, urdf_tip: str | None) -> None:
     """Follow a path with the tool of CONFIG: one closed-loop IK solve per sub-step, warm-started from the last.
 
     Exit status: 0 the path was followed, 3 the run stopped (configuration jump,
     waypoint not reached, a velocity or acceleration limit with --strict-limits,
-    an effort limit with --payload, bad path row; every earlier row is
-    written), 2 invalid input, 130 interrupted (every row written so far is kept).
+    an effort limit with --payload, a collision with --collision or --obstacles,
+    bad path row; every earlier row is written), 2 invalid input, 130 interrupted (every row written so far is kept).
 
     A joint's velocity limit (catalog ``velocity``, URDF ``<limit velocity>``,
     --max-velocity) and acceleration limit (catalog ``acceleration``,
@@ -174,6 +177,11 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     the rows' velocities and accelerations on a timed path, else gravity only);
     a row over a joint's effort limit stops the run (exit 3).
 
+    With --collision (self-collision and the floor, z < --floor) or --obstacles
+    FILE (those and the file's primitives; --no-floor: without the floor), a row
+    where the arm collides stops the run (exit 3, naming the pair); every row
+    written is collision-free.
+
     The loop after the first waypoint is numba's compiled one when numba is
     installed (--loop auto; the first run compiles it, about a minute, once per
     installation: --warm-up does it ahead), else numpy's: the same rows.
@@ -182,7 +190,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     JSON line on stdout: q (SI), status, errors, ω; exit 0 when every pose was
     reached, else 3.
     """
-    from rmms_cli.cli.track_stream import every, follow_stream, loop_limits
+    from rmms_cli.cli.track_stream import collision_check, every, follow_stream, loop_limits
     from rmms_cli.ik.tracking import Tracker, Waypoint
 
     if follow is not None and (path_file is not None or line is not None or output is not None or plot_path is not None):
@@ -196,6 +204,7 @@ def track(config: str, path_file: str | None, line: tuple[str, str] | None, outp
     arm = load_arm(config, urdf_base, urdf_tip)
     q0 = start_option(arm, q0_text, rad)
     limits = loop_limits(arm, max_velocity_text, max_acceleration_text, rad, payload, payload_com, gravity_text)
+    limits["collision"] = collision_check(arm, obstacles, collision, floor, no_floor)
     policy = "strict" if strict_limits else "scale"
     if follow is not None:
         follow_stream(arm, follow, q0, options, limits, policy, dt, loop)

@@ -8,7 +8,9 @@ pose reached, 3 one was not or a line could not be read, 130 interrupted).
 
 :func:`loop_limits` reads the options of the joints' limits (``--max-velocity``, ``--max-acceleration``) and
 of the torque rows (``--payload``, ``--payload-com``, ``--gravity``: :func:`rmms_cli.cli.ik_effort.payload_check`,
-as for ``rmms ik``) into the keyword arguments of :class:`rmms_cli.ik.tracking.Tracker`.
+as for ``rmms ik``) into the keyword arguments of :class:`rmms_cli.ik.tracking.Tracker`, and
+:func:`collision_options` / :func:`collision_check` those of the collision check (``--obstacles``,
+``--collision``, ``--floor``: :class:`rmms_cli.arm.collision.CollisionCheck`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import math
 import signal
 import sys
 import threading
-from collections.abc import Generator, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import TYPE_CHECKING, Any
 
 import click
@@ -36,6 +38,7 @@ from rmms_cli.cli.common import (
 from rmms_cli.errors import EXIT_INTERRUPTED, RmmsInputError
 
 if TYPE_CHECKING:
+    from rmms_cli.arm.collision import CollisionCheck
     from rmms_cli.ik.follow import FollowResult
     from rmms_cli.ik.tracking import TrackOptions, Waypoint
 
@@ -44,6 +47,8 @@ MAX_VELOCITY_RANGE = (1e-9, 1e6)
 #: Bounds of --max-acceleration (rad/s² | m/s²).
 MAX_ACCELERATION_RANGE = (1e-9, 1e8)
 _TIME_COLUMN = "t"
+#: Bounds of --floor (m, the world frame's z).
+FLOOR_RANGE = (-1e3, 1e3)
 
 
 def _main_thread() -> bool:
@@ -94,6 +99,44 @@ def loop_limits(arm: Arm, max_velocity: str | None, max_acceleration: str | None
             return check.arm.torque(Q, QD, QDD, check.payload, check.gravity)
     return {"velocity": velocity_limits(arm, max_velocity, rad), "acceleration": acceleration_limits(arm, max_acceleration, rad),
             "torque": torque, "effort": None if check is None else arm.effort}
+
+
+def collision_options(command: Callable) -> Callable:
+    """The options ``--obstacles FILE``, ``--collision``, ``--floor Z`` and ``--no-floor`` of a command (read by
+    :func:`collision_check`; those of ``rmms ik``)."""
+    command = click.option("--no-floor", "no_floor", is_flag=True,
+                           help="With --collision or --obstacles: no floor (self-collision and obstacles only).")(command)
+    command = click.option("--floor", "floor", type=float, default=None, metavar="Z",
+                           help="With --collision or --obstacles: the floor's height in the world frame, m (below it is inside). Default: 0.")(command)
+    command = click.option("--collision", "collision", is_flag=True,
+                           help="Check self-collision (non-adjacent modules) and the floor with the catalog's collision primitives.")(command)
+    return click.option("--obstacles", "obstacles", type=click.Path(dir_okay=False), metavar="FILE.yaml",
+                        help="Obstacles file (primitives in the world frame; docs/collision.md): implies --collision and checks them too.")(command)
+
+
+def collision_check(arm: Arm, obstacles: str | None, collision: bool, floor: float | None,
+                    no_floor: bool = False) -> CollisionCheck | None:
+    """The collision check of ``--obstacles FILE`` / ``--collision`` / ``--floor Z`` / ``--no-floor`` (None: neither
+    check option); every mistake exit 2 naming the option (a bad obstacles file: its key path; an arm without
+    collision primitives)."""
+    from rmms_cli.arm.collision import CollisionCheck
+    from rmms_cli.formats.yaml_obstacles import load_obstacles
+
+    if obstacles is None and not collision:
+        for name, given in (("--floor", floor is not None), ("--no-floor", no_floor)):
+            if given:
+                raise UserError(f"{name} goes with --collision or --obstacles")
+        return None
+    if no_floor and floor is not None:
+        raise UserError("give --floor Z or --no-floor, not both")
+    if floor is not None and not (math.isfinite(floor) and FLOOR_RANGE[0] <= floor <= FLOOR_RANGE[1]):
+        raise UserError(f"--floor: expected a height from {FLOOR_RANGE[0]:g} to {FLOOR_RANGE[1]:g} m, got {floor!r}")
+    found = () if obstacles is None else load_obstacles(obstacles)
+    check = CollisionCheck(arm, found, None if no_floor else (0.0 if floor is None else float(floor)))
+    if check.empty:
+        option = "--collision" if obstacles is None else "--obstacles"
+        raise UserError(f"{option}: the arm's modules have no collision primitives (a catalog's 'collision' key), so nothing can be checked")
+    return check
 
 
 def every(waypoints: Iterable[Waypoint], dt: float) -> Iterator[Waypoint]:
