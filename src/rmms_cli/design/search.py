@@ -265,12 +265,13 @@ class Search:
     def _run_ordered(self, n: int, make: Callable[[int], tuple], width: int, first: bool = False) -> Iterator[tuple[int, Any]]:
         """Hand out chunks 0..n-1 (at most ``width`` in flight); yields ``(i, result)`` in chunk order.
 
-        ``first``: chunks the coordinator waits for before it can hand out more (``submit_first``)."""
+        ``first``: chunks the coordinator waits for before it can hand out more (``submit_first``, where the
+        executor has it)."""
         results: dict[int, Any] = {}
         handles: dict[Any, int] = {}
         next_i = 0
         frontier = 0
-        submit = self.executor.submit_first if first else self.executor.submit
+        submit = getattr(self.executor, "submit_first", self.executor.submit) if first else self.executor.submit
         while frontier < n:
             while next_i < n and next_i < frontier + width:
                 fn, args = make(next_i)
