@@ -12,9 +12,9 @@ from rmms_cli.arm.joints import joint_values_from_user, joint_values_to_user, li
 from rmms_cli.arm.model import Arm, load, load_arm
 
 #: The submodules, imported on first use where they are not already (PEP 562).
-_SUBMODULES = ("collision", "joints", "model", "solve")
+_SUBMODULES = ("collision", "joints", "model", "solve", "validity")
 
-__all__ = ["Arm", "joint_values_from_user", "joint_values_to_user", "limit_violations", "load", "load_arm", "collision", "joints", "model", "solve"]
+__all__ = ["Arm", "joint_values_from_user", "joint_values_to_user", "limit_violations", "load", "load_arm", "collision", "joints", "model", "solve", "validity"]
 
 
 def __getattr__(name: str) -> object:

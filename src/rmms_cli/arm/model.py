@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from rmms_cli.dh.table import DHTable
 from rmms_cli.errors import RmmsInputError
-from rmms_cli.ik.options import IKOptions, IKResult
+from rmms_cli.ik.options import IKResult
 from rmms_cli.modular.assembly import Assembly, ModularChain
 from rmms_cli.typing import FloatArray
 
@@ -110,6 +110,9 @@ class Arm:
         fix: tuple[int, float] | None = None,
         payload: Any = None,
         gravity: ArrayLike = (0.0, 0.0, -9.81),
+        collision: bool = False,
+        obstacles: Any = None,
+        floor: float | None = 0.0,
         **options: Any,
     ) -> IKResult | list[IKResult]:
         """Inverse kinematics, with the command line's method choice and defaults.
@@ -135,6 +138,16 @@ class Arm:
             is over a limit the result is the least loaded, not converged, its ``message`` saying so.
         gravity
             (3,) m/s² in the world frame, for the payload check.
+        collision
+            Check each solution for collision (:class:`rmms_cli.arm.collision.CollisionCheck`: self-collision
+            of non-adjacent links, the floor, ``obstacles``): a colliding solution is not converged, the
+            solver goes on as for ``payload``; every result has ``collision_free``, and when every solution
+            collides the ``message`` names the pair of the least bad one. Both checks: a solution must pass each.
+        obstacles
+            Primitives in the world frame (SI; :func:`rmms_cli.formats.yaml_obstacles.load_obstacles`); given
+            (even empty), they turn the collision check on.
+        floor
+            Height of the floor in the world frame (m) for the collision check; None: no floor.
         **options
             Fields of :class:`rmms_cli.ik.IKOptions` (``eps``, ``max_iter``, ``task``, ``restarts``, ...):
             they belong to the numeric methods, so with ``method="auto"`` they choose ``"sr"``.
@@ -150,40 +163,13 @@ class Arm:
             An unknown method or option, ``method="analytic"`` on an arm without a closed form, or with a
             payload a module without a mass (see :meth:`link_inertials`), a payload or gravity that is not one.
         """
-        from rmms_cli.arm.solve import EffortCheck, analytic_result, analytic_with_effort, choose_method, with_effort
+        from rmms_cli.arm.solve import arm_ik
+        from rmms_cli.arm.validity import solution_checks
 
         if method not in IK_METHODS:
             raise RmmsInputError(f"expected one of {', '.join(IK_METHODS)}, got {method!r}", source="method")
-        T = np.asarray(world_T_target, dtype=float)
-        one = T.shape == (4, 4)
-        task = options.get("task", "full")
-        numeric = [f"--{k.replace('_', '-')}" for k in options if k != "task"]
-        chosen, _ = choose_method(self, method, task if isinstance(task, str) else "custom", numeric, fix, False)
-        check = None if payload is None else EffortCheck(self, payload, gravity)
-        from rmms_cli.ik.options import check_targets
-
-        start = None if q0 is None else np.asarray(q0, dtype=float)
-        if chosen == "analytic":
-            solver = self.analytic_solver(fix)
-            targets = check_targets(T)
-
-            def answers(sol: Any, q_ref: Any) -> list[IKResult]:
-                if check is not None:
-                    return analytic_with_effort(self, solver, sol, q_ref, check)
-                return [analytic_result(self, solver, sol, b, q_ref) for b in range(len(sol.offsets) - 1)]
-
-            if start is not None and start.ndim == 2:
-                results = [answers(solver.solve(targets[b:b + 1], start[b]), start[b])[0] for b in range(len(targets))]
-            else:
-                results = answers(solver.solve(targets, start), start)
-            return results[0] if one else results
-        from rmms_cli.ik import solve, solve_batch
-
-        opts = IKOptions(method=chosen, **options)
-        results = [solve(self.dh, T, start, opts)] if one else solve_batch(self.dh, T, start, opts)
-        if check is not None:
-            results = with_effort(self, check_targets(T), start, opts, results, check)
-        return results[0] if one else results
+        check = solution_checks(self, payload, gravity, collision, obstacles, floor)
+        return arm_ik(self, world_T_target, q0, method, fix, check, options)
 
     def ik_all(self, world_T_target: ArrayLike, q0: ArrayLike | None = None, *, fix: tuple[int, float] | None = None, all_turns: bool = False) -> list[IKResult]:
         """Every closed-form solution inside the joint limits, nearest to q0 (home when None) first.

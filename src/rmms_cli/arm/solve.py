@@ -26,6 +26,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rmms_cli.arm.joints import limit_violations
+from rmms_cli.arm.validity import (  # noqa: F401 - EffortCheck, OVER_EFFORT, over_effort_message: their names here since issue 22
+    OVER_EFFORT,
+    EffortCheck,
+    SolutionChecks,
+    as_checks,
+    over_effort_message,
+    with_checks,
+)
 from rmms_cli.errors import RmmsInputError
 from rmms_cli.typing import FloatArray
 
@@ -118,6 +126,39 @@ def closed_form_choice(dh: DHTable, method: str, task: str, numeric_given: list[
     return "sr", None
 
 
+def arm_ik(arm: Arm, world_T_target: Any, q0: Any, method: str, fix: tuple[int, float] | None, check: SolutionChecks | None,
+           options: dict) -> Any:
+    """:meth:`rmms_cli.arm.Arm.ik` once its method is known to exist and its checks are built: one IKResult or B."""
+    from rmms_cli.ik import IKOptions, solve, solve_batch
+    from rmms_cli.ik.options import check_targets
+
+    T = np.asarray(world_T_target, dtype=float)
+    one = T.shape == (4, 4)
+    task = options.get("task", "full")
+    numeric = [f"--{k.replace('_', '-')}" for k in options if k != "task"]
+    chosen, _ = choose_method(arm, method, task if isinstance(task, str) else "custom", numeric, fix, False)
+    start = None if q0 is None else np.asarray(q0, dtype=float)
+    if chosen == "analytic":
+        solver = arm.analytic_solver(fix)
+        targets = check_targets(T)
+
+        def answers(sol: Any, q_ref: Any) -> list:
+            if check is not None:
+                return analytic_with_checks(arm, solver, sol, q_ref, check)
+            return [analytic_result(arm, solver, sol, b, q_ref) for b in range(len(sol.offsets) - 1)]
+
+        if start is not None and start.ndim == 2:
+            results = [answers(solver.solve(targets[b:b + 1], start[b]), start[b])[0] for b in range(len(targets))]
+        else:
+            results = answers(solver.solve(targets, start), start)
+        return results[0] if one else results
+    opts = IKOptions(method=chosen, **options)
+    results = [solve(arm.dh, T, start, opts)] if one else solve_batch(arm.dh, T, start, opts)
+    if check is not None:
+        results = with_checks(arm, check_targets(T), start, opts, results, check)
+    return results[0] if one else results
+
+
 def batch_backend(rows: int | None) -> str:
     """The IK backend of a batch run: ``"numpy"`` for at most :data:`NUMBA_MIN_TARGETS` targets, else ``"auto"``.
 
@@ -175,12 +216,14 @@ def analytic_result(arm: Arm, solver: Any, sol: Any, b: int, q0: FloatArray | No
     )
 
 
-def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, check: EffortCheck | None = None) -> list[dict]:
+def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, check: Any = None) -> list[dict]:
     """Every exact solution of target b, inside the limits and outside, sorted by distance from q0 (SI).
 
     Each has ``branch`` (the closed form's branch), ``copies`` (how many 2π copies of its branch fit
     the limits; 0 outside), ``polished`` (Newton steps on the real arm) and ``in_limits``; with a
-    payload check also ``tau``, ``load`` (``None`` for a joint without a limit) and ``within_effort``.
+    payload check also ``tau``, ``load`` (``None`` for a joint without a limit) and ``within_effort``, with a
+    collision check ``collision_free`` (``check``: as for :func:`analytic_with_checks`), and then ``valid``
+    (passes every check; removed by :func:`all_json`).
     """
     rows = []
     for qs, br, ps, rs, pol, off, inside in (
@@ -194,24 +237,25 @@ def all_solutions(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, ch
                          "orientation_error": float(rs[k]), "in_limits": inside, "polished": int(pol[k])})
     ref = np.zeros(len(scale)) if q0 is None else np.asarray(q0, dtype=float)
     rows.sort(key=lambda r: float(np.sum(((r["q"] - ref) / scale) ** 2)))
-    if check is not None and rows:
-        tau, load, ok = check.torques(np.array([r["q"] for r in rows], dtype=float))
-        for r, t, lo, fine in zip(rows, tau, load, ok):
-            r["tau"] = [float(v) + 0.0 for v in t]
-            r["load"] = [float(v) + 0.0 if np.isfinite(v) else None for v in lo]
-            r["within_effort"] = bool(fine)
+    checks = as_checks(check)
+    if checks is not None and rows:
+        verdict = checks.verdict(np.array([r["q"] for r in rows], dtype=float))
+        for i, r in enumerate(rows):
+            r.update(verdict.row_keys(i), valid=bool(verdict.ok[i]))
     for r in rows:
         r["q"] = [float(v) + 0.0 for v in r["q"]]
     return rows
 
 
-def all_json(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, check: EffortCheck | None = None) -> dict:
+def all_json(sol: Any, b: int, q0: FloatArray | None, scale: FloatArray, check: Any = None) -> dict:
     """The ``--all --json`` object of target b (``dropped``: polished candidates that did not converge, never listed);
-    with a payload check converged means a solution inside the limits and within effort."""
+    with validity checks converged means a solution inside the limits that passes every check."""
     solutions = all_solutions(sol, b, q0, scale, check)
     converged = bool(sol.offsets[b + 1] > sol.offsets[b])
     if check is not None:
-        converged = any(r["in_limits"] and r["within_effort"] for r in solutions)
+        converged = any(r["in_limits"] and r["valid"] for r in solutions)
+        for r in solutions:
+            del r["valid"]
     return {"converged": converged, "solutions": solutions, "method": "analytic", "family": sol.family,
             "all_turns": bool(sol.all_turns), "dropped": int(sol.dropped[b])}
 
@@ -250,7 +294,7 @@ def nearest_solutions(dh: DHTable, sol: Any) -> tuple[FloatArray, np.ndarray, Fl
 
 
 def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, options: Any = None, rows: int | None = None,
-                check: EffortCheck | None = None, all_turns: bool = False) -> Callable[[FloatArray], list]:
+                check: Any = None, all_turns: bool = False) -> Callable[[FloatArray], list]:
     """``solve_chunk`` of a batch run (:func:`rmms_cli.batch.jobs.run_ik_targets`): (B, 4, 4) SI targets -> B results.
 
     Parameters
@@ -268,8 +312,9 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
     rows
         The number of targets when known to be few (:func:`batch_backend`).
     check
-        A payload check (:class:`EffortCheck`): results over an effort limit do not count
-        (:func:`with_effort`, :func:`analytic_with_effort`), and each has ``tau`` and ``load``.
+        Validity checks (:class:`~rmms_cli.arm.validity.SolutionChecks`, or one :class:`EffortCheck` or
+        :class:`~rmms_cli.arm.collision.CollisionCheck`): results that fail one do not count
+        (:func:`with_checks`, :func:`analytic_with_checks`), and each has the checks' answers.
     all_turns
         With ``want_all``: every 2π copy inside the limits, not each branch once.
 
@@ -286,7 +331,7 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
 
         def numeric(world_T_targets: FloatArray) -> list:
             results = solve_batch(arm.dh, world_T_targets, q0, options, backend=backend, screened=True)
-            return results if check is None else with_effort(arm, world_T_targets, q0, options, results, check, backend)
+            return results if check is None else with_checks(arm, world_T_targets, q0, options, results, check, backend)
 
         return numeric
     from rmms_cli.ik import result_to_json
@@ -299,7 +344,7 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
         if want_all:
             return [all_json(sol, b, q0, scale, check) for b in range(B)]
         if check is not None:
-            return analytic_with_effort(arm, solver, sol, q0, check)
+            return analytic_with_checks(arm, solver, sol, q0, check)
         q, found, omega = nearest_solutions(arm.dh, sol)
         out = []
         for b in range(B):
@@ -327,173 +372,49 @@ def batch_chunk(arm: Arm, solver: Any, q0: FloatArray | None, want_all: bool, op
     return chunk
 
 
-# ---------------------------------------------------------------------------------------------- payloads and effort limits
+# ---------------------------------------------------------------------------------------------- validity checks (effort, collision)
+
+#: The numeric solver with the validity checks (:func:`rmms_cli.arm.validity.with_checks`; its name of issue 22).
+with_effort = with_checks
 
 
-class EffortCheck:
-    """The torques of IK solutions against the joints' effort limits: the arm holding a payload (issue 22).
+def analytic_with_checks(arm: Arm, solver: Any, sol: Any, q0: FloatArray | None, check: Any) -> list:
+    """The closed-form results of every target of a Solutions with the validity checks (:mod:`rmms_cli.arm.validity`).
 
-    A solution is *within effort* when every joint's |τ| is at most its effort limit (a joint without a
-    limit always is), τ being the gravity torque of :meth:`rmms_cli.arm.Arm.torque` with the payload.
-
-    Parameters
-    ----------
-    arm
-        The arm; every module after the first joint needs a mass.
-    payload
-        As for :meth:`rmms_cli.arm.Arm.torque`: a mass in kg at the tool point, ``(mass, com)`` with the
-        CoM (3,) m in the tool frame, or an :class:`~rmms_cli.dynamics.inertial.Inertial`.
-    gravity
-        (3,) m/s² in the world frame.
-
-    Raises
-    ------
-    RmmsInputError
-        A module without a mass (naming it), a payload or gravity that is not one.
-    """
-
-    def __init__(self, arm: Arm, payload: Any = 0.0, gravity: Any = (0.0, 0.0, -9.81)):
-        arm.torque(np.zeros(arm.n), payload=payload, gravity=gravity)  # every input checked once, here
-        self.arm = arm
-        self.payload = payload
-        self.gravity = np.asarray(gravity, dtype=float)
-
-    def torques(self, Q: FloatArray) -> tuple[FloatArray, FloatArray, np.ndarray]:
-        """τ (B, N) N·m or N, load (B, N) (NaN: no limit) and within effort (B,) at the configurations Q (B, N)."""
-        tau = self.arm.torque(Q, payload=self.payload, gravity=self.gravity)
-        return tau, self.arm.load(tau), np.atleast_1d(self.arm.within_effort(tau))
-
-
-def _peak(load: FloatArray) -> FloatArray:
-    """The largest load of each row (B, N) -> (B,), a joint without a limit counting as 0."""
-    return np.max(np.where(np.isnan(load), 0.0, load), axis=-1, initial=0.0)
-
-
-#: The start of the message of a target reached only over an effort limit (:func:`over_effort_message`).
-OVER_EFFORT = "the target is reached only over an effort limit"
-
-
-def over_effort_message(arm: Arm, load: FloatArray, reached: int, noun: str, where: str = "") -> str:
-    """Why a reached target is not converged: ``reached`` of ``noun`` (an s added for several) ``where`` reach it, every one over a limit; ``load`` (N,)
-    is the least loaded one's (|τ| / effort, NaN for no limit), e.g. ``... the least loaded needs 146 % of joint 2 (elbow))``."""
-    over = [k for k in range(arm.n) if load[k] > 1.0]
-    needs = ", ".join(f"{100.0 * load[k]:.1f} % of joint {k + 1} ({arm.joint_names[k]})" for k in over)
-    return (f"{OVER_EFFORT} ({reached} {noun}{'s' if reached != 1 else ''}{where}, every one over; "
-            f"the least loaded needs {needs})")
-
-
-def with_effort(arm: Arm, world_T_targets: FloatArray, q0: Any, options: Any, results: list, check: EffortCheck,
-                backend: str = "auto") -> list:
-    """Numeric IK results with the payload check: a converged solution over an effort limit does not count.
-
-    For each such target the solver goes on with its next restarts (the same seeded starts that
-    :func:`rmms_cli.ik.solve` would have tried next, one attempt each, the pending targets of a batch
-    together) until an attempt converges within effort or the restarts run out. Every result gets
-    ``tau`` and ``load`` (at its q, the best attempt's when not converged).
-
-    Parameters
-    ----------
-    arm
-        The arm.
-    world_T_targets
-        (B, 4, 4) the targets (m), screened already (rigid).
-    q0
-        Unused (the first attempt was the solver's); kept for the symmetry with the solve functions.
-    options
-        The :class:`~rmms_cli.ik.IKOptions` of the solve (its ``restarts`` and ``seed``).
-    results
-        The B :class:`~rmms_cli.ik.IKResult` of ``solve``/``solve_batch`` with these options.
-    check
-        The payload and the effort limits.
-    backend
-        The IK backend of the further attempts.
-
-    Returns
-    -------
-    list of IKResult
-        Converged only within effort; a target reached by every converged attempt over a limit is
-        not converged, with the least loaded of them and a message that says so.
-    """
-    import dataclasses
-
-    from rmms_cli.ik import DEFAULT_SEED, solve_batch
-    from rmms_cli.ik.steps import limits, restart_starts
-
-    del q0
-    out = list(results)
-    if not out:
-        return out
-    tau, load, ok = check.torques(np.array([r.q for r in out], dtype=float))
-    best: dict[int, Any] = {}
-    reached: dict[int, int] = {}
-    for b, r in enumerate(out):
-        r.tau, r.load = tau[b], load[b]
-        if r.converged and not ok[b]:
-            best[b], reached[b] = r, 1
-    attempt = {b: out[b].restarts_used + 1 for b in best}
-    single = dataclasses.replace(options, restarts=0, trace=False)
-    seed = DEFAULT_SEED if options.seed is None else int(options.seed)
-    pending = [b for b in best if attempt[b] <= options.restarts]
-    while pending:
-        raw = restart_starts(arm.dh.limits, np.array([attempt[b] for b in pending]), seed)
-        starts = limits(raw, arm.dh.limits, arm.dh.prismatic)  # as the solver brings its restarts inside the limits
-        tries = solve_batch(arm.dh, world_T_targets[pending], starts, single, backend=backend, screened=True)
-        hit = [k for k, t in enumerate(tries) if t.converged]
-        done = set()
-        if hit:
-            t_tau, t_load, t_ok = check.torques(np.array([tries[k].q for k in hit], dtype=float))
-            for i, k in enumerate(hit):
-                b, t = pending[k], tries[k]
-                t.tau, t.load, t.restarts_used = t_tau[i], t_load[i], attempt[b]
-                if t_ok[i]:
-                    out[b] = t
-                    done.add(b)
-                else:
-                    reached[b] += 1
-                    if _peak(t.load[None])[0] < _peak(best[b].load[None])[0]:
-                        best[b] = t
-        for b in pending:
-            attempt[b] += 1
-        pending = [b for b in pending if b not in done and attempt[b] <= options.restarts]
-        for b in done:
-            del best[b]
-    for b, r in best.items():
-        r.converged = False
-        r.message = over_effort_message(arm, r.load, reached[b], "converged attempt")
-        out[b] = r
-    return out
-
-
-def analytic_with_effort(arm: Arm, solver: Any, sol: Any, q0: FloatArray | None, check: EffortCheck) -> list:
-    """The closed-form results of every target of a Solutions with the payload check.
-
-    Each target's answer is the solution inside the limits nearest to q0 among those within effort
-    (the other branches are tried in order of distance); when every branch inside the limits is
-    over a limit, the least loaded one, not converged, with a message that says so. Every result
-    gets ``tau`` and ``load`` (see :func:`with_effort`).
+    Each target's answer is the solution inside the limits nearest to q0 among those that pass every
+    check (the other branches are tried in order of distance); when every branch inside the limits
+    fails, the least bad one (:meth:`~rmms_cli.arm.validity.Verdict.rank`: collision-free first, then
+    the least loaded), not converged, with a message that says why. Every result gets the checks'
+    answers (``tau`` and ``load``, ``collision_free``; see :func:`rmms_cli.arm.validity.with_checks`).
+    ``check``: a :class:`~rmms_cli.arm.validity.SolutionChecks`, an :class:`EffortCheck` or a
+    :class:`~rmms_cli.arm.collision.CollisionCheck`.
     """
     from rmms_cli.ik import IKResult
     from rmms_cli.kinematics.jacobian import manipulability
 
+    checks = as_checks(check)
+    assert checks is not None
     B = len(sol.offsets) - 1
-    if len(sol.q):
-        tau, load, ok = check.torques(np.asarray(sol.q, dtype=float))
+    verdict = checks.verdict(np.asarray(sol.q, dtype=float)) if len(sol.q) else None
     out = []
     for b in range(B):
         k0, k1 = int(sol.offsets[b]), int(sol.offsets[b + 1])
-        if k1 == k0:
+        if k1 == k0 or verdict is None:
             r = analytic_result(arm, solver, sol, b, q0)
-            t, lo, _ = check.torques(r.q[None])
-            r.tau, r.load = t[0], lo[0]
-            out.append(r)
+            out.append(checks.verdict(r.q[None]).annotate(r, 0))
             continue
-        good = [k for k in range(k0, k1) if ok[k]]
-        k = good[0] if good else k0 + int(np.argmin(_peak(load[k0:k1])))
+        good = [k for k in range(k0, k1) if verdict.ok[k]]
+        k = good[0] if good else min(range(k0, k1), key=verdict.rank)
         q = np.asarray(sol.q[k], dtype=float)
-        out.append(IKResult(
+        r = verdict.annotate(IKResult(
             converged=bool(good), q=q, iterations=0, restarts_used=0, position_error=float(sol.position_error[k]),
             orientation_error=float(sol.orientation_error[k]), manipulability=float(manipulability(arm.dh, q)), method="analytic",
-            message="" if good else over_effort_message(arm, load[k], k1 - k0, "solution", " inside the joint limits"),
-            tau=tau[k], load=load[k],
-        ))
+        ), k)
+        if not good:
+            r.message = checks.failure(arm, r, k1 - k0, "solution", " inside the joint limits")
+        out.append(r)
     return out
+
+
+#: The closed form with the validity checks (:func:`analytic_with_checks`; its name of issue 22).
+analytic_with_effort = analytic_with_checks

@@ -79,15 +79,17 @@ IK_KEYS = ("converged", "q", "iterations", "restarts_used", "position_error", "o
 IK_ALL_KEYS = ("converged", "solutions", "method", "family")
 #: Keys a result line of ``rmms ik --targets --payload`` adds after :data:`IK_KEYS`.
 IK_EFFORT_KEYS = ("tau", "load", "within_effort")
+#: Keys a result line of ``rmms ik --targets --collision`` / ``--obstacles`` adds (after :data:`IK_EFFORT_KEYS`).
+IK_COLLISION_KEYS = ("collision_free",)
 #: Keys a closed-form result line adds after :data:`IK_KEYS`: its branch (-1: none reached) and the Newton steps of its polish.
 IK_BRANCH_KEYS = ("branch", "polished")
 #: Keys of one FK result, in output order after ``row`` and ``input_digest``.
 FK_KEYS = ("q", "T", "position", "rpy", "quaternion")
 #: Keys of rmms's own output lines that a JSON Lines joint file may carry besides "q" (ignored).
-JSONL_INPUT_EXTRA_KEYS = frozenset({"row", "input_digest", *IK_KEYS, *IK_EFFORT_KEYS, *IK_BRANCH_KEYS, *FK_KEYS} - {"q"})
+JSONL_INPUT_EXTRA_KEYS = frozenset({"row", "input_digest", *IK_KEYS, *IK_EFFORT_KEYS, *IK_COLLISION_KEYS, *IK_BRANCH_KEYS, *FK_KEYS} - {"q"})
 
 #: Columns of rmms's own CSV output that a reader ignores when it does not need them.
-_OUTPUT_COLUMNS = r"row|input_digest|converged|iterations|restarts_used|position_error(_m)?|orientation_error(_rad)?|manipulability|method|qw|qx|qy|qz|tau\d+_(Nm|N)|load\d+|within_effort|branch|polished"
+_OUTPUT_COLUMNS = r"row|input_digest|converged|iterations|restarts_used|position_error(_m)?|orientation_error(_rad)?|manipulability|method|qw|qx|qy|qz|tau\d+_(Nm|N)|load\d+|within_effort|collision_free|branch|polished"
 IK_IGNORED = _IK_IGNORED = re.compile(rf"(?:{_OUTPUT_COLUMNS}|q\d+(_rad|_deg|_m)?)\Z").match
 _FK_IGNORED = re.compile(rf"(?:{_OUTPUT_COLUMNS}|m[0-3][0-3]|[xyz](_m)?|(roll|pitch|yaw)(_rad|_deg)?)\Z").match
 
@@ -104,12 +106,14 @@ def tau_csv_names(arm: Any) -> tuple[str, ...]:
     return tuple(f"tau{j + 1}_{'N' if p else 'Nm'}" for j, p in enumerate(np.asarray(arm.chain.prismatic, dtype=bool)))
 
 
-def ik_layout(arm: Any, csv: bool, effort: bool = False, branches: bool = False) -> ColumnLayout:
+def ik_layout(arm: Any, csv: bool, effort: bool = False, branches: bool = False, collision: bool = False) -> ColumnLayout:
     """The output lines of ``rmms ik --targets``: row, input_digest, then :data:`IK_KEYS` (SI).
 
     With ``effort`` (``--payload``) also :data:`IK_EFFORT_KEYS`: ``tau`` (N·m or N, what each joint
     applies to hold the arm and its payload at q), ``load`` (|τ| / effort limit; null, or an empty CSV
     cell, for a joint without a limit) and ``within_effort`` (counted as ``over_effort`` when false).
+    With ``collision`` (``--collision``, ``--obstacles``) also ``collision_free`` at the reported q (counted
+    as ``in_collision`` when false).
     """
     fields = [
         Field("converged", "bool", count="not_converged"),
@@ -127,6 +131,8 @@ def ik_layout(arm: Any, csv: bool, effort: bool = False, branches: bool = False)
             Field("load", "nullable", tuple(f"load{j + 1}" for j in range(arm.n))),
             Field("within_effort", "bool", count="over_effort"),
         ]
+    if collision:
+        fields.append(Field("collision_free", "bool", count="in_collision"))
     if branches:  # the closed form: IK_BRANCH_KEYS
         fields += [Field("branch", "int"), Field("polished", "int")]
     return ColumnLayout(fields, csv)
@@ -256,11 +262,12 @@ def _get(result: Any, key: str) -> Any:
     return result[key] if isinstance(result, dict) else getattr(result, key)
 
 
-def ik_columns(results: Sequence[Any], n: int, effort: bool = False, branches: bool = False) -> dict[str, Any]:
+def ik_columns(results: Sequence[Any], n: int, effort: bool = False, branches: bool = False, collision: bool = False) -> dict[str, Any]:
     """The results of a chunk (IKResult objects or dicts with :data:`IK_KEYS`) as one array or list per key.
 
     With ``effort`` the results are IKResult objects of a payload check (``tau`` and ``load`` set), and the
-    columns of :data:`IK_EFFORT_KEYS` are added.
+    columns of :data:`IK_EFFORT_KEYS` are added; with ``collision`` IKResult objects of a collision check
+    (``collision_free`` set), and :data:`IK_COLLISION_KEYS` is added.
     """
     columns = _ik_columns(results, n)
     if effort:
@@ -270,6 +277,11 @@ def ik_columns(results: Sequence[Any], n: int, effort: bool = False, branches: b
             columns["within_effort"] = np.array([bool(r.within_effort) for r in results], dtype=bool)
         except (AttributeError, TypeError, ValueError) as exc:
             raise RuntimeError(f"internal error: a payload-checked IK result must have tau and load ({exc})") from None
+    if collision:
+        free = [r.collision_free for r in results]
+        if any(f is None for f in free):
+            raise RuntimeError("internal error: a collision-checked IK result must have collision_free")
+        columns["collision_free"] = np.array(free, dtype=bool)
     for key in IK_BRANCH_KEYS if branches else ():
         columns[key] = np.array([_get(r, key) for r in results], dtype=np.int64)
     return columns
@@ -312,7 +324,9 @@ def ik_all_columns(results: Sequence[Any]) -> dict[str, Any]:
 def _ik_summary(stats: RunStats) -> list[str]:
     line = f"{stats.total - stats.counts.get('not_converged', 0)} of {stats.total} converged"
     over = stats.counts.get("over_effort", 0)
-    return [line + (f"; {over} over an effort limit at the reported q" if over else "")]
+    hit = stats.counts.get("in_collision", 0)
+    return [line + (f"; {over} over an effort limit at the reported q" if over else "")
+            + (f"; {hit} in collision at the reported q" if hit else "")]
 
 
 def _ik_status(stats: RunStats) -> int:
@@ -385,7 +399,7 @@ def read_targets(path: str, optional: Sequence[Column] = (), stream: bool = Fals
 def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveChunk | None = None, *, on_error: str = "fail",
             resume: bool = False, chunk_size: int = DEFAULT_CHUNK_SIZE, progress: StartProgress | None = None,
             all_solutions: bool = False, make_solve_chunk: Callable[[int | None], SolveChunk] | None = None,
-            few: int = 0, effort: bool = False, branches: bool = False) -> tuple[BatchSpec, Any]:
+            few: int = 0, effort: bool = False, branches: bool = False, collision: bool = False) -> tuple[BatchSpec, Any]:
     """The batch spec of ``rmms ik --targets`` (and the open input file, to close after the run).
 
     The file is read once, as the run goes (a regular file's first ``few + 1`` rows ahead, to
@@ -439,18 +453,20 @@ def ik_spec(arm: Any, targets_path: str, output: str | None, solve_chunk: SolveC
         V = chunk.values
         T = se3.project_rigid(V.reshape(-1, 4, 4)) if matrix else se3.poses_from_xyz_rpy(V)
         results = solve(T)
-        return ik_all_columns(results) if all_solutions else ik_columns(results, arm.n, effort, branches)
+        return ik_all_columns(results) if all_solutions else ik_columns(results, arm.n, effort, branches, collision)
 
     def tally(results: dict[str, Any]) -> dict[str, int]:
         counts = {"not_converged": int(np.count_nonzero(~results["converged"]))}
         if "within_effort" in results:
             counts["over_effort"] = int(np.count_nonzero(~results["within_effort"]))
+        if "collision_free" in results:
+            counts["in_collision"] = int(np.count_nonzero(~results["collision_free"]))
         return counts
 
     spec = BatchSpec(
         source=file_chunks(lines, chunk_size, on_error, _csv_parser(targets_path, header), finish, where),
         compute=compute,
-        layout=ik_all_layout() if all_solutions else ik_layout(arm, is_csv_name(output), effort, branches),
+        layout=ik_all_layout() if all_solutions else ik_layout(arm, is_csv_name(output), effort, branches, collision),
         output=output,
         input_name=targets_path,
         resume=resume,
@@ -485,6 +501,7 @@ def run_ik_targets(
     few: int = 0,
     effort: bool = False,
     branches: bool = False,
+    collision: bool = False,
 ) -> int:
     """Solve every target of a CSV file, streaming the results (``rmms ik --targets``).
 
@@ -530,6 +547,9 @@ def run_ik_targets(
     branches
         Closed-form results (dicts of :func:`rmms_cli.arm.solve.batch_chunk`): each line also carries
         :data:`IK_BRANCH_KEYS`.
+    collision
+        ``rmms ik --collision`` / ``--obstacles``: the results are IKResult objects of a collision check and
+        each line also carries :data:`IK_COLLISION_KEYS` (see :func:`ik_layout`).
 
     Returns
     -------
@@ -544,7 +564,7 @@ def run_ik_targets(
     """
     spec, fh = ik_spec(arm, targets_path, output, solve_chunk, on_error=on_error, resume=resume, chunk_size=chunk_size,
                        progress=progress, all_solutions=all_solutions, make_solve_chunk=make_solve_chunk, few=few,
-                       effort=effort, branches=branches)
+                       effort=effort, branches=branches, collision=collision)
     with fh:
         return run_batch(spec)
 

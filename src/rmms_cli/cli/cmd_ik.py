@@ -3,7 +3,8 @@
 The math is in :mod:`rmms_cli.ik`; this module parses options, prints and
 sets the exit status: 0 converged, 3 not converged (the best attempt is still
 printed, marked as such), 2 invalid input. With ``--payload`` a solution over an
-effort limit is not converged (:mod:`rmms_cli.cli.ik_effort`).
+effort limit is not converged (:mod:`rmms_cli.cli.ik_effort`), with ``--collision`` or
+``--obstacles`` a colliding one (:mod:`rmms_cli.cli.ik_checks`).
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from rmms_cli.cli.outputs import (
 from rmms_cli.errors import RmmsInputError
 
 if TYPE_CHECKING:
-    from rmms_cli.arm.solve import EffortCheck
+    from rmms_cli.arm.validity import SolutionChecks
     from rmms_cli.ik import IKOptions, IKResult
 
 
@@ -72,14 +73,15 @@ def _cannot_meet_sentence(arm: Arm, n_rows: int) -> str:
     )
 
 
-def _print_result(arm: Arm, result: IKResult, options: IKOptions, rows: np.ndarray, payload: float | None = None) -> None:
-    from rmms_cli.cli import ik_effort
+def _print_result(arm: Arm, result: IKResult, options: IKOptions, rows: np.ndarray, payload: float | None = None,
+                  check: SolutionChecks | None = None) -> None:
+    from rmms_cli.cli import ik_checks, ik_effort
 
     out = console()
     status = ("converged", "bold green") if result.converged else ("NOT converged", "bold red")
     out.print(styled((arm.assembly.name, "bold"), f": inverse kinematics ({result.method}, task {options.task}): ", status))
-    over = ik_effort.over_effort(result)
-    title = "joint solution" if result.converged else ("least loaded solution (NOT within effort)" if over else "best attempt (NOT a solution)")
+    over = ik_checks.failed_check(result)
+    title = "joint solution" if result.converged else (ik_checks.failed_title(check) if over else "best attempt (NOT a solution)")
     columns = [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")]
     table = new_table(title, columns + (ik_effort.COLUMNS if result.tau is not None else []))
     user_q = joint_values_to_user(arm, result.q)
@@ -100,6 +102,7 @@ def _print_result(arm: Arm, result: IKResult, options: IKOptions, rows: np.ndarr
     out.print(f"manipulability ω:  {result.manipulability:.4e} (scaled arm, task rows)")
     if result.tau is not None and payload is not None:
         ik_effort.print_summary(out, arm, result, payload)
+    ik_checks.print_collision(out, check, result)
     if result.trace:
         _print_trace(result.trace)
     if over:
@@ -199,6 +202,13 @@ def _interrupt_report(params: dict):  # noqa: ANN202
 @click.option("--payload-com", metavar='"x y z"', help="The payload's centre of mass in the tool frame, m. Default: the tool point.")
 @click.option("--gravity", "gravity_text", metavar='"gx gy gz"', default=None,
               help="With --payload: gravity in the world frame, m/s^2. Default: 0 0 -9.81.")
+@click.option("--collision", is_flag=True,
+              help="Check each solution for self-collision and the floor: a colliding one does not count, the solver tries "
+              "its other restarts or branches (the modules' collision primitives).")
+@click.option("--obstacles", "obstacles_path", type=click.Path(dir_okay=False), metavar="FILE.yaml",
+              help="Obstacles (primitives in the world frame) a solution must not touch; implies --collision.")
+@click.option("--floor", type=float, default=None, metavar="Z", help="With --collision: the floor's height in the world frame, m. Default 0.")
+@click.option("--no-floor", is_flag=True, help="With --collision: no floor (self-collision and obstacles only).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SI units).")
 @config_options
 @user_errors
@@ -233,11 +243,16 @@ def ik(
     payload: float | None = None,
     payload_com: str | None = None,
     gravity_text: str | None = None,
+    collision: bool = False,
+    obstacles_path: str | None = None,
+    floor: float | None = None,
+    no_floor: bool = False,
 ) -> None:
     """Joint values that put the tool of CONFIG at a target pose (Newton-Raphson, paper section 4).
 
     With --payload every solution has its joint torques, and one over an effort limit does not count
-    (every module after the first joint needs a mass).
+    (every module after the first joint needs a mass). With --collision or --obstacles a
+    solution that collides (itself, the floor, an obstacle) does not count.
 
     Exit status: 0 converged, 3 not converged (best attempt printed), 2 invalid input.
     """
@@ -248,9 +263,10 @@ def ik(
     rows = task_rows(options.task)
     arm = load_arm(config, urdf_base, urdf_tip)
     q0 = start_option(arm, q0_text, rad)
-    from rmms_cli.cli import ik_effort
+    from rmms_cli.cli import ik_checks, ik_effort
 
-    check = ik_effort.payload_check(arm, payload, payload_com, gravity_text)
+    check = ik_checks.solution_checks(arm, ik_effort.payload_check(arm, payload, payload_com, gravity_text), collision,
+                                      obstacles_path, floor, no_floor)
 
     from rmms_cli.cli import ik_analytic
 
@@ -318,7 +334,7 @@ def _ik_options(method: str, eps: float | None, max_iter: int | None, mu: float 
 
 def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_error: str, resume: bool,
                         chunk_size: int | None, q0: np.ndarray | None, options: object, analytic: object,
-                        want_all: bool, check: EffortCheck | None = None, all_turns: bool = False) -> int:
+                        want_all: bool, check: SolutionChecks | None = None, all_turns: bool = False) -> int:
     """--targets: the batch run (numeric or analytic); its exit status.
 
     The file is read once, by the batch job, which counts the rows of a short file as it starts
@@ -344,22 +360,23 @@ def _solve_targets_file(arm: object, targets_path: str, output: str | None, on_e
         resume=resume,
         chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size,
         progress=progress_bar,
-        effort=check is not None and not want_all,
+        effort=check is not None and check.effort is not None and not want_all,
+        collision=check is not None and check.collision is not None and not want_all,
         branches=analytic is not None and check is None and not want_all,  # the closed form's branch per line
         **extra,
     )
 
 
 def _solve_one_target(arm: Any, world_T_target: np.ndarray, from_target: bool, q0: np.ndarray | None,
-                      options: Any, rows: np.ndarray, as_json: bool, trace: bool, check: EffortCheck | None = None,
+                      options: Any, rows: np.ndarray, as_json: bool, trace: bool, check: SolutionChecks | None = None,
                       payload: float | None = None) -> int:
     """One target, numeric: the result printed (a table, or --json); its exit status.
 
-    With a payload check a converged attempt over an effort limit does not count: the next restarts are tried
-    (:func:`rmms_cli.arm.solve.with_effort`).
+    With validity checks (a payload, collision) a converged attempt that fails one does not count: the next
+    restarts are tried (:func:`rmms_cli.arm.validity.with_checks`).
     """
-    from rmms_cli.arm.solve import with_effort
-    from rmms_cli.cli import ik_effort
+    from rmms_cli.arm.validity import with_checks
+    from rmms_cli.cli import ik_checks, ik_effort
     from rmms_cli.ik import requested_backend, result_to_json, solve
 
     # One target: the plain build takes about a millisecond, less than loading numba's compiled code
@@ -369,18 +386,18 @@ def _solve_one_target(arm: Any, world_T_target: np.ndarray, from_target: bool, q
     with flag_errors({**IK_FLAGS, "target": "--target" if from_target else "--target-matrix"}):
         result = solve(arm.dh, world_T_target, q0, options, backend=backend)
         if check is not None:
-            result = with_effort(arm, world_T_target[None], q0, options, [result], check, backend)[0]
+            result = with_checks(arm, world_T_target[None], q0, options, [result], check, backend)[0]
     if as_json:
         obj = result_to_json(result)
-        if check is not None:
+        if check is not None and check.effort is not None:
             obj = ik_effort.json_keys(arm, obj)
-        if not result.converged and not ik_effort.over_effort(result) and len(rows) > arm.n:
+        if not result.converged and not ik_checks.failed_check(result) and len(rows) > arm.n:
             obj["message"] = f"{obj.get('message', '')}; {_cannot_meet_sentence(arm, len(rows))}".lstrip("; ")
         if trace:
             obj["trace"] = result.trace
         echo_json(obj)
     else:
-        _print_result(arm, result, options, rows, payload)
+        _print_result(arm, result, options, rows, payload, check)
     if result.converged:
         return 0
     if as_json:

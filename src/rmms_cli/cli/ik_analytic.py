@@ -46,7 +46,6 @@ from rmms_cli.typing import FloatArray
 if TYPE_CHECKING:
     from rich.text import Text
 
-    from rmms_cli.arm.solve import EffortCheck
 
 
 def parse_fix(arm: Arm, text: str | None, rad: bool) -> tuple[int, float] | None:
@@ -113,7 +112,7 @@ def _chosen_row(sol: Any, q: FloatArray) -> int | None:
 
 
 def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | None, as_json: bool, want_all: bool,
-            check: EffortCheck | None = None, payload: float | None = None, all_turns: bool = False) -> int:
+            check: Any = None, payload: float | None = None, all_turns: bool = False) -> int:
     """Solve one target with the closed form, print, and return the exit status (0, or 3 not converged).
 
     With a payload check (``--payload``, of mass ``payload`` kg) the answer is the solution nearest to q0 among
@@ -121,7 +120,7 @@ def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | 
     """
     import click
 
-    from rmms_cli.cli import ik_effort
+    from rmms_cli.cli import ik_checks, ik_effort
     from rmms_cli.errors import EXIT_NOT_CONVERGED
     from rmms_cli.ik import result_to_json
 
@@ -130,7 +129,7 @@ def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | 
     result = analytic_result(arm, solver, sol, 0, q0) if check is None else analytic_with_effort(arm, solver, sol, q0, check)[0]
     if want_all:
         obj = all_json(sol, 0, q0, scale, check)
-        if check is not None:
+        if payload is not None:
             obj["effort"] = [float(e) if math.isfinite(e) else None for e in arm.effort]
         if as_json:
             if not obj["converged"]:
@@ -154,8 +153,8 @@ def run_one(arm: Arm, solver: Any, world_T_target: FloatArray, q0: FloatArray | 
     else:
         within = None
         if check is not None and sol.counts[0]:
-            within = int(np.count_nonzero(check.torques(np.asarray(sol.q[sol.offsets[0]:sol.offsets[1]], dtype=float))[2]))
-        _print_one(arm, solver, result, sol, row, q0 is not None, within, payload)
+            within = ik_checks.within_count(check, np.asarray(sol.q[sol.offsets[0]:sol.offsets[1]], dtype=float))
+        _print_one(arm, solver, result, sol, row, q0 is not None, within, payload, check)
     if not result.converged:
         if as_json:
             click.echo(f"Not converged: {result.message}", err=True)
@@ -175,15 +174,17 @@ def _joint_cell(arm: Arm, j: int, v: float) -> str:
 
 
 def _print_one(arm: Arm, solver: Any, result: Any, sol: Any, row: int | None, q0_given: bool, within: int | None = None,
-               payload: float | None = None) -> None:
-    from rmms_cli.cli import ik_effort
+               payload: float | None = None, check: Any = None) -> None:
+    from rmms_cli.arm.validity import as_checks
+    from rmms_cli.cli import ik_checks, ik_effort
 
     count = int(sol.counts[0])
 
     out = console()
     out.print(_header(arm, solver, result.converged))
-    over = ik_effort.over_effort(result)
-    title = "joint solution" if result.converged else ("least loaded solution (NOT within effort)" if over else "best attempt (NOT a solution)")
+    checks = as_checks(check)
+    over = ik_checks.failed_check(result)
+    title = "joint solution" if result.converged else (ik_checks.failed_title(checks) if over else "best attempt (NOT a solution)")
     columns = [("joint", "right"), ("name", "left"), ("type", "center"), ("q (deg | m)", "right")]
     table = new_table(title, columns + (ik_effort.COLUMNS if result.tau is not None else []))
     for j in range(arm.n):
@@ -197,7 +198,8 @@ def _print_one(arm: Arm, solver: Any, result: Any, sol: Any, row: int | None, q0
         out.print(f"solutions:         {count} inside the joint limits{each}{closest} (--all lists them)")
     else:
         closest = f"; this one is the closest to {ref}" if result.converged and within > 1 else ""
-        out.print(f"solutions:         {count} inside the joint limits{each}, {within} within effort{closest} (--all lists them)")
+        words = "within effort" if checks is None else checks.words
+        out.print(f"solutions:         {count} inside the joint limits{each}, {within} {words}{closest} (--all lists them)")
     copies = sum(sol.copies())
     if copies > count:
         out.print(f"2π copies:         {copies} inside the joint limits in all (--all-turns lists them)")
@@ -212,6 +214,7 @@ def _print_one(arm: Arm, solver: Any, result: Any, sol: Any, row: int | None, q0
     out.print(f"manipulability ω:  {result.manipulability:.4e} (scaled arm)")
     if result.tau is not None and payload is not None:
         ik_effort.print_summary(out, arm, result, payload)
+    ik_checks.print_collision(out, checks, result)
     if over:
         out.print(styled(("No solution:", "bold red"), f" {result.message}. The values above reach the target."))
     elif not result.converged:

@@ -569,6 +569,8 @@ def result_to_json(result: IKResult) -> dict:
         obj["tau"] = [float(v) + 0.0 for v in np.asarray(result.tau, dtype=float)]
         obj["load"] = [float(v) + 0.0 if math.isfinite(v) else None for v in np.asarray(result.load, dtype=float).tolist()]
         obj["within_effort"] = result.within_effort
+    if result.collision_free is not None:
+        obj["collision_free"] = bool(result.collision_free)
     if result.message:
         obj["message"] = result.message
     values = [*q, float(result.position_error), float(result.orientation_error), float(result.manipulability)]

@@ -174,6 +174,9 @@ class IKResult:
         With ``tau``: (N,) |τ| / each joint's effort limit (NaN for a joint without one), else None.
         A solution with a load above 1 is not converged: the solver tried its other restarts or
         closed-form branches, and ``message`` says that every one it reached was over a limit.
+    collision_free
+        With a collision check (:meth:`rmms_cli.arm.Arm.ik` ``collision=``): whether q is free of
+        self-collision, the floor and the obstacles, else None. A colliding solution is not converged.
     """
 
     converged: bool
@@ -189,6 +192,7 @@ class IKResult:
     last_lambda: float = 0.0
     tau: np.ndarray | None = None
     load: np.ndarray | None = None
+    collision_free: bool | None = None
 
     @property
     def within_effort(self) -> bool | None:
