@@ -357,7 +357,8 @@ def render_arm(
                  f"{_collision_line(solids)}", fontsize=10)
     drawn, _ = ax.get_legend_handles_labels()
     ax.legend(handles=drawn + handles, loc="upper left", fontsize=8, framealpha=0.85)
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.93)
+    lines = 2 + bool(_collision_line(solids))
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=min(0.93, 1.0 - 21.0 * (lines + 1) / size_px[1]))  # room for the title
 
     # labels: project to the screen once the view is fixed, then place them without overlaps
     canvas.draw()
