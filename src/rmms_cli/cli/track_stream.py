@@ -47,8 +47,6 @@ MAX_VELOCITY_RANGE = (1e-9, 1e6)
 #: Bounds of --max-acceleration (rad/s² | m/s²).
 MAX_ACCELERATION_RANGE = (1e-9, 1e8)
 _TIME_COLUMN = "t"
-#: Bounds of --floor (m, the world frame's z).
-FLOOR_RANGE = (-1e3, 1e3)
 
 
 def _main_thread() -> bool:
@@ -117,23 +115,13 @@ def collision_options(command: Callable) -> Callable:
 def collision_check(arm: Arm, obstacles: str | None, collision: bool, floor: float | None,
                     no_floor: bool = False) -> CollisionCheck | None:
     """The collision check of ``--obstacles FILE`` / ``--collision`` / ``--floor Z`` / ``--no-floor`` (None: neither
-    check option); every mistake exit 2 naming the option (a bad obstacles file: its key path; an arm without
-    collision primitives)."""
-    from rmms_cli.arm.collision import CollisionCheck
-    from rmms_cli.formats.yaml_obstacles import load_obstacles
+    check option), read as ``rmms ik`` reads them (:func:`rmms_cli.cli.ik_checks.solution_checks`); every mistake
+    exit 2 naming the option (a bad obstacles file: its key path), and an arm without collision primitives too."""
+    from rmms_cli.cli.ik_checks import solution_checks
 
-    if obstacles is None and not collision:
-        for name, given in (("--floor", floor is not None), ("--no-floor", no_floor)):
-            if given:
-                raise UserError(f"{name} goes with --collision or --obstacles")
-        return None
-    if no_floor and floor is not None:
-        raise UserError("give --floor Z or --no-floor, not both")
-    if floor is not None and not (math.isfinite(floor) and FLOOR_RANGE[0] <= floor <= FLOOR_RANGE[1]):
-        raise UserError(f"--floor: expected a height from {FLOOR_RANGE[0]:g} to {FLOOR_RANGE[1]:g} m, got {floor!r}")
-    found = () if obstacles is None else load_obstacles(obstacles)
-    check = CollisionCheck(arm, found, None if no_floor else (0.0 if floor is None else float(floor)))
-    if check.empty:
+    checks = solution_checks(arm, None, collision, obstacles, floor, no_floor)
+    check = None if checks is None else checks.collision
+    if check is not None and check.empty:
         option = "--collision" if obstacles is None else "--obstacles"
         raise UserError(f"{option}: the arm's modules have no collision primitives (a catalog's 'collision' key), so nothing can be checked")
     return check
