@@ -73,6 +73,7 @@ def test_primitives_floor_and_obstacles_are_drawn_and_the_colliding_ones_red(tmp
     assert OBSTACLE in with_obs and HIT not in with_obs
     into = _fills(_svg(tmp_path, ARM, "--q", "0 60 0 60 0 0 0", "--obstacles", obstacles))  # down onto the table
     assert HIT in into
+    assert HIT in _fills(_svg(tmp_path, ARM, "--floor", "0.3"))  # a floor raised to 0.3 m cuts the arm's lower links
     bare = _fills(_svg(tmp_path, ARM, "--no-bodies", "--no-floor"))
     assert not bare & {BODY, FLOOR, HIT}
     assert not _fills(_svg(tmp_path, DATA / "ur5.urdf", "--base", "base_link", "--tip", "tool0", "--no-floor")) & {BODY, HIT}
@@ -101,6 +102,7 @@ def test_the_title_line_names_what_collides_or_the_closest_pair():
     "args,message",
     [
         (["--floor", "0.5", "--no-floor"], "--floor and --no-floor: give one of them"),
+        (["--no-floor", "--floor", "0"], "--floor and --no-floor: give one of them"),
         (["--floor", "1000"], "--floor"),
         (["--obstacles", "missing.yaml"], "missing.yaml: file not found"),
     ],
@@ -145,3 +147,14 @@ def test_an_existing_picture_is_replaced_whole(tmp_path, obstacles):
     assert res.exit_code == 0, res
     assert _png_size(out) == (300, 300)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["arm.png", "obstacles.yaml"]  # no temporary file left
+
+
+def test_a_png_to_stdout_with_obstacles(obstacles):
+    from click.testing import CliRunner
+
+    from rmms_cli.cli import main
+
+    res = CliRunner().invoke(main, ["plot", str(ARM), "--obstacles", str(obstacles), "-o", "-", "--size", "300x300"])
+    assert res.exit_code == 0, res.output
+    raw = res.stdout_bytes
+    assert raw[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", raw[16:24]) == (300, 300)

@@ -72,8 +72,8 @@ def _obstacles(path: str | None) -> tuple[Primitive, ...]:
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True, help="Random seed of the --workspace cloud.")
 @click.option("--obstacles", "obstacles_file", type=click.Path(dir_okay=False), metavar="FILE.yaml",
               help="Obstacles (primitives in the world frame) to draw and check the arm against.")
-@click.option("--floor", type=click.FloatRange(-MAX_FLOOR, MAX_FLOOR), default=0.0, show_default=True, metavar="HEIGHT",
-              help="Height of the floor plane in the world frame, metres (drawn and checked).")
+@click.option("--floor", type=click.FloatRange(-MAX_FLOOR, MAX_FLOOR), default=None, metavar="HEIGHT",
+              help="Height of the floor plane in the world frame, metres (drawn and checked). Default 0.")
 @click.option("--no-floor", is_flag=True, help="No floor plane.")
 @click.option("--bodies/--no-bodies", default=True, show_default=True, help="Draw the modules' collision primitives (the colliding ones red).")
 @config_options
@@ -89,7 +89,7 @@ def plot(
     view_text: str | None,
     seed: int,
     obstacles_file: str | None,
-    floor: float,
+    floor: float | None,
     no_floor: bool,
     bodies: bool,
     urdf_base: str | None,
@@ -109,7 +109,7 @@ def plot(
     if view_text is not None:
         elev, azim = parse_numbers(view_text, "--view", 2, "angles (elevation azimuth)")
         view = (float(elev), float(azim))
-    if no_floor and floor != 0.0:
+    if no_floor and floor is not None:
         raise UserError("--floor and --no-floor: give one of them")
     arm = load_arm(config, urdf_base, urdf_tip)
     q = joint_values_option(arm, q_text, "--q", rad)
@@ -117,7 +117,7 @@ def plot(
         warn(line)
     obstacles = _obstacles(obstacles_file)
     draw = {"frames": frames, "workspace": workspace, "size_px": size, "view": view, "seed": seed, "bodies": bodies,
-            "floor": None if no_floor else floor, "obstacles": obstacles}
+            "floor": None if no_floor else (floor or 0.0), "obstacles": obstacles}
     if not to_stdout:
         check_picture_output(output, "-o/--output")  # again, now that the config and its catalog are known: not one of them
     try:
