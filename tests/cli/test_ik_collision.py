@@ -91,7 +91,7 @@ def test_reached_only_in_collision_is_exit_3_naming_the_pair(tmp_path):
     arm = six()
     floor_hits = [h for h in oracle_collisions(arm, out["q"]) if h.startswith("floor")]
     prims = arm_bodies(arm.assembly, arm.dh, floor=None).primitives
-    named = out["message"].split("the shallowest: ")[1].split(" and the floor")[0]
+    named = out["message"].split("the shallowest of them: ")[1].split(" and the floor")[0]
     assert named in {prims[int(h.split()[1])].label() for h in floor_hits}
     text = run_cli("ik", SIX, *at(ONLY_IN_THE_FLOOR), "--collision")
     assert text.exit_code == 3 and "in collision" in text.stdout and "least bad solution (NOT collision-free)" in text.stdout

@@ -3,7 +3,7 @@
 :class:`CollisionCheck` builds the arm's collision model once (:func:`rmms_cli.collision.checks.arm_bodies`:
 its modules' primitives on the DH links, the pairs of non-adjacent links, the floor) and answers, for a
 batch of configurations, whether each collides (itself, the floor, an obstacle) and, for one, which pair
-comes closest. It is for the arm what :class:`rmms_cli.arm.solve.EffortCheck` is for the effort limits:
+comes closest. It is for the arm what :class:`rmms_cli.arm.validity.EffortCheck` is for the effort limits:
 ``rmms ik --obstacles`` / ``--collision``, ``rmms track`` and the search use it the same way.
 """
 

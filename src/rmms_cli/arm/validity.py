@@ -68,8 +68,8 @@ def peak(load: FloatArray) -> FloatArray:
 OVER_EFFORT = "the target is reached only over an effort limit"
 #: The start of the message of a target reached only in collision (:meth:`SolutionChecks.failure`).
 IN_COLLISION = "the target is reached only in collision"
-#: The largest |height| of the floor, m (as the obstacles' coordinates are bounded).
-MAX_FLOOR = 1000.0
+#: The largest |height| of the floor, m (as for `rmms plot --floor`).
+MAX_FLOOR = 100.0
 
 
 def over_effort_message(arm: Arm, load: FloatArray, reached: int, noun: str, where: str = "", every: str = "every one over") -> str:
@@ -170,7 +170,7 @@ class SolutionChecks:
         """The message of a target whose ``reached`` solutions (``noun``, ``where``) all fail; ``result`` is the least bad.
 
         With it in collision: ``the target is reached only in collision (3 solutions inside the joint limits,
-        every one collides; the shallowest: link_300 (module 3) capsule 0 and the floor, 12.0 mm deep)``;
+        every one collides; the shallowest of them: link_300 (module 3) capsule 0 and the floor, 12.0 mm deep)``;
         collision-free but over a limit: :func:`over_effort_message`.
         """
         plural = "s" if reached != 1 else ""
@@ -178,7 +178,7 @@ class SolutionChecks:
             d, pair = self.collision.closest(result.q)
             every = "every one collides" if self.effort is None else "every one collides or is over an effort limit"
             every = "it collides" if reached == 1 and self.effort is None else every
-            return (f"{IN_COLLISION} ({reached} {noun}{plural}{where}, {every}; the shallowest: {pair}, "
+            return (f"{IN_COLLISION} ({reached} {noun}{plural}{where}, {every}; the shallowest of them: {pair}, "
                     f"{1000.0 * max(-d, 0.0):.1f} mm deep)")
         every = "every one over" if self.collision is None else "every one over an effort limit or colliding"
         return over_effort_message(arm, result.load, reached, noun, where, every)

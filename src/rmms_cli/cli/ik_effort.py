@@ -1,5 +1,5 @@
 """``rmms ik --payload KG [--payload-com "x y z"] [--gravity "gx gy gz"]``: the options and the printing of the
-payload check (issue 22). The check itself is :class:`rmms_cli.arm.solve.EffortCheck` (``Arm.ik(payload=)``):
+payload check (issue 22). The check itself is :class:`rmms_cli.arm.validity.EffortCheck` (``Arm.ik(payload=)``):
 a solution over an effort limit is not converged, and the solver goes on with its other restarts or branches."""
 
 from __future__ import annotations
