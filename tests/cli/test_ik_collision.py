@@ -158,3 +158,16 @@ def test_a_bad_obstacles_file_is_exit_2(tmp_path, content, words):
 def test_bad_floor_options_are_exit_2(extra, words):
     r = run_cli("ik", SIX, *at(FREE), *extra)
     assert r.exit_code == 2 and words in r.stderr, r
+
+
+def test_every_solution_of_all_says_whether_it_is_collision_free():
+    arm = six()
+    code, obj, _ = ik_json(*at(THROUGH_THE_FLOOR), "--collision", "--all")
+    assert code == 0 and obj["converged"]
+    flags = [s["collision_free"] for s in obj["solutions"]]
+    assert flags == [not oracle_collisions(arm, s["q"]) for s in obj["solutions"]]
+    assert True in flags and False in flags
+    text = run_cli("ik", SIX, *at(THROUGH_THE_FLOOR), "--collision", "--all")
+    assert text.exit_code == 0 and "collision-free" in text.stdout
+    code, obj, _ = ik_json(*at(ONLY_IN_THE_FLOOR), "--collision", "--all")
+    assert code == 3 and not obj["converged"] and not any(s["collision_free"] for s in obj["solutions"] if s["in_limits"])

@@ -232,6 +232,9 @@ def _print_all(arm: Arm, solver: Any, obj: dict, result: Any, q0_given: bool) ->
     checked = bool(sols) and "load" in sols[0]
     if checked:
         columns += [("largest load %", "right"), ("within effort", "center")]
+    free = bool(sols) and "collision_free" in sols[0]  # --collision / --obstacles (rmms_cli.cli.ik_checks)
+    if free:
+        columns += [("collision-free", "center")]
     if not checked:  # the rows are sorted: their branch says more than a number (with the load columns it would not fit)
         columns[0] = ("branch", "right")
     what = "every 2π copy" if obj["all_turns"] else "every solution"
@@ -243,6 +246,8 @@ def _print_all(arm: Arm, solver: Any, obj: dict, result: Any, q0_given: bool) ->
         if checked:
             known = [v for v in s["load"] if v is not None]
             cells += [f"{100.0 * max(known):.1f}" if known else "-", "yes" if s["within_effort"] else "no"]
+        if free:
+            cells.append("yes" if s["collision_free"] else "no")
         table.add_row(str(k + 1) if checked else str(s["branch"]), *cells[:arm.n], f"{s['position_error']:.1e}", f"{s['orientation_error']:.1e}",
                       "yes" if s["in_limits"] else "no", *cells[arm.n:])
     print_table(out, table)
