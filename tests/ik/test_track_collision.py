@@ -20,6 +20,7 @@ from rmms_cli.collision.primitives import Box, Capsule, Cylinder, Primitive, Sph
 from rmms_cli.ik.follow import Follower
 from rmms_cli.ik.tracking import Tracker, TrackRow, Waypoint
 from rmms_cli.kinematics.fk import fk
+from rmms_cli.modular.assembly import modular_fk
 from rmms_cli.spatial import se3
 from tests.collision.sampling import sampled_overlap
 from tests.collision.test_arms import oracle_world
@@ -175,3 +176,21 @@ def test_the_follower_answers_collision(arm):
     assert len(first.rows) + len(down.rows) == len(rows)  # the same rows as the whole path's
     _same_rows(list(first.rows + down.rows), rows)
     assert not CollisionCheck(arm).collides(down.q[None])[0] and oracle_collides(arm, down.q, []) == ""
+
+
+def test_a_colliding_first_solution_gives_way_to_a_free_restart(arm):
+    """From home the first waypoint's solution goes through the floor (the numeric solve nearest home); with the check
+    the restarts go on to a free one, and the run follows the path from there."""
+    from rmms_cli.ik.tracking import TrackOptions
+
+    T0 = se3.pose_from_xyz_rpy([0.447, -0.353, 0.536], [0.0, 0.0, 0.0])
+    waypoints = [Waypoint(T0, label="start"), Waypoint(se3.trans(0.05, 0, 0) @ T0, label="end")]
+    check = CollisionCheck(arm)
+    plain = Tracker(arm.dh, waypoints, None, TrackOptions(), joint_names=arm.chain.joint_names)
+    first = next(iter(plain.rows()))
+    assert first.converged and oracle_collides(arm, first.q, []) != ""  # the plain first solution collides
+    checked = Tracker(arm.dh, waypoints, None, TrackOptions(), joint_names=arm.chain.joint_names, collision=check)
+    rows = list(checked.rows())
+    assert checked.stop is None and rows[0].converged
+    assert np.allclose(modular_fk(arm.assembly.chain(), rows[0].q), T0, atol=1e-6)  # on the first waypoint
+    assert all(oracle_collides(arm, r.q, []) == "" for r in rows[:: 4] + rows[-1:])

@@ -65,6 +65,10 @@ class Collisions(Protocol):
         """Whether each configuration of Q (B, N) (rad / m) collides: (B,) bool."""
         ...
 
+    def distances(self, Q: FloatArray) -> FloatArray:
+        """The smallest signed distance of each configuration of Q (B, N): (B,), m."""
+        ...
+
     def closest(self, q: FloatArray) -> tuple[float, str]:
         """The smallest signed distance at q (N,) (m; negative: overlap) and the pair giving it, in words."""
         ...

@@ -404,13 +404,23 @@ class Tracker(StopWords):
         (:data:`rmms_cli.ik.DEFAULT_MAX_ITER`), whatever ``max_iter`` the loop's
         sub-steps are given, and the automatic λ of equation (10) even when the
         sub-steps have a fixed ``damping`` (a fixed λ far from the path's start
-        can end on another branch of the inverse kinematics).
+        can end on another branch of the inverse kinematics). With a ``collision`` check, a colliding solution does
+        not count: the solver goes on with its next restarts (:func:`rmms_cli.arm.validity.with_checks`, as
+        ``rmms ik --collision``).
         """
         from rmms_cli.ik import solve
 
         ik = self.options.ik
         ik = replace(ik, max_iter=max(ik.max_iter, DEFAULT_MAX_ITER), damping=None)  # getting onto the path is not a control tick
         result: IKResult = solve(self.dh, target, self.q0, ik, backend=self.backend)
+        if self.collision is not None and result.converged:
+            from types import SimpleNamespace
+
+            from rmms_cli.arm.validity import SolutionChecks, with_checks
+
+            checks = SolutionChecks(None, self.collision)  # type: ignore[arg-type]  # its protocol is enough
+            result = with_checks(SimpleNamespace(dh=self.dh), target[None], None, ik, [result], checks,  # type: ignore[arg-type]
+                                 backend=self.backend)[0]  # uses the arm's DH table only
         q = np.asarray(result.q, dtype=float).copy()
         if np.any(self.free):  # the solver wraps joints without limits: take q modulo 2π nearest to q0
             d = q - self.q0
