@@ -411,7 +411,7 @@ def analytic_with_checks(arm: Arm, solver: Any, sol: Any, q0: FloatArray | None,
             orientation_error=float(sol.orientation_error[k]), manipulability=float(manipulability(arm.dh, q)), method="analytic",
         ), k)
         if not good:
-            r.message = checks.failure(arm, r, k1 - k0, "solution", " inside the joint limits")
+            r.message = checks.failure(arm, r, k1 - k0, "solution", " inside the joint limits", verdict.overlap(k))
         out.append(r)
     return out
 

@@ -95,6 +95,8 @@ class Verdict:
         (B,) bool: collision-free, with a collision check, else None.
     depth
         (B,) m: how deep the deepest overlap of a colliding row is (0 where free), with a collision check, else None.
+    pair
+        (B,) the pair of that overlap (``""`` where free), with a collision check, else None.
     """
 
     ok: BoolArray
@@ -102,6 +104,7 @@ class Verdict:
     load: FloatArray | None = None
     free: BoolArray | None = None
     depth: FloatArray | None = None
+    pair: list[str] | None = None
 
     def rank(self, i: int) -> tuple[bool, float, float]:
         """How bad row i is, for choosing among failing solutions (smaller is better): colliding, then how deep, then
@@ -117,6 +120,10 @@ class Verdict:
         if self.free is not None:
             result.collision_free = bool(self.free[i])
         return result
+
+    def overlap(self, i: int) -> tuple[float, str] | None:
+        """Row i's deepest overlap (m) and its pair, with a collision check, else None."""
+        return None if self.depth is None or self.pair is None else (float(self.depth[i]), self.pair[i])
 
     def row_keys(self, i: int) -> dict:
         """Row i's keys in an ``--all`` solution: ``tau``, ``load``, ``within_effort``, ``collision_free``."""
@@ -161,25 +168,38 @@ class SolutionChecks:
         if self.collision is not None:
             v.free = ~self.collision.collides(Q)
             v.ok &= v.free
-            v.depth = np.zeros(Q.shape[0])
-            if not v.free.all():  # the exact smallest distance of the colliding rows only
-                v.depth[~v.free] = np.maximum(-self.collision.distances(Q[~v.free]), 0.0)
+            v.depth, v.pair = np.zeros(Q.shape[0]), [""] * Q.shape[0]
+            hit = np.flatnonzero(~v.free)
+            if hit.size:  # the exact smallest distance of the colliding rows only, and its pair
+                from rmms_cli.collision.checks import min_distance
+
+                d, which = min_distance(self.collision.bodies, Q[hit], self.collision.obstacles)
+                labels = self.collision.bodies.labels(len(self.collision.obstacles))
+                v.depth[hit] = np.maximum(-np.atleast_1d(d), 0.0)
+                for k, w in zip(hit, np.atleast_1d(which)):
+                    v.pair[k] = labels[int(w)] if w >= 0 else ""
         return v
 
-    def failure(self, arm: Arm, result: Any, reached: int, noun: str, where: str = "") -> str:
+    def failure(self, arm: Arm, result: Any, reached: int, noun: str, where: str = "",
+                overlap: tuple[float, str] | None = None) -> str:
         """The message of a target whose ``reached`` solutions (``noun``, ``where``) all fail; ``result`` is the least bad.
 
         With it in collision: ``the target is reached only in collision (3 solutions inside the joint limits,
         every one collides; the shallowest of them: link_300 (module 3) capsule 0 and the floor, 12.0 mm deep)``;
-        collision-free but over a limit: :func:`over_effort_message`.
+        collision-free but over a limit: :func:`over_effort_message`. ``overlap``: the result's
+        (depth m, pair) when known (:meth:`Verdict.overlap`), else computed here.
         """
         plural = "s" if reached != 1 else ""
         if result.collision_free is False and self.collision is not None:
-            d, pair = self.collision.closest(result.q)
+            if overlap is not None:
+                depth, pair = overlap
+            else:
+                d, pair = self.collision.closest(result.q)
+                depth = max(-d, 0.0)
             every = "every one collides" if self.effort is None else "every one collides or is over an effort limit"
             every = "it collides" if reached == 1 and self.effort is None else every
             return (f"{IN_COLLISION} ({reached} {noun}{plural}{where}, {every}; the shallowest of them: {pair}, "
-                    f"{1000.0 * max(-d, 0.0):.1f} mm deep)")
+                    f"{1000.0 * depth:.1f} mm deep)")
         every = "every one over" if self.collision is None else "every one over an effort limit or colliding"
         return over_effort_message(arm, result.load, reached, noun, where, every)
 
@@ -264,12 +284,12 @@ def with_checks(arm: Arm, world_T_targets: FloatArray, q0: Any, options: Any, re
     if not out or checks is None:
         return out
     verdict = checks.verdict(np.array([r.q for r in out], dtype=float))
-    best: dict[int, tuple[Any, tuple]] = {}
+    best: dict[int, tuple[Any, tuple, Any]] = {}
     reached: dict[int, int] = {}
     for b, r in enumerate(out):
         verdict.annotate(r, b)
         if r.converged and not verdict.ok[b]:
-            best[b], reached[b] = (r, verdict.rank(b)), 1
+            best[b], reached[b] = (r, verdict.rank(b), verdict.overlap(b)), 1
     attempt = {b: out[b].restarts_used + 1 for b in best}
     single = dataclasses.replace(options, restarts=0, trace=False)
     seed = DEFAULT_SEED if options.seed is None else int(options.seed)
@@ -291,14 +311,14 @@ def with_checks(arm: Arm, world_T_targets: FloatArray, q0: Any, options: Any, re
                 else:
                     reached[b] += 1
                     if v.rank(i) < best[b][1]:
-                        best[b] = (t, v.rank(i))
+                        best[b] = (t, v.rank(i), v.overlap(i))
         for b in pending:
             attempt[b] += 1
         pending = [b for b in pending if b not in done and attempt[b] <= options.restarts]
         for b in done:
             del best[b]
-    for b, (r, _) in best.items():
+    for b, (r, _, overlap) in best.items():
         r.converged = False
-        r.message = checks.failure(arm, r, reached[b], "converged attempt")
+        r.message = checks.failure(arm, r, reached[b], "converged attempt", overlap=overlap)
         out[b] = r
     return out
