@@ -172,3 +172,26 @@ def test_a_bad_floor_is_an_input_error(floor):
 
     with pytest.raises(RmmsInputError, match="floor"):
         six().ik(target(six(), FREE), collision=True, floor=floor)
+
+
+def test_a_check_with_only_collides_and_closest_serves_too():
+    """rmms track hands with_checks an object of the CollisionCheck protocol (collides(Q), closest(q)) only."""
+    from rmms_cli.arm.validity import SolutionChecks, with_checks
+    from rmms_cli.ik import IKOptions
+
+    arm = six()
+    full = CollisionCheck(arm)
+
+    class Minimal:
+        def collides(self, Q):
+            return full.collides(Q)
+
+        def closest(self, q):
+            return full.closest(q)
+
+    T = target(arm, ONLY_IN_THE_FLOOR)
+    options = IKOptions(method="sr", restarts=3)
+    first = arm.ik(T, method="sr", restarts=3)
+    r = with_checks(arm, T[None], None, options, [first], SolutionChecks(None, Minimal()))[0]
+    assert not r.converged and r.collision_free is False and "and the floor" in r.message
+    assert r.message.split("the shallowest of them: ")[1].split(",")[0] == full.closest(r.q)[1]

@@ -168,8 +168,11 @@ class SolutionChecks:
         if self.collision is not None:
             v.free = ~self.collision.collides(Q)
             v.ok &= v.free
-            v.depth, v.pair = np.zeros(Q.shape[0]), [""] * Q.shape[0]
+            v.depth = np.zeros(Q.shape[0])
             hit = np.flatnonzero(~v.free)
+            if not hasattr(self.collision, "bodies"):  # a check with only collides(Q) and closest(q): the pair comes later
+                return v
+            v.pair = [""] * Q.shape[0]
             if hit.size:  # the exact smallest distance of the colliding rows only, and its pair
                 from rmms_cli.collision.checks import min_distance
 
