@@ -59,7 +59,7 @@ def _cut(tmp_path, arm, path, extra, obstacles, expected, words):
     assert 1 < len(Q) < len(F)
     assert np.array_equal(Q, F[: len(Q)])
     assert oracle_collides(arm, F[len(Q)], obstacles) == expected
-    for q in list(Q[-6:]) + list(Q[:: max(1, len(Q) // 6)]):
+    for q in Q:  # every written row
         assert oracle_collides(arm, q, obstacles) == ""
 
 

@@ -66,6 +66,17 @@ def sphere_gap(p: Primitive, s: Sphere) -> float:
     return inside - s.radius
 
 
+def _ball(p: Primitive) -> tuple[np.ndarray, float]:
+    """A ball holding the primitive (centre, radius; m), in closed form."""
+    if isinstance(p, Sphere):
+        return p.center, p.radius
+    if isinstance(p, (Capsule, Cylinder)):
+        half = float(np.linalg.norm(p.b - p.a)) / 2
+        return (p.a + p.b) / 2, half + p.radius if isinstance(p, Capsule) else math.hypot(half, p.radius)
+    assert isinstance(p, Box)
+    return p.pose[:3, 3], float(np.linalg.norm(p.size)) / 2
+
+
 def _coal_gap(a: Primitive, b: Primitive) -> float | None:
     try:
         from tests.collision.test_coal import coal_distance
@@ -83,7 +94,11 @@ def oracle_collides(arm, q: np.ndarray, obstacles: list[Sphere], floor: float = 
         return "floor"
     if any(sphere_gap(world[k], s) < -1e-9 for k in range(len(world)) for s in obstacles):
         return "obstacle"
+    balls = [_ball(p) for p in world]
     for i, j in check.bodies.pairs:
+        (ci, ri), (cj, rj) = balls[i], balls[j]
+        if np.linalg.norm(ci - cj) > ri + rj:  # their balls are apart: so are they
+            continue
         gap = _coal_gap(world[i], world[j])
         if (gap is not None and gap < -1e-9) or sampled_overlap(world[i], world[j], 0.005):
             return "self"
@@ -118,7 +133,7 @@ def _check_cut(arm, waypoints, obstacles: list[Sphere], loop: str, expected: str
     _same_rows(rows, free[: len(rows)])
     assert oracle_collides(arm, free[stop.index].q, obstacles) == expected  # the next path point collides
     assert not check.collides(np.array([r.q for r in rows])).any()
-    for r in rows[-8:] + rows[:: max(1, len(rows) // 8)]:  # written rows: collision-free by the oracle too
+    for r in rows:  # every written row: collision-free by the oracle too
         assert oracle_collides(arm, r.q, obstacles) == "", r.index
     return rows, tracker
 
@@ -154,7 +169,7 @@ def test_a_free_path_is_unchanged_by_the_check(arm, loop):
     free, unchecked = run(arm, waypoints, loop)
     assert tracker.stop is None and unchecked.stop is None and len(rows) > 5
     _same_rows(rows, free)
-    assert all(oracle_collides(arm, r.q, [far]) == "" for r in rows[:: 3])
+    assert all(oracle_collides(arm, r.q, [far]) == "" for r in rows)
 
 
 def test_a_colliding_first_waypoint_is_not_written(arm):
@@ -193,4 +208,4 @@ def test_a_colliding_first_solution_gives_way_to_a_free_restart(arm):
     rows = list(checked.rows())
     assert checked.stop is None and rows[0].converged
     assert np.allclose(modular_fk(arm.assembly.chain(), rows[0].q), T0, atol=1e-6)  # on the first waypoint
-    assert all(oracle_collides(arm, r.q, []) == "" for r in rows[:: 4] + rows[-1:])
+    assert all(oracle_collides(arm, r.q, []) == "" for r in rows)
