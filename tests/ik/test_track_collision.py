@@ -209,3 +209,13 @@ def test_a_colliding_first_solution_gives_way_to_a_free_restart(arm):
     assert checked.stop is None and rows[0].converged
     assert np.allclose(modular_fk(arm.assembly.chain(), rows[0].q), T0, atol=1e-6)  # on the first waypoint
     assert all(oracle_collides(arm, r.q, []) == "" for r in rows)
+
+
+@pytest.mark.parametrize("loop", LOOPS)
+def test_a_path_into_the_arm_itself_stops_at_the_first_row_through_it(arm, loop):
+    """Down from a pose whose wrist folds onto the forearm: a self-collision stop (coal decides the shallow overlap)."""
+    pytest.importorskip("coal", reason="the overlap at the stop is a fraction of a mm: sampled surfaces cannot see it")
+    T = se3.pose_from_xyz_rpy([0.447, -0.353, 0.536], [0.0, 0.0, 0.0])
+    waypoints = [Waypoint(fk(arm.dh, Q0), label="start"), Waypoint(T, label="end"), Waypoint(se3.trans(0, 0, -0.34) @ T, label="end")]
+    rows, tracker = _check_cut(arm, waypoints, [], loop, "self", "link_100 (module 9) capsule 0 overlap")
+    assert tracker.stop.waypoint == 1 and rows[-1].index > 0
