@@ -106,6 +106,8 @@ def oracle_collides(arm, q: np.ndarray, obstacles: list[Sphere], floor: float = 
 
 
 def run(arm, waypoints, loop: str, check: CollisionCheck | None = None) -> tuple[list[TrackRow], Tracker]:
+    if loop == "numba":
+        pytest.importorskip("numba")
     tracker = Tracker(arm.dh, waypoints, Q0, joint_names=arm.chain.joint_names, loop=loop, collision=check)
     return list(tracker.rows()), tracker
 
