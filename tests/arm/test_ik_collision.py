@@ -15,6 +15,8 @@ import importlib.util
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import rmms_cli
 from rmms_cli.arm.collision import CollisionCheck
@@ -24,6 +26,7 @@ from rmms_cli.modular.assembly import modular_fk
 from tests.collision.sampling import sampled_overlap, surface_points
 from tests.collision.test_arms import oracle_world
 from tests.conftest import CONFIGS
+from tests.support import random_q
 
 if importlib.util.find_spec("coal") is not None:
     from tests.collision.test_coal import coal_distance
@@ -195,3 +198,20 @@ def test_a_check_with_only_collides_and_closest_serves_too():
     r = with_checks(arm, T[None], None, options, [first], SolutionChecks(None, Minimal()))[0]
     assert not r.converged and r.collision_free is False and "and the floor" in r.message
     assert r.message.split("the shallowest of them: ")[1].split(",")[0] == full.closest(r.q)[1]
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_converged_exactly_when_a_branch_is_free_and_then_the_nearest_free_one(seed):
+    """Random reachable targets of rmms_6dof: the closed form with the check converges iff some solution inside the
+    limits is free by the oracle, and then at the nearest such one to home; otherwise every solution collides."""
+    arm = six()
+    T = modular_fk(arm.chain, random_q(arm, seed=seed))
+    r = arm.ik(T, collision=True)
+    free = [s.q for s in arm.ik_all(T) if not oracle_collisions(arm, s.q)]
+    assert r.converged == bool(free)
+    if free:
+        np.testing.assert_allclose(r.q, free[0], atol=1e-9)
+        assert r.collision_free is True
+    else:
+        assert r.collision_free is False and r.message.startswith("the target is reached only in collision")
