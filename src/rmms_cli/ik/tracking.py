@@ -405,22 +405,15 @@ class Tracker(StopWords):
         sub-steps are given, and the automatic λ of equation (10) even when the
         sub-steps have a fixed ``damping`` (a fixed λ far from the path's start
         can end on another branch of the inverse kinematics). With a ``collision`` check, a colliding solution does
-        not count: the solver goes on with its next restarts (:func:`rmms_cli.arm.validity.with_checks`, as
-        ``rmms ik --collision``).
+        not count: the solver goes on with its next restarts (:meth:`_free_restart`, as ``rmms ik --collision``).
         """
         from rmms_cli.ik import solve
 
         ik = self.options.ik
         ik = replace(ik, max_iter=max(ik.max_iter, DEFAULT_MAX_ITER), damping=None)  # getting onto the path is not a control tick
         result: IKResult = solve(self.dh, target, self.q0, ik, backend=self.backend)
-        if self.collision is not None and result.converged:
-            from types import SimpleNamespace
-
-            from rmms_cli.arm.validity import SolutionChecks, with_checks
-
-            checks = SolutionChecks(None, self.collision)  # type: ignore[arg-type]  # its protocol is enough
-            result = with_checks(SimpleNamespace(dh=self.dh), target[None], None, ik, [result], checks,  # type: ignore[arg-type]
-                                 backend=self.backend)[0]  # uses the arm's DH table only
+        if self.collision is not None and result.converged and first_collision(self.collision, np.asarray(result.q)[None]) == 0:
+            result = self._free_restart(target, ik, result)
         q = np.asarray(result.q, dtype=float).copy()
         if np.any(self.free):  # the solver wraps joints without limits: take q modulo 2π nearest to q0
             d = q - self.q0
@@ -430,6 +423,22 @@ class Tracker(StopWords):
         _, S, Vt = np.linalg.svd(J, full_matrices=False)
         return SubStep(q, bool(result.converged), int(result.iterations), float(result.position_error),
                        float(result.orientation_error), omega, 0.0, omega, float(S[-1]) if S.size else 0.0, Vt[-1] if S.size else None)
+
+    def _free_restart(self, target: FloatArray, ik: IKOptions, result: IKResult) -> IKResult:
+        """The first of the solver's next restarts (the seeded starts :func:`rmms_cli.ik.solve` would try after
+        ``result``'s, one attempt each) that converges collision-free; ``result`` (colliding) when none does."""
+        from rmms_cli.ik import DEFAULT_SEED, solve
+        from rmms_cli.ik.steps import limits, restart_starts
+
+        assert self.collision is not None  # called only with a collision check
+        seed = DEFAULT_SEED if ik.seed is None else int(ik.seed)
+        single = replace(ik, restarts=0, trace=False)
+        for attempt in range(result.restarts_used + 1, ik.restarts + 1):
+            start = limits(restart_starts(self.dh.limits, np.array([attempt]), seed), self.dh.limits, self.dh.prismatic)[0]
+            tried = solve(self.dh, target, start, single, backend=self.backend)
+            if tried.converged and first_collision(self.collision, np.asarray(tried.q)[None]) < 0:
+                return tried
+        return result
 
     def _gradient(self, q: FloatArray) -> FloatArray | None:
         """k ∇H at q in scaled joint variables, or None without a null-space objective."""
