@@ -301,12 +301,13 @@ def test_improv_meshes_become_solids_that_hold_every_vertex_and_l5s_bad_inertia_
                 text = (DATA / g["parameters"]["file"]).read_text()  # VRML: every "point [ x y z, ... ]" of its shapes
                 blocks = [chunk.split("]", 1)[0] for chunk in text.split("point [")[1:]]
                 assert blocks
-                pts = np.array([float(x) for b in blocks for x in b.replace(",", " ").split()]).reshape(-1, 3) * g["parameters"]["scale"]
                 c_in = _ends(m)[0]
                 T = RX @ _inv(np.array(c_in["pose"])) @ np.array(g["pose"])  # mesh frame -> the link's input frame
-                world = pts @ T[:3, :3].T + T[:3, 3]
-                (solid,) = catalog.modules[m["header"]["ID"]].collision
-                assert _inside(solid, world).all()
+                solids = catalog.modules[m["header"]["ID"]].collision
+                assert len(solids) == len(blocks)  # one solid per convex piece
+                for block, solid in zip(blocks, solids):
+                    pts = np.array([float(x) for x in block.replace(",", " ").split()]).reshape(-1, 3) * g["parameters"]["scale"]
+                    assert _inside(solid, pts @ T[:3, :3].T + T[:3, 3]).all()
     assert list(catalog.notes) == ["7"] and "triangle inequality" in catalog.notes["7"][0]
     body = next(b for m in raw["modules"] if m["header"]["ID"] == "7" for b in m["bodies"])
     l5 = catalog.modules["7"].inertial
@@ -314,18 +315,18 @@ def test_improv_meshes_become_solids_that_hold_every_vertex_and_l5s_bad_inertia_
     assert l5.com[2] == pytest.approx(body["r_com"][2], abs=1e-15)
 
 
-def _inside(solid, p: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """Which points (n, 3) are inside a capsule, cylinder or box (up to ``tol`` of its size)."""
+def _inside(solid, p: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    """Which points (n, 3) are inside a capsule, cylinder or box (up to ``tol`` m of rounding)."""
     if isinstance(solid, Box):
         local = (p - solid.pose[:3, 3]) @ solid.pose[:3, :3]
-        return (np.abs(local) <= 0.5 * solid.size * (1 + tol)).all(axis=1)
+        return (np.abs(local) <= 0.5 * solid.size + tol).all(axis=1)
     if isinstance(solid, Capsule):
-        return _segment_distance(p, solid.a, solid.b) <= solid.radius * (1 + tol)
+        return _segment_distance(p, solid.a, solid.b) <= solid.radius + tol
     axis = (solid.b - solid.a) / np.linalg.norm(solid.b - solid.a)
     t = (p - solid.a) @ axis
     radial = np.linalg.norm(p - solid.a - t[:, None] * axis, axis=1)
     length = np.linalg.norm(solid.b - solid.a)
-    return (t >= -tol * length) & (t <= length * (1 + tol)) & (radial <= solid.radius * (1 + tol))
+    return (t >= -tol) & (t <= length + tol) & (radial <= solid.radius + tol)
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -526,3 +527,25 @@ def test_random_cobra_files_have_the_fk_of_the_oracle_walk_and_read_back_from_ya
     out.write_text(catalog_yaml(catalog))
     back = read_catalog(out)
     assert np.abs(modular_fk(_assembly(back, sequence).chain(), q) - modular_fk(chain, q)).max() < 1e-12
+
+
+# ------------------------------------------------------------------------------------------------
+# Self-collision: the imported primitives against timor-python's verdicts (captured, timor_fk.json)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CAPTURED["self_collision"], ids=lambda c: "-".join(c["modules"]))
+def test_self_collision_brackets_timors_verdicts(case: dict) -> None:
+    """Without the meshes rmms's geometry is a part of timor's: every self-collision it finds, timor finds. With the
+    meshes' bounding solids it holds timor's: every self-collision timor finds, rmms finds (no floor in either)."""
+    from rmms_cli.collision.checks import arm_bodies, arm_collides
+
+    timor = np.array(case["collides"])
+    q = np.array(case["q"])
+    for folder, subset in ((None, True), (DATA, False)):
+        catalog = catalog_from_cobra(parse_cobra(IMPROV.read_text(), str(IMPROV)), folder)
+        rmms = arm_collides(arm_bodies(_assembly(catalog, case["modules"]), floor=None), q)
+        if subset:
+            assert not (rmms & ~timor).any()
+        else:
+            assert not (timor & ~rmms).any()

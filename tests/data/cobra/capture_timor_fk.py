@@ -1,4 +1,5 @@
-"""Capture timor-python's forward kinematics of a few assemblies of IMPROV and geometric_primitive_modules.
+"""Capture timor-python's forward kinematics of a few assemblies of IMPROV and geometric_primitive_modules, and
+its self-collision verdicts for two IMPROV arms at random configurations.
 
 Run in a throwaway environment with timor-python installed (never in the project's venv), from this folder:
 
@@ -43,6 +44,23 @@ ASSEMBLIES = {
 SHIPPED_AS = {"improv_modules.json": "IMPROV", "geometric_primitive_modules.json": "geometric_primitive_modules"}
 
 
+#: The arms whose self-collision timor is asked about, and how many random configurations each.
+COLLISION_ARMS = [["1", "21", "4", "22", "5", "23", "12"], ["1", "21", "6", "22", "7", "29", "8", "23", "13"]]
+COLLISION_SAMPLES = 60
+
+
+def self_collisions(db: ModulesDB) -> list[dict]:
+    """timor's has_self_collision at random configurations (IMPROV's own ignore_collisions mode, rigid_via_joint)."""
+    rng = np.random.default_rng(25)
+    out = []
+    for chain in COLLISION_ARMS:
+        robot = ModuleAssembly.from_serial_modules(db, chain).to_pin_robot(ignore_collisions="rigid_via_joint")
+        qs = rng.uniform(-2.9, 2.9, (COLLISION_SAMPLES, robot.dof))
+        out.append({"file": "improv_modules.json", "modules": chain, "ignore_collisions": "rigid_via_joint",
+                    "q": qs.tolist(), "collides": [bool(robot.has_self_collision(q)) for q in qs]})
+    return out
+
+
 def main() -> None:
     rng = np.random.default_rng(20261222)
     out = {"timor_version": timor.__version__, "pinocchio_version": pinocchio.__version__, "script": Path(__file__).name,
@@ -60,6 +78,7 @@ def main() -> None:
             qs = [np.zeros(robot.dof)] + [rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi)) for _ in range(5)]
             poses = [robot.fk(q).homogeneous.tolist() for q in qs]
             out["assemblies"].append({"file": name, "modules": chain, "q": [q.tolist() for q in qs], "tcp": poses})
+    out["self_collision"] = self_collisions(ModulesDB.from_json_file(SAMPLES / "IMPROV" / "modules.json"))
     json.dump(out, sys.stdout, indent=1)
     sys.stdout.write("\n")
 
