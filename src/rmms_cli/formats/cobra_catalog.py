@@ -63,14 +63,14 @@ from rmms_cli.formats.cobra import (
     CobraModule,
     load_cobra,
 )
-from rmms_cli.formats.cobra_mesh import Bound, bounding_primitive, mesh_path, mesh_vertices
+from rmms_cli.formats.cobra_mesh import Bound, bounding_primitive, mesh_parts, mesh_path
 from rmms_cli.modular.assembly import CatalogEntry, JointModule, LinkModule
 from rmms_cli.modular.interfaces import MAX_TYPE_CHARS, NO_OUTPUT, Interfaces, MatingRules
 from rmms_cli.modular.multijoint import MAX_MODULE_JOINTS, MultiJointModule
 from rmms_cli.typing import FloatArray
 
 __all__ = ["ROT_X_PI", "CobraCatalog", "catalog_from_cobra", "connector_type", "connects", "load_cobra_catalog", "mating_rules",
-           "mesh_capsules", "module_from_cobra", "primitive", "resolve_module"]
+           "mesh_capsules", "module_from_cobra", "primitive", "primitives", "resolve_module"]
 
 #: ``Rot(x, π)``, exactly: how CoBRA turns one connector frame onto the other.
 ROT_X_PI = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -227,25 +227,30 @@ def _inertial(body: CobraBody, T: FloatArray, notes: list[str]) -> Inertial:
     return body_inertial.transformed(T)
 
 
-#: A mesh's bounding primitive in the mesh's own frame (scaled, :data:`~rmms_cli.formats.cobra_mesh.Bound`), by ``(file, scale)``.
-Capsules = Mapping[tuple[str, tuple[float, ...]], Bound]
+#: A mesh's bounding primitives in the mesh's own frame (scaled; one :data:`~rmms_cli.formats.cobra_mesh.Bound` a part), by ``(file, scale)``.
+Capsules = Mapping[tuple[str, tuple[float, ...]], tuple[Bound, ...]]
 
 
-def primitive(g: CobraGeometry, T: FloatArray, body: str = "input", capsules: Capsules | None = None) -> Primitive | None:
-    """A geometry as a primitive in the frame that ``T`` (4, 4) maps its body frame into.
+def _bound(kind: str, a: FloatArray, b: FloatArray, r: float, pose: FloatArray, body: str) -> Primitive:
+    if kind == "box":
+        return Box(pose @ a, b, body)  # type: ignore[arg-type]  # "input" or "output"
+    solid = Capsule if kind == "capsule" else Cylinder
+    return solid(pose[:3, :3] @ a + pose[:3, 3], pose[:3, :3] @ b + pose[:3, 3], r, body)  # type: ignore[arg-type]
 
-    A mesh is its bounding primitive from ``capsules`` (by file and scale), or ``None`` when it has none.
-    """
+
+def primitives(g: CobraGeometry, T: FloatArray, body: str = "input", capsules: Capsules | None = None) -> tuple[Primitive, ...]:
+    """A geometry as primitives in the frame that ``T`` (4, 4) maps its body frame into: one for a box,
+    cylinder or sphere; a mesh's bounding primitives from ``capsules`` (by file and scale; none when absent)."""
     pose = T @ g.pose
     if g.kind == "mesh":
-        found = (capsules or {}).get((g.file or "", g.scale))
-        if found is None:
-            return None
-        kind, a, b, r = found
-        if kind == "box":
-            return Box(pose @ a, b, body)  # type: ignore[arg-type]
-        solid = Capsule if kind == "capsule" else Cylinder
-        return solid(pose[:3, :3] @ a + pose[:3, 3], pose[:3, :3] @ b + pose[:3, 3], r, body)  # type: ignore[arg-type]
+        return tuple(_bound(*found, pose, body) for found in (capsules or {}).get((g.file or "", g.scale), ()))
+    single = primitive(g, T, body)
+    return () if single is None else (single,)
+
+
+def primitive(g: CobraGeometry, T: FloatArray, body: str = "input") -> Primitive | None:
+    """A box, cylinder or sphere as a primitive in the frame that ``T`` (4, 4) maps its body frame into (``None``: a mesh)."""
+    pose = T @ g.pose
     if g.kind == "sphere":
         return Sphere(pose[:3, 3], g.params["r"], body)  # type: ignore[arg-type]  # "input" or "output"
     if g.kind == "cylinder":
@@ -257,7 +262,7 @@ def primitive(g: CobraGeometry, T: FloatArray, body: str = "input", capsules: Ca
 
 
 def _primitives(b: CobraBody, T: FloatArray, capsules: Capsules, body: str = "input") -> tuple[Primitive, ...]:
-    return tuple(p for g in b.collision if (p := primitive(g, T, body, capsules)) is not None)
+    return tuple(p for g in b.collision for p in primitives(g, T, body, capsules))
 
 
 def _interfaces(inp: CobraConnector, out: CobraConnector, where: str) -> Interfaces:
@@ -352,7 +357,7 @@ def mesh_capsules(cobra: CobraFile, folder: Path | None) -> tuple[dict, dict[str
                     reasons[key] = "not read"
                 else:
                     try:
-                        capsules[key] = bounding_primitive(mesh_vertices(mesh_path(folder, file)) * np.array(scale))
+                        capsules[key] = tuple(bounding_primitive(part * np.array(scale)) for part in mesh_parts(mesh_path(folder, file)))
                     except RmmsInputError as exc:
                         reasons[key] = exc.message
             if key in capsules:

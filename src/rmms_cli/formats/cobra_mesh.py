@@ -2,8 +2,8 @@
 
 A CoBRA geometry of type ``mesh`` names a file relative to the module file's folder (timor-python's
 package directory; a ``package://`` prefix is dropped). rmms checks collisions on primitives only, so a
-mesh becomes the smallest (by volume) of three solids that contain all of its vertices, each on the
-vertices' principal axes (:func:`bounding_primitive`): a capsule (:func:`bounding_capsule`), a cylinder
+mesh becomes, part by part (each convex piece of a decomposition; an STL is one part), the smallest (by
+volume) of three solids that contain all of the part's vertices, each on the vertices' principal axes (:func:`bounding_primitive`): a capsule (:func:`bounding_capsule`), a cylinder
 (radius the largest distance of a vertex from the principal axis, the vertices' extent along it) and a
 box (their extents along the three principal axes). A link tube with flat flanges gets its cylinder,
 whose ends are the flanges (a capsule would bulge one radius beyond each). Files read: binary or ASCII
@@ -29,7 +29,8 @@ from rmms_cli.errors import RmmsInputError, quote
 from rmms_cli.limits import read_input_file
 from rmms_cli.typing import FloatArray
 
-__all__ = ["MAX_MESH_VERTICES", "Bound", "bounding_capsule", "bounding_primitive", "mesh_path", "mesh_vertices"]
+__all__ = ["MAX_MESH_PARTS", "MAX_MESH_VERTICES", "Bound", "bounding_capsule", "bounding_primitive", "mesh_parts", "mesh_path",
+           "mesh_vertices"]
 
 #: Most vertices read from one mesh file.
 MAX_MESH_VERTICES = 200_000
@@ -69,31 +70,46 @@ def _stl_binary(raw: bytes) -> FloatArray | None:
     return records["v"].reshape(-1, 3).astype(float)
 
 
-def mesh_vertices(path: Path) -> FloatArray:
-    """The vertices (n, 3) of an STL (binary or ASCII) or VRML file, in the file's units.
+#: Most parts (VRML point lists: the convex pieces of a decomposition) of one mesh, each its own primitive.
+MAX_MESH_PARTS = 32
+
+
+def mesh_parts(path: Path) -> list[FloatArray]:
+    """The vertices of a mesh file by part, each (n, 3) in the file's units: one part for an STL (binary or
+    ASCII), one per ``point [ ... ]`` list of a VRML file (a convex decomposition: one per convex piece).
 
     Raises
     ------
     RmmsInputError
         For a file that cannot be read (missing, not a regular file, over the size limit), that has no
-        vertices, more than :data:`MAX_MESH_VERTICES`, or a value that is not a finite number.
+        vertices, more than :data:`MAX_MESH_VERTICES` or :data:`MAX_MESH_PARTS`, or a value that is not a
+        finite number of magnitude at most 1e6.
     """
     raw = read_input_file(path, "a mesh file")
     points = _stl_binary(raw)
-    if points is None:
-        blocks = _VRML_POINTS.findall(raw)
-        numbers = [float(x) for block in blocks for x in re.findall(_NUMBER, block)] if blocks else \
-            [float(x) for m in _ASCII_VERTEX.finditer(raw) for x in m.groups()]
-        if len(numbers) % 3:
+    if points is not None:
+        parts = [points]
+    else:
+        blocks = _VRML_POINTS.findall(raw) or [b" ".join(b" ".join(m.groups()) for m in _ASCII_VERTEX.finditer(raw))]
+        if len(blocks) > MAX_MESH_PARTS:
+            raise RmmsInputError(f"{len(blocks)} point lists, more than the limit of {MAX_MESH_PARTS}", source=str(path))
+        numbers = [[float(x) for x in re.findall(_NUMBER, block)] for block in blocks]
+        if any(len(n) % 3 for n in numbers):
             raise RmmsInputError("a point list whose length is not a multiple of 3", source=str(path))
-        if len(numbers) > 3 * MAX_MESH_VERTICES:
-            raise RmmsInputError(f"{len(numbers) // 3} vertices, more than the limit of {MAX_MESH_VERTICES}", source=str(path))
-        points = np.array(numbers, dtype=float).reshape(-1, 3)
-    if points.shape[0] == 0:
+        parts = [np.array(n, dtype=float).reshape(-1, 3) for n in numbers if n]
+    count = sum(len(p) for p in parts)
+    if count > MAX_MESH_VERTICES:
+        raise RmmsInputError(f"{count} vertices, more than the limit of {MAX_MESH_VERTICES}", source=str(path))
+    if count == 0:
         raise RmmsInputError("no vertices found (expected a binary or ASCII STL, or VRML 'point [ ... ]')", source=str(path))
-    if not np.isfinite(points).all() or np.abs(points).max() > 1e6:
+    if not all(np.isfinite(p).all() and np.abs(p).max() <= 1e6 for p in parts):
         raise RmmsInputError("a vertex that is not a finite number of magnitude at most 1e6", source=str(path))
-    return points
+    return parts
+
+
+def mesh_vertices(path: Path) -> FloatArray:
+    """All vertices (n, 3) of a mesh file, its parts together (:func:`mesh_parts`)."""
+    return np.concatenate(mesh_parts(path))
 
 
 def bounding_capsule(points: FloatArray) -> tuple[FloatArray, FloatArray, float]:
@@ -139,21 +155,22 @@ def _axes(d: FloatArray) -> FloatArray:
 def bounding_primitive(points: FloatArray) -> Bound:
     """The smallest by volume of a bounding capsule, cylinder and box of the points (n, 3); see the module docstring.
 
-    Every point is inside, up to rounding (1e-12 of the size); no size is below 1e-9 m.
+    Every point is inside (the solids are padded by 1e-12 of their size for rounding); no size is below 1e-9 m.
     """
     p = np.asarray(points, dtype=float)
     centre = p.mean(axis=0)
     V = _axes(p - centre)
     local = (p - centre) @ V.T  # coordinates along the principal axes
     lo, hi = local.min(axis=0), local.max(axis=0)
-    size = np.maximum(hi - lo, 1e-9) * (1.0 + 1e-12)
+    pad = 1e-12 * (1.0 + float(np.max(hi - lo)))  # rounding of the projections, m
+    size = np.maximum(hi - lo + 2.0 * pad, 1e-9)
     pose = np.eye(4)
     pose[:3, :3] = V.T
     pose[:3, 3] = centre + V.T @ (0.5 * (lo + hi))
     axis = V[0]
     radial = float(np.linalg.norm(local[:, 1:], axis=1).max())
-    r_cyl = max(radial, 1e-9) * (1.0 + 1e-12)
-    a_cyl, b_cyl = centre + lo[0] * axis, centre + hi[0] * axis
+    r_cyl = max(radial + pad, 1e-9)
+    a_cyl, b_cyl = centre + (lo[0] - pad) * axis, centre + (hi[0] + pad) * axis
     if not np.linalg.norm(b_cyl - a_cyl) > 1e-9:
         b_cyl = a_cyl + 1e-9 * axis
     a_cap, b_cap, r_cap = bounding_capsule(p)
