@@ -36,7 +36,9 @@ from typing import Any, Literal
 import numpy as np
 
 from rmms_cli.errors import RmmsInputError, quote, suggest
-from rmms_cli.limits import MAX_ABS_VALUE, MAX_DOCUMENT_NODES, MAX_NESTING_DEPTH, read_input_file
+from rmms_cli.formats.yaml_physics import MAX_ACCELERATION
+from rmms_cli.limits import MAX_ABS_VALUE, MAX_DOCUMENT_NODES, MAX_NESTING_DEPTH, MAX_VELOCITY, read_input_file
+from rmms_cli.modular.assembly import MAX_EFFORT, MAX_MASS
 from rmms_cli.spatial import se3
 from rmms_cli.typing import FloatArray
 
@@ -297,8 +299,6 @@ def _geometry(ctx: _Ctx, value: Any, path: str) -> CobraGeometry:
 def _body(ctx: _Ctx, value: Any, path: str) -> CobraBody:
     spec = ctx.mapping(value, path, _BODY_KEYS, "a body: ID, mass, inertia, r_com, connectors, collision")
     bid = ctx.text(ctx.require(spec, "ID", path, "the body's ID"), _join(path, "ID"), "an ID")
-    from rmms_cli.modular.assembly import MAX_MASS
-
     mass = ctx.number(spec.get("mass", 0.0), _join(path, "mass"), 0.0, MAX_MASS)
     r_com = ctx.vector(spec.get("r_com", [0.0, 0.0, 0.0]), _join(path, "r_com"), 3, "the centre of mass x, y, z in m")
     inertia = ctx.matrix(spec.get("inertia", [[0.0] * 3] * 3), _join(path, "inertia"), "3x3 inertia matrix")
@@ -313,11 +313,13 @@ def _body(ctx: _Ctx, value: Any, path: str) -> CobraBody:
     return CobraBody(id=bid, mass=mass, r_com=r_com, inertia=inertia, connectors=connectors, collision=collision)
 
 
-def _limit(ctx: _Ctx, limits: dict, key: str, path: str, lo: float) -> float | None:
-    """An optional positive limit: ``None`` when absent or ``Infinity``."""
+def _limit(ctx: _Ctx, limits: dict, key: str, path: str, hi: float = MAX_ABS_VALUE) -> float | None:
+    """An optional limit in (0, hi]: ``None`` when absent or ``Infinity``."""
     if limits.get(key) is None:
         return None
-    x = ctx.number(limits[key], _join(path, key), lo, MAX_ABS_VALUE, infinite=True)
+    x = ctx.number(limits[key], _join(path, key), 0.0, hi, infinite=True)
+    if x == 0.0:
+        raise ctx.error(_join(path, key), f"expected a limit > 0 (or Infinity for none), got {_describe(limits[key])}")
     return None if x == math.inf else x
 
 
@@ -346,20 +348,9 @@ def _joint(ctx: _Ctx, value: Any, path: str) -> CobraJoint:
         raise ctx.error(lpath, f"positionLower ({lower:g}) must be below positionUpper ({upper:g})")
     if jtype == "prismatic" and (lower is None or upper is None):
         raise ctx.error(lpath, "a prismatic joint needs finite positionLower and positionUpper (m)")
-    from rmms_cli.modular.assembly import MAX_EFFORT
-
-    effort = _limit(ctx, limits, "peakTorque", lpath, 0.0)
-    if effort is not None and not 0.0 < effort <= MAX_EFFORT:
-        raise ctx.error(_join(lpath, "peakTorque"), f"expected a peak torque > 0 of at most {MAX_EFFORT:g} (N*m or N), or Infinity, got {effort:g}")
-    velocity = _limit(ctx, limits, "velocity", lpath, 0.0)
-    if velocity == 0.0:
-        raise ctx.error(_join(lpath, "velocity"), "expected a velocity limit > 0 (rad/s or m/s), or Infinity, got 0")
-    from rmms_cli.formats.yaml_physics import MAX_ACCELERATION
-
-    acceleration = _limit(ctx, limits, "acceleration", lpath, 0.0)
-    if acceleration is not None and not 0.0 < acceleration <= MAX_ACCELERATION:
-        raise ctx.error(_join(lpath, "acceleration"), f"expected an acceleration limit > 0 of at most {MAX_ACCELERATION:g} (rad/s^2 or m/s^2), "
-                                                      f"or Infinity, got {acceleration:g}")
+    effort = _limit(ctx, limits, "peakTorque", lpath, MAX_EFFORT)  # N*m or N
+    velocity = _limit(ctx, limits, "velocity", lpath, MAX_VELOCITY)  # rad/s or m/s
+    acceleration = _limit(ctx, limits, "acceleration", lpath, MAX_ACCELERATION)  # rad/s^2 or m/s^2
     drive = {k: ctx.number(spec[k], _join(path, k)) for k in ("gearRatio", "motorInertia", "frictionCoulomb", "frictionViscous") if spec.get(k) is not None}
     return CobraJoint(
         id=jid,
