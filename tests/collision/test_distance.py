@@ -111,3 +111,20 @@ def test_the_oracle_is_sound():
               Box(np.eye(4), [0.1, 0.2, 0.3])):
         pts = surface_points(p, 0.01)
         assert inside(p, pts, -1e-9).all() and not inside(p, pts, 1e-6).any()
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.1, 0.3, 0.45])
+def test_overlapping_parallel_cylinders_overlap(offset):
+    """Parallel cylinders' slices lie in parallel planes, which overlap by 0 at most: the overlap must still show.
+
+    Two cylinders of radius 0.25 with axes ``offset`` apart overlap by 0.5 - offset (radially); the signed
+    distance must be negative (a collision), whatever the search over slices found.
+    """
+    from rmms_cli.collision.primitives import Cylinder
+
+    a = Cylinder(np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.5]), 0.25)
+    for direction in (np.array([1.0, 0.0, 0.0]), np.array([0.6, 0.8, 0.0])):
+        b = Cylinder(offset * direction, offset * direction + np.array([0.0, 0.0, 0.5]), 0.25)
+        d = float(signed_distance(a, b))
+        assert d < -1e-3, (offset, direction, d)
+        assert d >= -(0.5 - offset) - 0.5 - 1e-9  # no deeper than the radial overlap plus the length

@@ -173,15 +173,34 @@ def capsule_box(a: FloatArray, b: FloatArray, r: FloatArray, R: FloatArray, c: F
 
 
 def cylinder_cylinder(a1: FloatArray, b1: FloatArray, r1: FloatArray, a2: FloatArray, b2: FloatArray, r2: FloatArray) -> FloatArray:
-    """Cylinders: the smallest signed distance between a slice of each (nested searches), m."""
+    """Cylinders: the smallest signed distance between a slice of each (nested searches), m.
+
+    Two slices in parallel planes (parallel cylinders) overlap by 0 at most, so an overlap found only so would
+    read as touching: the signed distance of the capsules inside the cylinders (:func:`_inner_capsule`) is
+    taken when it is smaller, so overlapping parallel or coincident cylinders count as colliding. Both values
+    are at least the true signed distance (a search over subsets; solids inside the cylinders), so their
+    minimum is too.
+    """
     shape = np.broadcast_shapes(a1.shape[:-1], r1.shape, a2.shape[:-1], r2.shape)
+    inner = capsule_capsule(*_inner_capsule(a1, b1, r1), *_inner_capsule(a2, b2, r2))
     a2, b2, r2 = _expand((a2, b2, r2), (1, 1, 0))
 
     def outer(t1: FloatArray) -> FloatArray:  # t1 (..., K): the slices of the first
         R1, c1, h1 = _expand(_slice(a1, b1, r1, t1), (2, 1, 1))  # (..., K, 1, ...)
         return _sweep(lambda t2: hull_hull(R1, c1, h1, *_slice(a2, b2, r2, t2), "rect", "rect"), t1.shape, NESTED_SEARCH)
 
-    return _sweep(outer, shape, NESTED_SEARCH)
+    d = _sweep(outer, shape, NESTED_SEARCH)
+    return np.minimum(d, inner)
+
+
+def _inner_capsule(a: FloatArray, b: FloatArray, r: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The largest capsule of the cylinder's axis inside it: its segment shortened by ρ at each end, radius
+    ρ = min(r, L / 2) (a sphere at the middle when the cylinder is no longer than wide)."""
+    axis = b - a
+    length = norm(axis)
+    rho = np.minimum(r, 0.5 * length)
+    u = axis / length[..., None]
+    return a + rho[..., None] * u, b - rho[..., None] * u, rho
 
 
 def cylinder_box(a: FloatArray, b: FloatArray, r: FloatArray, R: FloatArray, c: FloatArray, h: FloatArray) -> FloatArray:
