@@ -147,6 +147,12 @@ def test_every_write_top_file_of_a_hebi_search_is_accepted_by_rmms_hrdf(tmp_path
     catalog = read_catalog(REPO / "modules_db" / "hebi.yaml").modules
     lines = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
     assert len(lines) >= 40
+    import re
+
+    text = " ".join((r.stdout + r.stderr).split())
+    titled = re.search(r"best 3 of (\d+) arms evaluated", text)
+    summed = re.search(r"evaluated (\d+) arms:", text)
+    assert titled and summed and titled.group(1) == summed.group(1), text  # the title counts the arms evaluated
     for line in lines:
         assert find_mismatch(rules, [catalog[s["module"]] for s in line["sequence"]]) is None, line["sequence"]
     written = sorted((tmp_path / "top").glob("*.yaml"))

@@ -498,8 +498,9 @@ def _report(run: Search, problem: SearchProblem, top: int, as_json: bool, output
             record = to_record(problem, arm.code, arm.result, arm.duplicates)
             click.echo(dumps({"rank": rank, **record}))
     else:
-        what = "arms" if run.stats.strategy == "exhaustive" else "arms evaluated"
-        title = (f"{problem.name}: best {len(ranking)} of {run.stats.distinct:,} {what} "
+        exhaustive = run.stats.strategy == "exhaustive"  # an evolutionary search folds arms it may not evaluate
+        what, count = ("arms", run.stats.distinct) if exhaustive else ("arms evaluated", run.stats.evaluated)
+        title = (f"{problem.name}: best {len(ranking)} of {count:,} {what} "
                  f"(objective: {', '.join(problem.objective)})")
         out = console(stderr=to_stdout)
         print_table(out, _table(run, ranking, title))
