@@ -66,8 +66,10 @@ def test_a_signal_anywhere_in_start_up_is_130_or_death_by_it_never_a_traceback(s
     assert outcomes.get("130", 0) > 0, outcomes  # the sweep reaches the handlers
 
 
-SEARCH = REPO / "configs" / "search_tiny.yaml"
-#: Seconds after the start of a ``--workers 2`` search (about 3-6 s here): imports, pool start-up, the run, shutdown.
+#: A search that outlasts the delays (about 14 s with 2 workers on a quiet machine with numba's cache warm;
+#: the tiny search, 2.8 s then, ended before most of the signals, and the test failed on a fast machine).
+SEARCH = REPO / "configs" / "search_shelf.yaml"
+#: Seconds after the start of a ``--workers 2`` search: imports, pool start-up, the run.
 SEARCH_DELAYS = [0.25 + 0.75 * k for k in range(9)]
 
 
