@@ -245,7 +245,8 @@ def test_worker_killed_mid_search_gives_the_undisturbed_ranking(tmp_path, inline
     with _cluster(n_workers) as cluster:
         p = _start(out, cluster.scheduler_address)
         try:
-            _wait_for_lines(p, out)
+            # The first worker seen running a task (not after the first output line: on a loaded CI machine the
+            # tiny search once had no task left running by then, and no worker was ever seen busy).
             pid = _busy_worker_pid(cluster)
             os.kill(pid, signal.SIGKILL)
             stdout, stderr = p.communicate(timeout=RUN_TIMEOUT)
