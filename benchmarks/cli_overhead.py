@@ -39,6 +39,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from machine import cpu_model
 
 REPO = Path(__file__).resolve().parents[1]
 RMMS = [sys.executable, "-m", "rmms_cli.cli"]
@@ -175,7 +176,7 @@ def main() -> None:
     sizes = [300, 3000] if args.quick else [300, 3000, 10000]
     scan_rows = 50_000 if args.quick else 200_000
     env_note = "numba installed" if _has("numba") else "numpy only"
-    print(f"# benchmarks/cli_overhead.py, {_dt.date.today().isoformat()}, {platform.machine()} {_cpu()}, {os.cpu_count()} cores, "
+    print(f"# benchmarks/cli_overhead.py, {_dt.date.today().isoformat()}, {platform.machine()} {cpu_model()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, {env_note}; medians of {repeat} processes")
     s = startup(repeat)
     print(f"load average before: {os.getloadavg()[0]:.1f}")
@@ -203,16 +204,6 @@ def _has(name: str) -> bool:
     import importlib.util
 
     return importlib.util.find_spec(name) is not None
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 if __name__ == "__main__":
